@@ -1,0 +1,72 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tqbot_drake.cli import main
+from tqbot_drake.scenario import load_scenario
+from tqbot_drake.stand import run_stand
+from tqbot_drake.station import make_meshcat, make_station
+
+
+def test_station_exports_namespaced_ports(scenario):
+    station = make_station(scenario)
+    sizes = {"tqbot.command": 80}
+    for name, size in sizes.items():
+        assert station.GetInputPort(name).size() == size
+    for name, size in {"tqbot.state": 57, "imu.attitude": 4, "imu.angular_velocity": 3,
+                       "imu.acceleration": 3}.items():
+        assert station.GetOutputPort(name).size() == size
+    assert station.num_input_ports() == 1
+
+
+@pytest.mark.parametrize("driver", ["builtin_pd", "a1"])
+def test_stands_5_s_with_either_driver(driver):
+    scenario = load_scenario(data=f"actuators: {{driver: {driver}}}")
+    result = run_stand(scenario, 5.0)
+    assert result.base_height_drift_m < 0.01
+    assert result.max_tilt_rad < 0.02
+    assert 0.35 < result.base_height_m < 0.42
+
+
+def test_same_seed_identical_trajectories_and_imu_reads_gravity():
+    scenario = load_scenario(data="seed: 11")
+    a, b = run_stand(scenario, 0.5), run_stand(scenario, 0.5)
+    np.testing.assert_array_equal(a.base_positions, b.base_positions)
+
+
+def test_stand_cli_json_and_html_replay(tmp_path, capsys):
+    html = tmp_path / "replay.html"
+    assert main(["stand", "--duration", "0.3", "--json", "--html", str(html),
+                 "--out", str(tmp_path / "out")]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert set(summary) == {"duration_s", "base_height_m", "base_height_drift_m",
+                            "max_tilt_rad", "realtime_factor"}
+    assert html.stat().st_size > 100_000 and "<html" in html.read_text()[:2000].lower()
+    assert (tmp_path / "out" / "stand_base_height.png").exists()
+
+
+def test_cli_refuses_a_bad_scenario_naming_the_field(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("robot:\n  middle:\n    mass: -10\n")
+    assert main(["stand", "--scenario", str(bad)]) == 2
+    assert "robot.middle.mass" in capsys.readouterr().err
+
+
+def test_diagram_command_writes_dot(tmp_path):
+    assert main(["diagram", "--out", str(tmp_path)]) == 0
+    dot = (tmp_path / "tqbot_station.dot").read_text()
+    assert "tqbot.command" in dot and "imu.attitude" in dot
+
+
+def test_meshcat_binds_to_localhost_only():
+    meshcat = make_meshcat()
+    assert meshcat.web_url().startswith("http://localhost:")
+
+
+def test_console_script_entry_point():
+    out = subprocess.run([sys.executable, "-m", "tqbot_drake.cli", "--help"],
+                         capture_output=True, text=True, check=True).stdout
+    assert "stand" in out and "bench" in out

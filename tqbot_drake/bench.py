@@ -1,0 +1,80 @@
+"""Benchmarks printed by `tqbot bench`: ratios measured in one run, never absolute timings alone.
+
+Each figure is the median of `repeats` runs, interleaved (bare, station, bare, station, …) so that
+the machine's drift hits both sides of a ratio alike.
+"""
+
+import copy
+import time
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from tqbot_drake.actuators import unpack_command
+from tqbot_drake.model import MODEL_NAME
+from tqbot_drake.stand import build_standing_diagram
+from tqbot_drake.station import add_plant, get_plant, set_standing_state, standing_command
+
+
+def build_bare_plant(scenario):
+    """The same plant with its built-in PD fed by constant C++ sources: no Python systems."""
+    scenario = copy.deepcopy(scenario)
+    scenario.actuators.driver = "builtin_pd"
+    builder = DiagramBuilder()
+    plant, _, instance = add_plant(builder, scenario)
+    mass = plant.CalcTotalMass(plant.CreateDefaultContext(), [instance])
+    blocks = unpack_command(standing_command(scenario, mass))
+    desired = builder.AddSystem(ConstantVectorSource(blocks[:2].reshape(-1)))
+    feedforward = builder.AddSystem(ConstantVectorSource(blocks[4]))
+    builder.Connect(desired.get_output_port(), plant.get_desired_state_input_port(instance))
+    builder.Connect(feedforward.get_output_port(), plant.get_actuation_input_port(instance))
+    return builder.Build(), plant
+
+
+def _time_simulation(diagram, prepare, duration):
+    simulator = Simulator(diagram)
+    prepare(simulator.get_mutable_context())
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    return time.perf_counter() - start
+
+
+def _standing_bare(scenario):
+    diagram, plant = build_bare_plant(scenario)
+
+    return diagram, lambda context: set_standing_state(plant, context, scenario)
+
+
+def _standing_station(scenario):
+    diagram, station, _ = build_standing_diagram(scenario)
+    return diagram, lambda context: set_standing_state(station, context, scenario)
+
+
+def bench_station(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
+    """Standing station vs bare plant at 1 ms and 2 ms plant steps."""
+    results = {}
+    for label, step in (("1ms", 1e-3), ("2ms", 2e-3)):
+        s = copy.deepcopy(scenario)
+        s.rates.plant_time_step = s.plant.time_step = step
+        bare, station = [], []
+        bare_diagram, bare_prepare = _standing_bare(s)
+        station_diagram, station_prepare = _standing_station(s)
+        for _ in range(repeats):
+            bare.append(_time_simulation(bare_diagram, bare_prepare, duration))
+            station.append(_time_simulation(station_diagram, station_prepare, duration))
+        bare_wall, station_wall = float(np.median(bare)), float(np.median(station))
+        results[label] = dict(bare_plant_realtime_factor=duration / bare_wall,
+                              station_realtime_factor=duration / station_wall,
+                              station_cost_ratio=station_wall / bare_wall)
+    return results
+
+
+def run_benchmarks(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
+    """Every benchmark, as the JSON object of `tqbot bench --json`."""
+    return bench_station(scenario, duration, repeats)
+
+
+__all__ = ["run_benchmarks", "bench_station", "build_bare_plant", "get_plant", "MODEL_NAME"]

@@ -1,0 +1,137 @@
+"""The `tqbot` command line."""
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from tqbot_drake.scenario import ScenarioError, load_scenario
+
+DIAGRAMS_DIR = Path(__file__).resolve().parent.parent / "diagrams"
+
+
+def _scenario(args):
+    return load_scenario(args.scenario) if args.scenario else load_scenario()
+
+
+def _write_html(meshcat, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(meshcat.StaticHtml())
+    tmp.replace(path)
+
+
+def cmd_stand(args) -> int:
+    from tqbot_drake.stand import run_stand
+    from tqbot_drake.station import make_meshcat
+    scenario = _scenario(args)
+    meshcat = make_meshcat() if args.html else None
+    result = run_stand(scenario, args.duration, meshcat)
+    if args.html:
+        _write_html(meshcat, Path(args.html))
+    summary = result.summary()
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "stand.json").write_text(json.dumps(summary, indent=2) + "\n")
+        _plot_stand(result, out / "stand_base_height.png")
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        for key, value in summary.items():
+            print(f"{key:>22}: {value:.6g}")
+    return 0
+
+
+def _plot_stand(result, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(7, 3))
+    ax.plot(result.times, result.base_positions[:, 2] * 1000)
+    ax.set(xlabel="time [s]", ylabel="middle segment height [mm]", title="tqbot stand")
+    ax.grid(True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def render_diagram(diagram, out_dir: Path, name: str) -> list[Path]:
+    """Writes `name`.dot and, when Graphviz's `dot` is installed, `name`.svg."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    dot_path = out_dir / f"{name}.dot"
+    dot_path.write_text(diagram.GetGraphvizString(max_depth=2))
+    written = [dot_path]
+    if shutil.which("dot"):
+        svg_path = out_dir / f"{name}.svg"
+        subprocess.run(["dot", "-Tsvg", str(dot_path), "-o", str(svg_path)], check=True)
+        written.append(svg_path)
+    return written
+
+
+def cmd_diagram(args) -> int:
+    from tqbot_drake.station import make_station
+    scenario = _scenario(args)
+    written = render_diagram(make_station(scenario), Path(args.out), "tqbot_station")
+    if not shutil.which("dot"):
+        print("note: Graphviz `dot` not found; wrote the .dot only", file=sys.stderr)
+    for path in written:
+        print(path)
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from tqbot_drake.bench import run_benchmarks
+    results = run_benchmarks(_scenario(args), duration=args.duration, repeats=args.repeats)
+    if args.json:
+        print(json.dumps(results))
+    else:
+        print(json.dumps(results, indent=2))
+    return 0
+
+
+def cmd_model(args) -> int:
+    from tqbot_drake.model import write_models
+    for path in write_models(_scenario(args)):
+        print(path)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="tqbot", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def add(name, func, help_text):
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        p.add_argument("--scenario", help="scenario YAML layered over the defaults")
+        p.set_defaults(func=func)
+        return p
+
+    p = add("stand", cmd_stand, "hold the IK standing pose on flat ground")
+    p.add_argument("--duration", type=float, default=None, help="[s] (scenario's by default)")
+    p.add_argument("--html", help="save a self-contained Meshcat replay here")
+    p.add_argument("--out", help="directory for stand.json and a height plot")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p = add("diagram", cmd_diagram, "write the station's system diagram (.dot, .svg)")
+    p.add_argument("--out", default=str(DIAGRAMS_DIR))
+    p = add("bench", cmd_bench, "benchmarks: cost ratios measured in one run")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--duration", type=float, default=2.0, help="[s] simulated per timing")
+    p.add_argument("--repeats", type=int, default=3, help="timings per figure (median)")
+    add("model", cmd_model, "regenerate models/tqbot/*.urdf from the scenario")
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ScenarioError as e:
+        print(f"tqbot: scenario error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

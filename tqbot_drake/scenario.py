@@ -1,0 +1,352 @@
+"""The scenario: one typed parameter tree for the robot, its simulation and its controller.
+
+Every figure of the robot (SPEC §1) lives here, each marked *(thesis)* or *(assumed)* in the
+comment beside it, together with the rates (plant step, 300 Hz control) and the one random seed.
+A scenario is loaded from YAML with pydrake's ``yaml_load_typed``; a file only needs the keys it
+changes. Loading refuses unknown keys and wrong types (pydrake names the key), and then
+:func:`validate_scenario` refuses physically impossible values with an error naming the field by
+its dotted path, e.g. ``robot.leg.thigh_length``.
+
+Example:
+    >>> scenario = load_scenario(data="robot: {spine: {configuration: 1}}")
+    >>> scenario.robot.spine.configuration
+    1
+"""
+
+
+import copy
+import dataclasses
+import math
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+from pydrake.common.yaml import yaml_load_typed
+from pydrake.multibody.plant import MultibodyPlantConfig
+
+
+def _check(kind: str, default, **extra):
+    """A dataclass field whose value is checked by :func:`validate_scenario`.
+
+    ``kind`` is one of ``positive`` (> 0), ``nonnegative`` (>= 0), ``fraction`` (in [0, 1]),
+    ``choice`` (``extra['choices']``) or ``finite``.
+    """
+    return field(default=default, metadata=dict(check=kind, **extra))
+
+
+def _sub(factory):
+    return field(default_factory=factory)
+
+
+@dataclass
+class Rates:
+    """Every rate of the simulation and the controller, in one place."""
+
+    plant_time_step: float = _check("positive", 1e-3)  # [s] discrete MultibodyPlant step.
+    control_rate_hz: float = _check("positive", 300.0)  # [Hz] motor command rate (thesis).
+    imu_rate_hz: float = _check("positive", 300.0)  # [Hz] IMU output rate (thesis).
+    visualization_rate_hz: float = _check("positive", 60.0)  # [Hz] Meshcat publishing.
+
+
+@dataclass
+class Segment:
+    """A rigid body segment, modelled as a uniform box."""
+
+    mass: float = _check("positive", 6.0)  # [kg] (assumed, SPEC §1 mass split)
+    length: float = _check("positive", 0.052)  # [m] along the body x axis (thesis, read as length)
+    width: float = _check("positive", 0.33)  # [m] along y (thesis)
+    height: float = _check("positive", 0.19)  # [m] along z (thesis)
+
+
+@dataclass
+class MiddleSegment(Segment):
+    """The middle segment; its length follows from the overall length unless given."""
+
+    mass: float = _check("positive", 10.0)  # [kg] (assumed)
+    # [m] 0 means "derive it": body_length minus both end segments and both spine gaps
+    # (assumed, SPEC §1), see Robot.middle_length().
+    length: float = _check("nonnegative", 0.0)
+
+
+@dataclass
+class Leg:
+    """One leg; all four share these figures (right legs mirror the left ones)."""
+
+    shoulder_hip_offset: float = _check("positive", 0.08)  # [m] l1 (assumed, SPEC §3)
+    thigh_length: float = _check("positive", 0.25)  # [m] l2 (assumed)
+    calf_length: float = _check("positive", 0.25)  # [m] l3 (assumed)
+    foot_radius: float = _check("positive", 0.022)  # [m] 44 mm sphere (thesis)
+    # [m] shoulder joint's lateral distance from the body's mid-plane; with l1 and the foot
+    # radius this gives the 0.34 m standing width (assumed).
+    shoulder_lateral_offset: float = _check("positive", 0.068)
+    hip_link_mass: float = _check("positive", 1.30)  # [kg] carries hip + knee motors (assumed)
+    thigh_mass: float = _check("positive", 0.45)  # [kg] (assumed)
+    calf_mass: float = _check("positive", 0.20)  # [kg] (assumed)
+    foot_mass: float = _check("positive", 0.05)  # [kg] (assumed); leg total 2.0 kg
+    shoulder_limit: float = _check("positive", math.radians(90))  # [rad] ±, body collision (thesis)
+    hip_limit: float = _check("positive", math.pi)  # [rad] ±, "full rotation" (thesis)
+    # [rad] the knee's 240° range (thesis) placed as [-160°, +80°] around the straight leg,
+    # mostly on the backward-knee side (assumed).
+    knee_lower_limit: float = _check("finite", math.radians(-160))
+    knee_upper_limit: float = _check("finite", math.radians(80))
+    joint_damping: float = _check("nonnegative", 0.05)  # [N·m·s/rad] viscous (assumed)
+
+
+@dataclass
+class SpineVariant:
+    """The passive tensegrity of one spine configuration, lumped at each spine joint.
+
+    Each spine joint is three revolute joints in series (pitch y, roll x, yaw z, so that the
+    front segment's rotation is R_y·R_x·R_z as in SPEC §2.3) with a torsional spring and damper
+    per axis.
+    """
+
+    gap: float = _check("positive", 0.15)  # [m] between segments (thesis: 0.10 / 0.15)
+    # [N·m/rad] passive stiffness about roll, pitch, yaw (assumed; config 1 >> config 2). With
+    # the legs held, the front and rear halves are inverted pendulums on their feet joined
+    # through the middle: the spine pitch springs must beat gravity's m·g·h/2 ≈ 59 N·m/rad per
+    # joint (30 kg, h ≈ 0.4 m) or the passive robot sags into a slow pitch sway (measured at
+    # 60 N·m/rad: 0.14 rad). 200 keeps a margin of about 3.
+    stiffness_roll: float = _check("nonnegative", 100.0)
+    stiffness_pitch: float = _check("nonnegative", 200.0)
+    stiffness_yaw: float = _check("nonnegative", 100.0)
+    damping: float = _check("nonnegative", 2.0)  # [N·m·s/rad] per axis (assumed)
+    joint_limit: float = _check("positive", math.radians(30))  # [rad] ± per axis (assumed)
+
+
+def _spine_config_1() -> SpineVariant:
+    # Fishing-line tensegrity: stiff, most of all in roll (thesis); figures assumed.
+    return SpineVariant(gap=0.10, stiffness_roll=1200.0, stiffness_pitch=800.0,
+                        stiffness_yaw=800.0, damping=5.0)
+
+
+@dataclass
+class Spine:
+    """Both spine configurations of SPEC §2; `configuration` picks the one simulated."""
+
+    configuration: int = _check("choice", 2, choices=(1, 2))
+    configuration_1: SpineVariant = _sub(_spine_config_1)
+    configuration_2: SpineVariant = _sub(SpineVariant)
+    winch_radius: float = _check("positive", 0.015)  # [m] r_w (assumed, SPEC §2.2)
+    winch_drum_mass: float = _check("positive", 0.05)  # [kg] (assumed)
+
+    def variant(self) -> SpineVariant:
+        """The passive figures of the selected configuration."""
+        return self.configuration_1 if self.configuration == 1 else self.configuration_2
+
+
+@dataclass
+class Robot:
+    """TQbot's geometry and mass (SPEC §1, §3)."""
+
+    body_length: float = _check("positive", 0.94)  # [m] standing length (thesis)
+    front: Segment = _sub(Segment)
+    middle: MiddleSegment = _sub(MiddleSegment)
+    rear: Segment = _sub(Segment)
+    leg: Leg = _sub(Leg)
+    spine: Spine = _sub(Spine)
+
+    def middle_length(self) -> float:
+        """[m] The middle segment's length: given, or (if 0) what the overall length leaves."""
+        if self.middle.length > 0:
+            return self.middle.length
+        gap = self.spine.variant().gap
+        return self.body_length - self.front.length - self.rear.length - 2 * gap
+
+
+@dataclass
+class Actuators:
+    """The 16 Unitree A1 motors (12 leg joints, 4 spine winches), SPEC §1.1."""
+
+    # Which driver simulates them: the plant's implicit PD ("builtin_pd") or the explicit
+    # A1Actuator LeafSystem with the torque-speed envelope ("a1").
+    driver: str = _check("choice", "builtin_pd", choices=("builtin_pd", "a1"))
+    gear_ratio: float = _check("positive", 9.1)  # (thesis)
+    effort_limit: float = _check("positive", 33.5)  # [N·m] peak output torque (thesis)
+    speed_limit: float = _check("positive", 21.0)  # [rad/s] peak output speed (thesis)
+    # [rad/s] speed up to which full torque is available; above it the motoring torque falls
+    # linearly to zero at speed_limit (assumed, typical of BLDC torque-speed curves).
+    envelope_corner_speed: float = _check("positive", 10.0)
+    rotor_inertia: float = _check("nonnegative", 1.2e-4)  # [kg·m²] at the rotor (assumed)
+    # Command → motor delay in whole control periods (both drivers; 0 = none, assumed).
+    latency_ticks: int = _check("nonnegative", 0)
+    leg_kp: float = _check("nonnegative", 150.0)  # [N·m/rad] default leg stiffness (assumed)
+    leg_kd: float = _check("nonnegative", 3.0)  # [N·m·s/rad] default leg damping (assumed)
+    winch_kp: float = _check("nonnegative", 20.0)  # [N·m/rad] default winch stiffness (assumed)
+    winch_kd: float = _check("nonnegative", 0.5)  # [N·m·s/rad] (assumed)
+
+
+@dataclass
+class Imu:
+    """The HFI-A9 IMU on the middle segment (SPEC §1.2); noise figures are assumed."""
+
+    gyro_range: float = _check("positive", math.radians(2000.0))  # [rad/s] ± (thesis)
+    accel_range: float = _check("positive", 8 * 9.80665)  # [m/s²] ± 8 g (thesis)
+    gyro_noise_density: float = _check("nonnegative", 1.7e-4)  # [rad/s/√Hz] (assumed)
+    gyro_bias_random_walk: float = _check("nonnegative", 2.0e-5)  # [rad/s²/√Hz] (assumed)
+    gyro_initial_bias: float = _check("nonnegative", 1.0e-3)  # [rad/s] std (assumed)
+    accel_noise_density: float = _check("nonnegative", 2.0e-3)  # [m/s²/√Hz] (assumed)
+    accel_bias_random_walk: float = _check("nonnegative", 3.0e-4)  # [m/s³/√Hz] (assumed)
+    accel_initial_bias: float = _check("nonnegative", 0.02)  # [m/s²] std (assumed)
+    attitude_noise: float = _check("nonnegative", math.radians(0.1))  # [rad] std (thesis 0.1°)
+
+
+@dataclass
+class Ground:
+    """Flat ground."""
+
+    static_friction: float = _check("positive", 1.0)  # rough TPE feet (thesis: high, assumed 1)
+    dynamic_friction: float = _check("positive", 0.9)  # (assumed)
+    size: float = _check("positive", 100.0)  # [m] side of the square ground patch
+
+
+@dataclass
+class Stand:
+    """The standing job."""
+
+    # [m] shoulder-joint height above the foot centre in the standing pose (assumed; puts the
+    # segments' top at the thesis's 0.5 m standing height).
+    leg_height: float = _check("positive", 0.383)
+    duration: float = _check("positive", 5.0)  # [s]
+    settle_time: float = _check("nonnegative", 0.5)  # [s] excluded from drift figures
+
+
+@dataclass
+class Scenario:
+    """Everything one simulation of TQbot needs."""
+
+    seed: int = 0  # the one random seed (IMU noise, randomised runs)
+    rates: Rates = _sub(Rates)
+    # Drake's plant settings. Its time_step must equal rates.plant_time_step (checked).
+    plant: MultibodyPlantConfig = _sub(lambda: MultibodyPlantConfig(
+        time_step=1e-3, discrete_contact_approximation="lagged", contact_model="point"))
+    robot: Robot = _sub(Robot)
+    actuators: Actuators = _sub(Actuators)
+    imu: Imu = _sub(Imu)
+    ground: Ground = _sub(Ground)
+    stand: Stand = _sub(Stand)
+
+
+class ScenarioError(ValueError):
+    """A scenario value that cannot describe a real robot or simulation."""
+
+
+def _validate(obj, path: str) -> None:
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        name = f"{path}.{f.name}" if path else f.name
+        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+            if type(value).__module__ == __name__:
+                _validate(value, name)
+            continue
+        kind = f.metadata.get("check")
+        if kind is None:
+            continue
+        if kind == "choice":
+            if value not in f.metadata["choices"]:
+                raise ScenarioError(
+                    f"{name} = {value!r} is not one of {list(f.metadata['choices'])}")
+            continue
+        if not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ScenarioError(f"{name} = {value!r} must be a finite number")
+        if kind == "positive" and not value > 0:
+            raise ScenarioError(f"{name} = {value!r} must be positive")
+        if kind == "nonnegative" and not value >= 0:
+            raise ScenarioError(f"{name} = {value!r} must not be negative")
+
+
+def validate_scenario(scenario: Scenario) -> Scenario:
+    """Checks physical plausibility; raises ScenarioError naming the field. Returns scenario."""
+    _validate(scenario, "")
+    robot = scenario.robot
+    if robot.middle_length() <= 0:
+        raise ScenarioError(
+            f"robot.body_length = {robot.body_length} leaves no room for the middle segment "
+            f"(derived length {robot.middle_length():.3f} m)")
+    leg = robot.leg
+    if not leg.knee_lower_limit < 0 < leg.knee_upper_limit:
+        raise ScenarioError("robot.leg.knee_lower_limit < 0 < robot.leg.knee_upper_limit must hold")
+    reach = leg.thigh_length + leg.calf_length
+    if not abs(leg.thigh_length - leg.calf_length) < scenario.stand.leg_height < reach:
+        raise ScenarioError(
+            f"stand.leg_height = {scenario.stand.leg_height} is outside the leg's reach "
+            f"({abs(leg.thigh_length - leg.calf_length):.3f}, {reach:.3f}) m")
+    if scenario.plant.time_step != scenario.rates.plant_time_step:
+        raise ScenarioError(
+            f"plant.time_step = {scenario.plant.time_step} differs from rates.plant_time_step = "
+            f"{scenario.rates.plant_time_step}; set the plant step in rates.plant_time_step only")
+    if scenario.plant.time_step <= 0:
+        raise ScenarioError("rates.plant_time_step must be positive (TQbot uses a discrete plant)")
+    if scenario.plant.discrete_contact_approximation == "tamsi":
+        raise ScenarioError("plant.discrete_contact_approximation = 'tamsi' ignores the built-in "
+                            "PD actuators; use 'lagged' or 'sap'")
+    if scenario.actuators.envelope_corner_speed >= scenario.actuators.speed_limit:
+        raise ScenarioError("actuators.envelope_corner_speed must be below actuators.speed_limit")
+    if scenario.ground.dynamic_friction > scenario.ground.static_friction:
+        raise ScenarioError("ground.dynamic_friction must not exceed ground.static_friction")
+    return scenario
+
+
+def _check_yaml_tree(schema, node, path: str) -> None:
+    """Names the dotted path of an unknown key or a mistyped number before pydrake loads it."""
+    if not isinstance(node, dict):
+        raise ScenarioError(f"{path or 'the scenario'} must be a mapping, got {node!r}")
+    hints = typing.get_type_hints(schema)
+    names = [f.name for f in dataclasses.fields(schema)]
+    for key, value in node.items():
+        name = f"{path}.{key}" if path else str(key)
+        if key not in names:
+            raise ScenarioError(f"{name} is not a scenario field (known here: {', '.join(names)})")
+        kind = hints[key]
+        if dataclasses.is_dataclass(kind):
+            _check_yaml_tree(kind, value, name)
+        elif kind is float and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            raise ScenarioError(f"{name} must be a number, got {value!r}")
+        elif kind is int and (isinstance(value, bool) or not isinstance(value, int)):
+            raise ScenarioError(f"{name} must be an integer, got {value!r}")
+        elif kind is str and not isinstance(value, str):
+            raise ScenarioError(f"{name} must be a string, got {value!r}")
+
+
+def load_scenario(filename: str | Path | None = None, *, data: str | None = None,
+                  defaults: Scenario | None = None) -> Scenario:
+    """Loads a scenario from a YAML file or string, layered over defaults, and validates it.
+
+    Args:
+        filename: a YAML file; keys it does not give keep their defaults.
+        data: YAML text instead of a file.
+        defaults: the scenario to layer over (the built-in defaults when None).
+
+    Raises:
+        ScenarioError: the file names an unknown key, a value of the wrong type, or a physically
+            impossible value; the message names the field.
+    """
+    base = defaults if defaults is not None else Scenario()
+    if filename is None and data is None:
+        scenario = copy.deepcopy(base)
+    else:
+        # yaml_load_typed layers the YAML over `defaults` (a copy); an unknown key or a wrong
+        # type raises with the key's name.
+        text = Path(filename).read_text() if filename is not None else data
+        try:
+            tree = yaml.safe_load(text)
+        except yaml.YAMLError as e:
+            raise ScenarioError(f"{filename or 'scenario text'} is not valid YAML: {e}") from e
+        _check_yaml_tree(Scenario, {} if tree is None else tree, "")
+        try:
+            scenario = yaml_load_typed(schema=Scenario, filename=None if filename is None
+                                       else str(filename), data=data, defaults=base)
+        except (RuntimeError, TypeError, ValueError) as e:
+            source = filename if filename is not None else "scenario text"
+            raise ScenarioError(f"{source}: {e}") from e
+    # Keep the plant step in rates: a YAML that sets only rates.plant_time_step also moves the
+    # plant's; one that sets plant.time_step to something else is refused by the validator.
+    if scenario.plant.time_step == base.plant.time_step:
+        scenario.plant.time_step = scenario.rates.plant_time_step
+    return validate_scenario(scenario)
+
+
+def default_scenario() -> Scenario:
+    """The built-in scenario (configuration 2, built-in PD actuators)."""
+    return load_scenario()

@@ -1,0 +1,227 @@
+"""The TQbot station: the simulated robot as one Diagram with namespaced ports.
+
+`make_station(scenario)` returns a Diagram whose exported ports are what the real robot offers
+over its interface, so a controller wired to them runs unchanged against a hardware variant:
+
+* ``tqbot.command`` (input, 80): the 16-actuator command of `tqbot_drake.actuators`;
+* ``tqbot.state`` (output, 57): the robot's MultibodyPlant state [q; v] (q: middle-segment
+  quaternion w, x, y, z and position, then the joints in `station_joint_order`);
+* ``imu.attitude`` (4), ``imu.angular_velocity`` (3), ``imu.acceleration`` (3): the middle
+  segment's IMU.
+
+Simulation-only outputs carry the ``plant.`` prefix: ``plant.body_poses``,
+``plant.body_spatial_velocities``, ``plant.contact_results``.
+"""
+
+import numpy as np
+from pydrake.geometry import Box, Meshcat, MeshcatParams
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlant
+from pydrake.multibody.tree import PdControllerGains
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import DiscreteTimeDelay, MatrixGain, ZeroOrderHold
+from pydrake.visualization import ApplyVisualizationConfig, VisualizationConfig
+
+from tqbot_drake.actuators import (
+    COMMAND_SIZE,
+    A1Actuator,
+    CommandValidator,
+    builtin_pd_selectors,
+    pack_command,
+)
+from tqbot_drake.imu import add_imu
+from tqbot_drake.leg_kinematics import (
+    LegLengths,
+    foot_jacobian,
+    inverse_kinematics,
+    standing_foot_positions,
+)
+from tqbot_drake.model import ACTUATED_JOINTS, MODEL_NAME, NUM_ACTUATORS, add_tqbot
+
+PLANT_NAME = "plant"
+COMMAND_HOLD = "command_hold"
+
+
+def make_meshcat() -> Meshcat:
+    """A Meshcat server bound to localhost only (never all interfaces), on a free port."""
+    return Meshcat(MeshcatParams(host="localhost", show_stats_plot=False))
+
+
+def add_ground(plant, scenario) -> None:
+    """Flat ground, top face at z = 0, with the scenario's friction.
+
+    A large box rather than a HalfSpace: Drake warns that half-spaces cannot touch deformables.
+    """
+    friction = CoulombFriction(scenario.ground.static_friction, scenario.ground.dynamic_friction)
+    size = scenario.ground.size
+    X_WG = RigidTransform([0.0, 0.0, -0.5])
+    plant.RegisterCollisionGeometry(plant.world_body(), X_WG, Box(size, size, 1.0), "ground",
+                                    friction)
+    plant.RegisterVisualGeometry(plant.world_body(), X_WG, Box(size, size, 1.0), "ground_visual",
+                                 [0.85, 0.85, 0.8, 1.0])
+
+
+def add_plant(builder, scenario):
+    """The plant and scene graph with ground and TQbot, finalized. Returns (plant, sg, model).
+
+    With the ``builtin_pd`` driver the actuators get the scenario's PD gains (and then need the
+    desired-state input connected); with ``a1`` they stay plain effort actuators.
+    """
+    plant, scene_graph = AddMultibodyPlant(scenario.plant, builder)
+    plant.set_name(PLANT_NAME)
+    add_ground(plant, scenario)
+    instance = add_tqbot(plant, scenario, scene_graph)
+    if scenario.actuators.driver == "builtin_pd":
+        # (GetJointActuatorIndices is empty before Finalize: look the actuators up by name.)
+        for joint, kp, kd in zip(ACTUATED_JOINTS, *default_gains(scenario)):
+            actuator = plant.GetJointActuatorByName(f"{joint}_motor", instance)
+            actuator.set_controller_gains(PdControllerGains(p=kp, d=kd))
+    plant.Finalize()
+    return plant, scene_graph, instance
+
+
+def actuated_state_indices(plant, instance):
+    """Indices of the actuated joints' positions and velocities in the robot's state vector."""
+    q_global = list(plant.GetPositionsFromArray(instance, np.arange(plant.num_positions())))
+    v_global = list(plant.GetVelocitiesFromArray(instance, np.arange(plant.num_velocities())))
+    nq = len(q_global)
+    q_index, v_index = [], []
+    for name in ACTUATED_JOINTS:
+        joint = plant.GetJointByName(name, instance)
+        q_index.append(q_global.index(joint.position_start()))
+        v_index.append(nq + v_global.index(joint.velocity_start()))
+    return np.array(q_index), np.array(v_index)
+
+
+def default_gains(scenario):
+    """(kp, kd) per actuator from the scenario, in actuator order."""
+    a = scenario.actuators
+    is_winch = np.array([name.startswith("winch") for name in ACTUATED_JOINTS])
+    return (np.where(is_winch, a.winch_kp, a.leg_kp), np.where(is_winch, a.winch_kd, a.leg_kd))
+
+
+def standing_command(scenario, total_mass: float) -> np.ndarray:
+    """The 80-vector command holding the IK standing pose, with gravity feed-forward.
+
+    The feed-forward balances a quarter of the robot's weight at each foot through the leg
+    Jacobian, τ = −Jᵀ f (link weights neglected), so the PD holds the pose with little sag.
+    """
+    lengths = LegLengths.from_scenario(scenario.robot.leg)
+    q_legs = inverse_kinematics(standing_foot_positions(lengths, scenario.stand.leg_height),
+                                lengths)
+    ground_force = np.array([0.0, 0.0, total_mass * 9.81 / 4])
+    tau_legs = -np.einsum("lij,i->lj", foot_jacobian(q_legs, lengths), ground_force)
+    q_des = np.concatenate([q_legs.reshape(12), np.zeros(4)])
+    tau_ff = np.concatenate([tau_legs.reshape(12), np.zeros(4)])
+    kp, kd = default_gains(scenario)
+    return pack_command(q_des, 0.0, kp, kd, tau_ff)
+
+
+def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuilder | None = None):
+    """The simulated TQbot station.
+
+    Args:
+        scenario: a validated `Scenario`.
+        meshcat: when given, the scene is drawn there (create it with `make_meshcat()`).
+        builder: build into this builder and return None instead of a Diagram (for callers
+            that add their own systems around the plant without a nested diagram).
+
+    Returns:
+        The station Diagram named ``tqbot_station`` with the ports in the module docstring.
+    """
+    own_builder = builder is None
+    builder = DiagramBuilder() if own_builder else builder
+    plant, scene_graph, instance = add_plant(builder, scenario)
+    period = 1.0 / scenario.rates.control_rate_hz
+    kp, kd = default_gains(scenario)
+    builtin = scenario.actuators.driver == "builtin_pd"
+    validator = builder.AddNamedSystem(
+        "command_validator", CommandValidator(np.concatenate([kp, kd]) if builtin else None))
+    # The hold is C++ (ZeroOrderHold / DiscreteTimeDelay): Python runs only at the control rate.
+    latency = scenario.actuators.latency_ticks
+    hold = builder.AddNamedSystem(
+        COMMAND_HOLD, ZeroOrderHold(period, COMMAND_SIZE) if latency == 0
+        else DiscreteTimeDelay(period, latency, COMMAND_SIZE))
+    builder.Connect(validator.get_output_port(), hold.get_input_port())
+    if builtin:
+        to_desired_state, to_feedforward = builtin_pd_selectors()
+        desired = builder.AddNamedSystem("desired_state", MatrixGain(to_desired_state))
+        feedforward = builder.AddNamedSystem("feedforward_torque", MatrixGain(to_feedforward))
+        builder.Connect(hold.get_output_port(), desired.get_input_port())
+        builder.Connect(hold.get_output_port(), feedforward.get_input_port())
+        builder.Connect(desired.get_output_port(), plant.get_desired_state_input_port(instance))
+        builder.Connect(feedforward.get_output_port(), plant.get_actuation_input_port(instance))
+    else:
+        q_index, v_index = actuated_state_indices(plant, instance)
+        driver = builder.AddNamedSystem("a1_actuators", A1Actuator(
+            scenario.actuators, plant.num_multibody_states(instance), q_index, v_index))
+        builder.Connect(hold.get_output_port(), driver.GetInputPort("held_command"))
+        builder.Connect(plant.get_state_output_port(instance), driver.GetInputPort("state"))
+        builder.Connect(driver.GetOutputPort("torque"), plant.get_actuation_input_port(instance))
+    imu = add_imu(builder, plant, plant.GetBodyByName("middle", instance), scenario.imu,
+                  scenario.rates.imu_rate_hz, scenario.seed, "imu")
+    if meshcat is not None:
+        ApplyVisualizationConfig(VisualizationConfig(
+            publish_period=1.0 / scenario.rates.visualization_rate_hz, publish_contacts=False,
+            enable_alpha_sliders=False), builder=builder, meshcat=meshcat)
+    builder.ExportInput(validator.get_input_port(), "tqbot.command")
+    builder.ExportOutput(plant.get_state_output_port(instance), "tqbot.state")
+    for name in ("attitude", "angular_velocity", "acceleration"):
+        builder.ExportOutput(imu.GetOutputPort(name), f"imu.{name}")
+    builder.ExportOutput(plant.get_body_poses_output_port(), "plant.body_poses")
+    builder.ExportOutput(plant.get_body_spatial_velocities_output_port(),
+                         "plant.body_spatial_velocities")
+    builder.ExportOutput(plant.get_contact_results_output_port(), "plant.contact_results")
+    if not own_builder:
+        return None
+    diagram = builder.Build()
+    diagram.set_name("tqbot_station")
+    return diagram
+
+
+def get_plant(station):
+    """The station's MultibodyPlant."""
+    return station.GetSubsystemByName(PLANT_NAME)
+
+
+def set_held_command(station, root_context, command) -> None:
+    """Sets the command the motors hold before the first control tick (default: all zero).
+
+    The plant's first step runs simultaneously with the first sample at t = 0 and so uses this
+    value; set it to the command you start with to avoid a kick.
+    """
+    hold = station.GetSubsystemByName(COMMAND_HOLD)
+    context = hold.GetMyMutableContextFromRoot(root_context)
+    command = np.asarray(command, dtype=float)
+    state = context.get_mutable_discrete_state(0)
+    state.SetFromVector(np.tile(command, state.size() // command.size))
+
+
+def set_standing_state(station, root_context, scenario) -> None:
+    """Puts the robot in its IK standing pose, feet on the ground, at rest, holding the pose.
+
+    Args:
+        station: the station Diagram (or a bare plant, whose PD inputs are then yours).
+        root_context: the root Context of the diagram that contains the station (or of the
+            station itself).
+        scenario: the station's scenario.
+    """
+    plant = station if isinstance(station, MultibodyPlant) else get_plant(station)
+    context = plant.GetMyMutableContextFromRoot(root_context)
+    instance = plant.GetModelInstanceByName(MODEL_NAME)
+    lengths = LegLengths.from_scenario(scenario.robot.leg)
+    q_legs = inverse_kinematics(standing_foot_positions(lengths, scenario.stand.leg_height),
+                                lengths).reshape(12)
+    for name, q in zip(ACTUATED_JOINTS[:12], q_legs):
+        plant.GetJointByName(name, instance).set_angle(context, q)
+    height = scenario.stand.leg_height + scenario.robot.leg.foot_radius
+    plant.SetFreeBodyPose(context, plant.GetBodyByName("middle", instance),
+                          RigidTransform([0.0, 0.0, height]))
+    plant.SetVelocities(context, instance, np.zeros(plant.num_velocities(instance)))
+    if station is not plant:
+        mass = plant.CalcTotalMass(context, [instance])
+        set_held_command(station, root_context, standing_command(scenario, mass))
+
+
+__all__ = ["make_station", "make_meshcat", "get_plant", "set_standing_state",
+           "set_held_command", "standing_command", "NUM_ACTUATORS"]
