@@ -72,9 +72,31 @@ def bench_station(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
     return results
 
 
+def bench_cpg(scenario, repeats: int = 3) -> dict:
+    """The CPG + internal feedback alone: 23 s of experiment 4's gait sequence.
+
+    ``cpg_update_us`` is the diagram's wall time per control tick (one CPG update, the internal
+    feedback and the scheduler it evaluates, plus the simulator's event handling, with no
+    loggers); ``cpg_alone_23s_wall_s`` the wall time of the 23 s (median of `repeats`).
+    """
+    from tqbot_drake.cpg import add_cpg, load_gait
+    from tqbot_drake.cpg_experiment import END_TIME, SEQUENCE
+    rate = scenario.rates.control_rate_hz
+    schedule = [(start, load_gait(name)) for name, start in SEQUENCE]
+    walls = []
+    for _ in range(repeats):
+        builder = DiagramBuilder()
+        add_cpg(builder, schedule, rate_hz=rate)
+        walls.append(_time_simulation(builder.Build(), lambda context: None, END_TIME))
+    wall = float(np.median(walls))
+    return dict(cpg_update_us=wall / (END_TIME * rate) * 1e6, cpg_alone_23s_wall_s=wall)
+
+
 def run_benchmarks(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
     """Every benchmark, as the JSON object of `tqbot bench --json`."""
-    return bench_station(scenario, duration, repeats)
+    results = bench_station(scenario, duration, repeats)
+    results.update(bench_cpg(scenario, repeats))
+    return results
 
 
 __all__ = ["run_benchmarks", "bench_station", "build_bare_plant", "get_plant", "MODEL_NAME"]

@@ -92,6 +92,23 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_cpg_topologies(args) -> int:
+    from tqbot_drake.cpg_experiment import run_topology_study
+    results = run_topology_study(Path(args.out), seed=args.seed)
+    if args.json:
+        print(json.dumps(results))
+    else:
+        for topology, segments in results.items():
+            print(topology)
+            for seg in segments:
+                lock = seg["time_to_lock_s"]
+                lock = "never" if lock is None else f"{lock:.2f} s"
+                print(f"  {seg['gait']:>14}: lock {lock:>8}, mean h (last 2 s) "
+                      f"{seg['mean_h_last_2s']:.3f}")
+        print(f"figures in {args.out}")
+    return 0
+
+
 def cmd_model(args) -> int:
     from tqbot_drake.model import write_models
     for path in write_models(_scenario(args)):
@@ -121,6 +138,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=2.0, help="[s] simulated per timing")
     p.add_argument("--repeats", type=int, default=3, help="timings per figure (median)")
     add("model", cmd_model, "regenerate models/tqbot/*.urdf from the scenario")
+    p = add("cpg-topologies", cmd_cpg_topologies,
+            "experiment 4: the CPG alone through trot in place, walk, trot, pace, bound under "
+            "each coupling topology")
+    p.add_argument("--out", default="out/cpg_topologies", help="directory for the figures")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random initial phases")
     return parser
 
 

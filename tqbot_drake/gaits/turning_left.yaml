@@ -1,0 +1,12 @@
+# Turning left (thesis §4.5): the trot with a spine yaw offset X_3 = -0.2 rad (negative turns
+# left, positive right; within ±0.3 rad). The offset's size is assumed.
+name: turning_left
+source: thesis §4.5; offset size assumed
+frequency: {stance: 1.0, swing: 1.0}
+amplitude:
+  stance: {roll: 0.087, pitch: 0.0, yaw: 0.087, shoulder: 0.0, hip: 0.175, knee: 0.0}
+  swing: {roll: 0.087, pitch: 0.0, yaw: 0.087, shoulder: 0.025, hip: 0.175, knee: 0.16}
+offset:
+  hip: -0.087
+  yaw: -0.2
+phase_lags_pi: [0, 0, 1.5,  1, 0, 0, 1,  0.5, 1.5, 1.5, 0.5,  1, 0, 0, 1]
