@@ -13,9 +13,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from tqbot_drake.actuators import unpack_command
-from tqbot_drake.model import MODEL_NAME
 from tqbot_drake.stand import build_standing_diagram
-from tqbot_drake.station import add_plant, get_plant, set_standing_state, standing_command
+from tqbot_drake.station import add_plant, set_standing_state, standing_command
 
 
 def build_bare_plant(scenario):
@@ -99,4 +98,4 @@ def run_benchmarks(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
     return results
 
 
-__all__ = ["run_benchmarks", "bench_station", "build_bare_plant", "get_plant", "MODEL_NAME"]
+__all__ = ["run_benchmarks", "bench_station", "bench_cpg", "build_bare_plant"]

@@ -200,6 +200,13 @@ _GAIT_KEYS = {"name", "description", "source", "frequency", "amplitude", "offset
               "phase_lags_pi", "stance_phase_offset_pi", "reference_frequency"}
 
 
+def _stance_swing(data: dict, key: str, name: str) -> dict:
+    value = data[key]
+    if not isinstance(value, dict) or set(value) != {"stance", "swing"}:
+        raise GaitError(f"gait {name}: {key} must have exactly stance and swing")
+    return value
+
+
 def gait_from_dict(data: dict, name: str = "?") -> Gait:
     """Builds and validates a Gait from its YAML mapping (see ``gaits/trot.yaml``).
 
@@ -215,16 +222,12 @@ def gait_from_dict(data: dict, name: str = "?") -> Gait:
     for key in ("frequency", "amplitude", "phase_lags_pi"):
         if key not in data:
             raise GaitError(f"gait {name}: missing field {key}")
-    frequency = data["frequency"]
-    if not isinstance(frequency, dict) or set(frequency) != {"stance", "swing"}:
-        raise GaitError(f"gait {name}: frequency must have exactly stance and swing")
+    frequency = _stance_swing(data, "frequency", name)
     f_st = _number(frequency["stance"], name, "frequency.stance")
     f_sw = _number(frequency["swing"], name, "frequency.swing")
     if f_st <= 0 or f_sw <= 0:
         raise GaitError(f"gait {name}: frequency.stance and frequency.swing must be positive")
-    amplitude = data["amplitude"]
-    if not isinstance(amplitude, dict) or set(amplitude) != {"stance", "swing"}:
-        raise GaitError(f"gait {name}: amplitude must have exactly stance and swing")
+    amplitude = _stance_swing(data, "amplitude", name)
     r_st = _per_joint(amplitude["stance"], name, "amplitude.stance")
     r_sw = _per_joint(amplitude["swing"], name, "amplitude.swing")
     offset = _per_joint(data.get("offset", {}), name, "offset")

@@ -16,7 +16,6 @@ whatever else the simulation does, and re-initialising a Context replays them.
 """
 
 import numpy as np
-from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import EventStatus, LeafSystem
@@ -185,9 +184,3 @@ def add_imu(builder, plant, body, imu, rate_hz: float, seed: int, name: str = "i
     builder.Connect(gyroscope.get_output_port(), sensor.GetInputPort("true_angular_velocity"))
     builder.Connect(accelerometer.get_output_port(), sensor.GetInputPort("true_acceleration"))
     return sensor
-
-
-def attitude_rotation(attitude: np.ndarray):
-    """The RotationMatrix R_WB of an IMU attitude reading [w, x, y, z]."""
-    from pydrake.math import RotationMatrix
-    return RotationMatrix(Quaternion(np.asarray(attitude) / np.linalg.norm(attitude)))

@@ -29,8 +29,8 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 def _check(kind: str, default, **extra):
     """A dataclass field whose value is checked by :func:`validate_scenario`.
 
-    ``kind`` is one of ``positive`` (> 0), ``nonnegative`` (>= 0), ``fraction`` (in [0, 1]),
-    ``choice`` (``extra['choices']``) or ``finite``.
+    ``kind`` is one of ``positive`` (> 0), ``nonnegative`` (>= 0), ``choice``
+    (``extra['choices']``) or ``finite``.
     """
     return field(default=default, metadata=dict(check=kind, **extra))
 
