@@ -18,15 +18,20 @@ from tqbot_drake.station import add_plant, set_standing_state, standing_command
 
 
 def build_bare_plant(scenario):
-    """The same plant with its built-in PD fed by constant C++ sources: no Python systems."""
+    """The same robot with only C++ systems: built-in PD motors fed by constant sources, and the
+    spine held straight by the built-in PD servos of the "joints" spine model (no cables)."""
     scenario = copy.deepcopy(scenario)
     scenario.actuators.driver = "builtin_pd"
+    scenario.robot.spine.model = "joints"
     builder = DiagramBuilder()
     plant, _, instance = add_plant(builder, scenario)
     mass = plant.CalcTotalMass(plant.CreateDefaultContext(), [instance])
     blocks = unpack_command(standing_command(scenario, mass))
-    desired = builder.AddSystem(ConstantVectorSource(blocks[:2].reshape(-1)))
-    feedforward = builder.AddSystem(ConstantVectorSource(blocks[4]))
+    servos = plant.num_actuators(instance) - blocks.shape[1]
+    desired_state = np.concatenate([blocks[0], np.zeros(servos), blocks[1], np.zeros(servos)])
+    desired = builder.AddSystem(ConstantVectorSource(desired_state))
+    feedforward = builder.AddSystem(ConstantVectorSource(np.concatenate([blocks[4],
+                                                                          np.zeros(servos)])))
     builder.Connect(desired.get_output_port(), plant.get_desired_state_input_port(instance))
     builder.Connect(feedforward.get_output_port(), plant.get_actuation_input_port(instance))
     return builder.Build(), plant
@@ -71,6 +76,27 @@ def bench_station(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
     return results
 
 
+def bench_cables(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
+    """The cable spine's cost: standing station with cables vs the same with the "joints" spine.
+
+    ``cable_cost_ratio`` = wall(cables) / wall(joints), both at the scenario's plant step (1 ms);
+    ``cable_step_us`` = the wall-time difference per plant step, i.e. what the `CableForces`
+    system (8 wire ends) adds to one step inside the diagram, framework overhead included.
+    """
+    walls = {"cables": [], "joints": []}
+    built = {}
+    for model in walls:
+        s = copy.deepcopy(scenario)
+        s.robot.spine.model = model
+        built[model] = _standing_station(s)
+    for _ in range(repeats):
+        for model, (diagram, prepare) in built.items():
+            walls[model].append(_time_simulation(diagram, prepare, duration))
+    cables, joints = (float(np.median(walls[m])) for m in ("cables", "joints"))
+    steps = duration / scenario.plant.time_step
+    return dict(cable_cost_ratio=cables / joints, cable_step_us=(cables - joints) / steps * 1e6)
+
+
 def bench_cpg(scenario, repeats: int = 3) -> dict:
     """The CPG + internal feedback alone: 23 s of experiment 4's gait sequence.
 
@@ -94,8 +120,9 @@ def bench_cpg(scenario, repeats: int = 3) -> dict:
 def run_benchmarks(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
     """Every benchmark, as the JSON object of `tqbot bench --json`."""
     results = bench_station(scenario, duration, repeats)
+    results.update(bench_cables(scenario, duration, repeats))
     results.update(bench_cpg(scenario, repeats))
     return results
 
 
-__all__ = ["run_benchmarks", "bench_station", "bench_cpg", "build_bare_plant"]
+__all__ = ["run_benchmarks", "bench_station", "bench_cables", "bench_cpg", "build_bare_plant"]

@@ -109,6 +109,40 @@ def cmd_cpg_topologies(args) -> int:
     return 0
 
 
+def cmd_spine_bench(args) -> int:
+    import copy
+
+    from tqbot_drake.spine_bench import AXES, bench_report, plot_bench, run_spine_bench, write_json
+    scenario = _scenario(args)
+    axes = AXES if args.axis == "all" else (args.axis,)
+    out = Path(args.out)
+    results = []
+    for configuration in args.config or (1, 2):
+        s = copy.deepcopy(scenario)
+        s.robot.spine.configuration = configuration
+        result = run_spine_bench(s, axes, args.gravity_comp)
+        suffix = "_gravity" if args.gravity_comp else ""
+        plot_bench(result, out / f"spine_bench_config{configuration}{suffix}.png")
+        results.append(result)
+    report = bench_report(results)
+    write_json(report, out / "spine_bench.json")
+    if args.json:
+        print(json.dumps(report))
+    else:
+        for key, per_axis in report.items():
+            print(f"{key} (real-time factor {per_axis['realtime_factor']:.2f})")
+            for axis in axes:
+                r = per_axis[axis]
+                achieved = ", ".join(f"{h['commanded_front_deg']:+.0f}° → front "
+                                     f"{h['achieved_front_deg']:+.2f}°, rear "
+                                     f"{h['achieved_rear_deg']:+.2f}°" for h in r["holds"])
+                print(f"  {axis:>5}: {achieved}; leak {r['front_leakage_deg']:.2f}°, tension "
+                      f"{r['min_tension_n']:.0f}–{r['max_tension_n']:.0f} N, slack events "
+                      f"{r['slack_events']}")
+        print(f"figures and spine_bench.json in {out}")
+    return 0
+
+
 def cmd_model(args) -> int:
     from tqbot_drake.model import write_models
     for path in write_models(_scenario(args)):
@@ -138,6 +172,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=2.0, help="[s] simulated per timing")
     p.add_argument("--repeats", type=int, default=3, help="timings per figure (median)")
     add("model", cmd_model, "regenerate models/tqbot/*.urdf from the scenario")
+    p = add("spine-bench", cmd_spine_bench,
+            "experiment 6: the cable spine on a gantry, ±20° on each axis, IMUs front and rear")
+    p.add_argument("--config", type=int, choices=(1, 2), action="append",
+                   help="spine configuration (repeatable; both by default)")
+    p.add_argument("--axis", choices=("roll", "pitch", "yaw", "all"), default="all")
+    p.add_argument("--gravity-comp", action="store_true",
+                   help="add the segments' weight to the statics (the term the thesis lacked)")
+    p.add_argument("--out", default="out/spine_bench", help="directory for figures and JSON")
+    p.add_argument("--json", action="store_true")
     p = add("cpg-topologies", cmd_cpg_topologies,
             "experiment 4: the CPG alone through trot in place, walk, trot, pace, bound under "
             "each coupling topology")

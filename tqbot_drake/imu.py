@@ -153,25 +153,41 @@ class BodyAttitude(LeafSystem):
                              .wxyz())
 
 
-def add_imu(builder, plant, body, imu, rate_hz: float, seed: int, name: str = "imu"):
+def add_imu(builder, plant, body, imu, rate_hz: float, seed: int, name: str = "imu",
+            source=None):
     """Adds an IMU at `body`'s frame origin, wired to the plant; returns the ImuSensor.
 
     The ideal angular velocity and proper acceleration come from Drake's C++ ``Gyroscope`` and
     ``Accelerometer``; the attitude from the plant state when `body` is a floating base (its
     quaternion is q[0:4] of its model instance), else from `BodyAttitude`.
+
+    Args:
+        source: the System whose output ports ``plant.body_poses``,
+            ``plant.body_spatial_velocities`` and ``plant.body_spatial_accelerations`` to use
+            (e.g. a station Diagram that exports them), instead of the plant's own ports, for
+            a body that is not a floating base.
     """
+    if source is None:
+        poses = plant.get_body_poses_output_port()
+        velocities = plant.get_body_spatial_velocities_output_port()
+        accelerations = plant.get_body_spatial_accelerations_output_port()
+    else:
+        poses, velocities, accelerations = (source.GetOutputPort(f"plant.body_{what}") for what
+                                            in ("poses", "spatial_velocities",
+                                                "spatial_accelerations"))
     X_BS = RigidTransform()
     gyroscope = builder.AddNamedSystem(f"{name}_gyroscope", Gyroscope(body, X_BS))
     accelerometer = builder.AddNamedSystem(f"{name}_accelerometer",
                                            Accelerometer(body, X_BS, GRAVITY_W))
     for sensor in (gyroscope, accelerometer):
-        builder.Connect(plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses"))
-        builder.Connect(plant.get_body_spatial_velocities_output_port(),
-                        sensor.GetInputPort("body_spatial_velocities"))
-    builder.Connect(plant.get_body_spatial_accelerations_output_port(),
-                    accelerometer.GetInputPort("body_spatial_accelerations"))
+        builder.Connect(poses, sensor.GetInputPort("body_poses"))
+        builder.Connect(velocities, sensor.GetInputPort("body_spatial_velocities"))
+    builder.Connect(accelerations, accelerometer.GetInputPort("body_spatial_accelerations"))
     sensor = builder.AddNamedSystem(name, ImuSensor(imu, rate_hz, seed))
     if body.is_floating_base_body():
+        if source is not None:
+            raise ValueError("add_imu: a floating-base body's attitude comes from the plant "
+                             "state; add its IMU beside the plant (source=None)")
         instance = body.model_instance()
         selector = np.zeros((4, plant.num_multibody_states(instance)))
         selector[:, :4] = np.eye(4)
@@ -179,7 +195,7 @@ def add_imu(builder, plant, body, imu, rate_hz: float, seed: int, name: str = "i
         builder.Connect(plant.get_state_output_port(instance), attitude.get_input_port())
     else:
         attitude = builder.AddNamedSystem(f"{name}_attitude", BodyAttitude(body.index()))
-        builder.Connect(plant.get_body_poses_output_port(), attitude.get_input_port())
+        builder.Connect(poses, attitude.get_input_port())
     builder.Connect(attitude.get_output_port(), sensor.GetInputPort("true_attitude"))
     builder.Connect(gyroscope.get_output_port(), sensor.GetInputPort("true_angular_velocity"))
     builder.Connect(accelerometer.get_output_port(), sensor.GetInputPort("true_acceleration"))

@@ -102,8 +102,11 @@ class _UrdfWriter:
             self.lines.append(f'    <axis xyz="{_v(axis)}"/>')
         if limit is not None:
             lower, upper, effort, velocity = limit
-            self.lines.append(f'    <limit lower="{lower:.6g}" upper="{upper:.6g}" '
-                              f'effort="{effort:.6g}" velocity="{velocity:.6g}"/>')
+            # A continuous joint gets no position bounds: Drake would apply lower/upper even
+            # to a "continuous" joint (measured: a drum with lower = upper = 0 was pinned).
+            bounds = "" if lower is None else f'lower="{lower:.6g}" upper="{upper:.6g}" '
+            self.lines.append(f'    <limit {bounds}effort="{effort:.6g}" '
+                              f'velocity="{velocity:.6g}"/>')
         if damping is not None:
             self.lines.append(f'    <dynamics damping="{damping:.6g}"/>')
         self.lines.append("  </joint>")
@@ -238,7 +241,7 @@ def make_urdf(scenario, configuration: int | None = None) -> str:
                visuals=[((0, 0, 0), f'<cylinder radius="{spine.winch_radius:.6g}" '
                          'length="0.03"/>', "orange")])
         w.joint(joint, "continuous", "middle", drum, xyz, (0, 1, 0),
-                limit=(0, 0, actuators.effort_limit, actuators.speed_limit), damping=0.0)
+                limit=(None, None, actuators.effort_limit, actuators.speed_limit), damping=0.0)
 
     # No drake:controller_gains here: in drake 1.51.1 an actuator with PD gains ignores its
     # actuation input when the desired-state port is unconnected (measured), which would silence

@@ -103,22 +103,58 @@ class SpineVariant:
     """
 
     gap: float = _check("positive", 0.15)  # [m] between segments (thesis: 0.10 / 0.15)
-    # [N·m/rad] passive stiffness about roll, pitch, yaw (assumed; config 1 >> config 2). With
-    # the legs held, the front and rear halves are inverted pendulums on their feet joined
-    # through the middle: the spine pitch springs must beat gravity's m·g·h/2 ≈ 59 N·m/rad per
-    # joint (30 kg, h ≈ 0.4 m) or the passive robot sags into a slow pitch sway (measured at
-    # 60 N·m/rad: 0.14 rad). 200 keeps a margin of about 3.
-    stiffness_roll: float = _check("nonnegative", 100.0)
-    stiffness_pitch: float = _check("nonnegative", 200.0)
-    stiffness_yaw: float = _check("nonnegative", 100.0)
+    # [N·m/rad] passive stiffness about roll, pitch, yaw (assumed; config 1 >> config 2). The
+    # wires must overcome it: holding 20° against K needs about K·0.35/lever of extra tension
+    # (lever ≈ 0.05 m in roll), and one winch (33.5 N·m on a 15 mm drum, two wire ends) gives
+    # about 1100 N per end. Configuration 2's figures let the winches reach ±20° on every axis;
+    # configuration 1's restrict roll most (thesis). Standing still relies on the wires (or the
+    # joint servos of the "joints" spine model), not on these springs.
+    stiffness_roll: float = _check("nonnegative", 30.0)
+    stiffness_pitch: float = _check("nonnegative", 60.0)
+    stiffness_yaw: float = _check("nonnegative", 30.0)
     damping: float = _check("nonnegative", 2.0)  # [N·m·s/rad] per axis (assumed)
     joint_limit: float = _check("positive", math.radians(30))  # [rad] ± per axis (assumed)
 
 
 def _spine_config_1() -> SpineVariant:
     # Fishing-line tensegrity: stiff, most of all in roll (thesis); figures assumed.
-    return SpineVariant(gap=0.10, stiffness_roll=1200.0, stiffness_pitch=800.0,
-                        stiffness_yaw=800.0, damping=5.0)
+    return SpineVariant(gap=0.10, stiffness_roll=300.0, stiffness_pitch=200.0,
+                        stiffness_yaw=200.0, damping=5.0)
+
+
+@dataclass
+class Cables:
+    """The spine's wires (SPEC §2.2): four winches, each clamping one wire with a front end and a
+    rear end.
+
+    Points are given in the front spine joint's frame Σ0 (centre of the gap, x forward, y left,
+    z up). Their x coordinates are depths behind the faces of the gap, so the same figures fit
+    both gaps. SPEC §2.2's placement (top outlets y ±0.144, z 0.040; U z 0.089; bottom y
+    ±0.078) keeps closure but its margin min(β̂)/max(β̂) falls to 0.326 at the corners of the
+    ±12° cube (measured on a 7³ grid), below the 1/3 it asks; a grid search over those four
+    figures gave the values below, whose worst margin is 0.376 (±20° per axis, ±12° cube, both
+    gaps). U moves to the front segment's top face (z = height/2). All assumed.
+    """
+
+    outlet_depth: float = _check("positive", 0.085)  # [m] outlets A1–A4 inside the middle's face
+    attachment_depth: float = _check("nonnegative", 0.007)  # [m] U, P, Q inside the front's face
+    top_outlet_y: float = _check("positive", 0.160)  # [m] ± y of A1 (left) / A2 (right)
+    top_outlet_z: float = _check("finite", 0.040)  # [m] z of A1, A2
+    top_attachment_z: float = _check("finite", 0.095)  # [m] z of the shared point U (y = 0)
+    bottom_y: float = _check("positive", 0.090)  # [m] ± y of A3/Q (left) and A4/P (right)
+    bottom_z: float = _check("finite", -0.058)  # [m] z of A3, A4, Q, P
+    # [N/m] axial stiffness k of each wire end between outlet and attachment (assumed: a
+    # ~0.25 m steel-cored line; k·ℓ·ρ_base ≈ 250 N of pretension per end).
+    stiffness: float = _check("positive", 1.0e5)
+    damping: float = _check("nonnegative", 200.0)  # [N·s/m] c per wire end (assumed)
+    pretension_ratio: float = _check("positive", 0.01)  # ρ_base: tautest wire's strain (thesis)
+    max_rotation_rate: float = _check("positive", 1.0)  # [rad/s] commanded spine rate (thesis)
+    # Explicit-integration bound: k·dt²/m + 2·c·dt/m must stay below this (4 is the stability
+    # limit of an explicit spring on mass m; DRAKE_NOTES recommends ≤ 1).
+    max_stability_number: float = _check("positive", 1.0)
+    # The statics add the passive springs' torque at the commanded posture to the load the wires
+    # must balance (else the springs pull the spine back toward neutral by K_spring/K_cable).
+    passive_compensation: bool = True
 
 
 @dataclass
@@ -126,8 +162,16 @@ class Spine:
     """Both spine configurations of SPEC §2; `configuration` picks the one simulated."""
 
     configuration: int = _check("choice", 2, choices=(1, 2))
+    # "cables": the winches drive the spine through tension-only wires (the default, the real
+    # mechanism); "joints": the thesis's simplification, spine joint angles tracked directly.
+    model: str = _check("choice", "cables", choices=("cables", "joints"))
     configuration_1: SpineVariant = _sub(_spine_config_1)
     configuration_2: SpineVariant = _sub(SpineVariant)
+    cables: Cables = _sub(Cables)
+    # "joints" model only: the spine joints' ideal position servos (the thesis's rigid joints
+    # "hard-coded to move together"), built-in PD on each of the six spine joints (assumed).
+    servo_kp: float = _check("positive", 2000.0)  # [N·m/rad]
+    servo_kd: float = _check("nonnegative", 40.0)  # [N·m·s/rad]
     winch_radius: float = _check("positive", 0.015)  # [m] r_w (assumed, SPEC §2.2)
     winch_drum_mass: float = _check("positive", 0.05)  # [kg] (assumed)
 

@@ -41,6 +41,10 @@ def build_standing_diagram(scenario, meshcat=None):
     command = builder.AddNamedSystem("standing_command",
                                      ConstantVectorSource(standing_command(scenario, mass)))
     builder.Connect(command.get_output_port(), station.GetInputPort("tqbot.command"))
+    if station.HasInputPort("spine.joint_command"):  # the "joints" spine: hold it straight
+        straight = builder.AddNamedSystem("straight_spine", ConstantVectorSource(
+            np.zeros(station.GetInputPort("spine.joint_command").size())))
+        builder.Connect(straight.get_output_port(), station.GetInputPort("spine.joint_command"))
     logger = builder.AddNamedSystem("state_log", VectorLogSink(
         station.GetOutputPort("tqbot.state").size(), 1.0 / scenario.rates.control_rate_hz))
     builder.Connect(station.GetOutputPort("tqbot.state"), logger.get_input_port())

@@ -9,8 +9,18 @@ over its interface, so a controller wired to them runs unchanged against a hardw
 * ``imu.attitude`` (4), ``imu.angular_velocity`` (3), ``imu.acceleration`` (3): the middle
   segment's IMU.
 
+The spine depends on the scenario's ``robot.spine.model``:
+
+* ``cables`` (default): the winches in ``tqbot.command`` drive the spine through the tension-only
+  wires of `tqbot_drake.cables`; outputs ``spine.cable_tensions``, ``spine.cable_lengths`` and
+  ``spine.cable_slack`` (8 each: winch i's front end, then its rear end);
+* ``joints``: no wires; the six spine joints are position servos (built-in PD, actuators
+  ``{joint}_servo``) fed by the input ``spine.joint_command`` (12: desired angles of
+  `SPINE_JOINTS`, then their rates). The winch entries of the command move free drums.
+
 Simulation-only outputs carry the ``plant.`` prefix: ``plant.body_poses``,
-``plant.body_spatial_velocities``, ``plant.contact_results``.
+``plant.body_spatial_velocities``, ``plant.body_spatial_accelerations``,
+``plant.contact_results``.
 """
 
 import numpy as np
@@ -19,7 +29,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import DiscreteTimeDelay, MatrixGain, ZeroOrderHold
+from pydrake.systems.primitives import DiscreteTimeDelay, MatrixGain, Multiplexer, ZeroOrderHold
 from pydrake.visualization import ApplyVisualizationConfig, VisualizationConfig
 
 from tqbot_drake.actuators import (
@@ -29,6 +39,7 @@ from tqbot_drake.actuators import (
     builtin_pd_selectors,
     pack_command,
 )
+from tqbot_drake.cables import add_spine_cables
 from tqbot_drake.imu import add_imu
 from tqbot_drake.leg_kinematics import (
     LegLengths,
@@ -36,7 +47,15 @@ from tqbot_drake.leg_kinematics import (
     inverse_kinematics,
     standing_foot_positions,
 )
-from tqbot_drake.model import ACTUATED_JOINTS, MODEL_NAME, NUM_ACTUATORS, add_tqbot
+from tqbot_drake.model import (
+    ACTUATED_JOINTS,
+    MODEL_NAME,
+    NUM_ACTUATORS,
+    SPINE_JOINTS,
+    WINCH_JOINTS,
+    add_tqbot,
+)
+from tqbot_drake.spine_statics import SpineCableStatics
 
 PLANT_NAME = "plant"
 COMMAND_HOLD = "command_hold"
@@ -61,16 +80,28 @@ def add_ground(plant, scenario) -> None:
                                  [0.85, 0.85, 0.8, 1.0])
 
 
-def add_plant(builder, scenario):
+def add_plant(builder, scenario, gantry_height: float | None = None):
     """The plant and scene graph with ground and TQbot, finalized. Returns (plant, sg, model).
 
+    With `gantry_height` [m] the middle segment is welded to the world at that height, level
+    (the spine bench of SPEC §2.4); otherwise it is the floating base.
+
     With the ``builtin_pd`` driver the actuators get the scenario's PD gains (and then need the
-    desired-state input connected); with ``a1`` they stay plain effort actuators.
+    desired-state input connected); with ``a1`` they stay plain effort actuators. The ``joints``
+    spine model adds six built-in PD servo actuators on the spine joints, after the 16 motors.
     """
     plant, scene_graph = AddMultibodyPlant(scenario.plant, builder)
     plant.set_name(PLANT_NAME)
     add_ground(plant, scenario)
     instance = add_tqbot(plant, scenario, scene_graph)
+    if gantry_height is not None:
+        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("middle", instance),
+                         RigidTransform([0.0, 0.0, gantry_height]))
+    spine = scenario.robot.spine
+    if spine.model == "joints":
+        for name in SPINE_JOINTS:
+            servo = plant.AddJointActuator(f"{name}_servo", plant.GetJointByName(name, instance))
+            servo.set_controller_gains(PdControllerGains(p=spine.servo_kp, d=spine.servo_kd))
     if scenario.actuators.driver == "builtin_pd":
         # (GetJointActuatorIndices is empty before Finalize: look the actuators up by name.)
         for joint, kp, kd in zip(ACTUATED_JOINTS, *default_gains(scenario)):
@@ -100,24 +131,36 @@ def default_gains(scenario):
     return (np.where(is_winch, a.winch_kp, a.leg_kp), np.where(is_winch, a.winch_kd, a.leg_kd))
 
 
+def neutral_winch_command(scenario) -> np.ndarray:
+    """(ψ, τ_ff) (4 each) holding the cable spine straight with its pretension (SPEC §2.3)."""
+    statics = SpineCableStatics(scenario).solve(np.zeros(3))
+    return statics.winch_angles, 2.0 * scenario.robot.spine.winch_radius * statics.tensions
+
+
 def standing_command(scenario, total_mass: float) -> np.ndarray:
     """The 80-vector command holding the IK standing pose, with gravity feed-forward.
 
     The feed-forward balances a quarter of the robot's weight at each foot through the leg
     Jacobian, τ = −Jᵀ f (link weights neglected), so the PD holds the pose with little sag.
+    With the cable spine the winches hold the straight spine's pretension (their feed-forward
+    balances the wires' pull on the drums).
     """
     lengths = LegLengths.from_scenario(scenario.robot.leg)
     q_legs = inverse_kinematics(standing_foot_positions(lengths, scenario.stand.leg_height),
                                 lengths)
     ground_force = np.array([0.0, 0.0, total_mass * 9.81 / 4])
     tau_legs = -np.einsum("lij,i->lj", foot_jacobian(q_legs, lengths), ground_force)
-    q_des = np.concatenate([q_legs.reshape(12), np.zeros(4)])
-    tau_ff = np.concatenate([tau_legs.reshape(12), np.zeros(4)])
+    winch_q, winch_tau = np.zeros(4), np.zeros(4)
+    if scenario.robot.spine.model == "cables":
+        winch_q, winch_tau = neutral_winch_command(scenario)
+    q_des = np.concatenate([q_legs.reshape(12), winch_q])
+    tau_ff = np.concatenate([tau_legs.reshape(12), winch_tau])
     kp, kd = default_gains(scenario)
     return pack_command(q_des, 0.0, kp, kd, tau_ff)
 
 
-def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuilder | None = None):
+def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuilder | None = None,
+                 gantry_height: float | None = None):
     """The simulated TQbot station.
 
     Args:
@@ -125,13 +168,14 @@ def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuild
         meshcat: when given, the scene is drawn there (create it with `make_meshcat()`).
         builder: build into this builder and return None instead of a Diagram (for callers
             that add their own systems around the plant without a nested diagram).
+        gantry_height: weld the middle segment to the world at this height [m] (spine bench).
 
     Returns:
         The station Diagram named ``tqbot_station`` with the ports in the module docstring.
     """
     own_builder = builder is None
     builder = DiagramBuilder() if own_builder else builder
-    plant, scene_graph, instance = add_plant(builder, scenario)
+    plant, scene_graph, instance = add_plant(builder, scenario, gantry_height)
     period = 1.0 / scenario.rates.control_rate_hz
     kp, kd = default_gains(scenario)
     builtin = scenario.actuators.driver == "builtin_pd"
@@ -143,13 +187,33 @@ def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuild
         COMMAND_HOLD, ZeroOrderHold(period, COMMAND_SIZE) if latency == 0
         else DiscreteTimeDelay(period, latency, COMMAND_SIZE))
     builder.Connect(validator.get_output_port(), hold.get_input_port())
-    if builtin:
+    joints_spine = scenario.robot.spine.model == "joints"
+    servos = len(SPINE_JOINTS) if joints_spine else 0
+    nu = NUM_ACTUATORS + servos
+    if builtin or joints_spine:
+        # Desired state of all nu actuators: [q_d (16 motors, 6 servos); v_d (same)]. Without
+        # PD gains (the "a1" driver) the motors' entries are ignored by the plant.
         to_desired_state, to_feedforward = builtin_pd_selectors()
-        desired = builder.AddNamedSystem("desired_state", MatrixGain(to_desired_state))
-        feedforward = builder.AddNamedSystem("feedforward_torque", MatrixGain(to_feedforward))
-        builder.Connect(hold.get_output_port(), desired.get_input_port())
-        builder.Connect(hold.get_output_port(), feedforward.get_input_port())
+        selector = np.zeros((2 * nu, COMMAND_SIZE + 2 * servos))
+        selector[:NUM_ACTUATORS, :COMMAND_SIZE] = to_desired_state[:NUM_ACTUATORS]
+        selector[nu:nu + NUM_ACTUATORS, :COMMAND_SIZE] = to_desired_state[NUM_ACTUATORS:]
+        selector[NUM_ACTUATORS:nu, COMMAND_SIZE:COMMAND_SIZE + servos] = np.eye(servos)
+        selector[nu + NUM_ACTUATORS:, COMMAND_SIZE + servos:] = np.eye(servos)
+        desired = builder.AddNamedSystem("desired_state", MatrixGain(selector))
+        if joints_spine:
+            spine_mux = builder.AddNamedSystem("spine_servo_mux", Multiplexer(
+                [COMMAND_SIZE, 2 * servos]))
+            builder.Connect(hold.get_output_port(), spine_mux.get_input_port(0))
+            builder.Connect(spine_mux.get_output_port(), desired.get_input_port())
+            builder.ExportInput(spine_mux.get_input_port(1), "spine.joint_command")
+        else:
+            builder.Connect(hold.get_output_port(), desired.get_input_port())
         builder.Connect(desired.get_output_port(), plant.get_desired_state_input_port(instance))
+    if builtin:
+        feedforward = builder.AddNamedSystem(
+            "feedforward_torque", MatrixGain(np.vstack([to_feedforward,
+                                                        np.zeros((servos, COMMAND_SIZE))])))
+        builder.Connect(hold.get_output_port(), feedforward.get_input_port())
         builder.Connect(feedforward.get_output_port(), plant.get_actuation_input_port(instance))
     else:
         q_index, v_index = actuated_state_indices(plant, instance)
@@ -157,7 +221,17 @@ def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuild
             scenario.actuators, plant.num_multibody_states(instance), q_index, v_index))
         builder.Connect(hold.get_output_port(), driver.GetInputPort("held_command"))
         builder.Connect(plant.get_state_output_port(instance), driver.GetInputPort("state"))
-        builder.Connect(driver.GetOutputPort("torque"), plant.get_actuation_input_port(instance))
+        torque = driver.GetOutputPort("torque")
+        if servos:
+            pad = builder.AddNamedSystem("servo_feedforward_pad", MatrixGain(
+                np.vstack([np.eye(NUM_ACTUATORS), np.zeros((servos, NUM_ACTUATORS))])))
+            builder.Connect(torque, pad.get_input_port())
+            torque = pad.get_output_port()
+        builder.Connect(torque, plant.get_actuation_input_port(instance))
+    if not joints_spine:
+        cables = add_spine_cables(builder, plant, scenario)
+        for name in ("tensions", "lengths", "slack"):
+            builder.ExportOutput(cables.GetOutputPort(name), f"spine.cable_{name}")
     imu = add_imu(builder, plant, plant.GetBodyByName("middle", instance), scenario.imu,
                   scenario.rates.imu_rate_hz, scenario.seed, "imu")
     if meshcat is not None:
@@ -171,6 +245,8 @@ def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuild
     builder.ExportOutput(plant.get_body_poses_output_port(), "plant.body_poses")
     builder.ExportOutput(plant.get_body_spatial_velocities_output_port(),
                          "plant.body_spatial_velocities")
+    builder.ExportOutput(plant.get_body_spatial_accelerations_output_port(),
+                         "plant.body_spatial_accelerations")
     builder.ExportOutput(plant.get_contact_results_output_port(), "plant.contact_results")
     if not own_builder:
         return None
@@ -214,6 +290,12 @@ def set_standing_state(station, root_context, scenario) -> None:
                                 lengths).reshape(12)
     for name, q in zip(ACTUATED_JOINTS[:12], q_legs):
         plant.GetJointByName(name, instance).set_angle(context, q)
+    for name in SPINE_JOINTS:
+        plant.GetJointByName(name, instance).set_angle(context, 0.0)
+    if scenario.robot.spine.model == "cables":
+        # Start with the wires already wound to their pretension: no transient at t = 0.
+        for name, psi in zip(WINCH_JOINTS, neutral_winch_command(scenario)[0]):
+            plant.GetJointByName(name, instance).set_angle(context, psi)
     height = scenario.stand.leg_height + scenario.robot.leg.foot_radius
     plant.SetFreeBodyPose(context, plant.GetBodyByName("middle", instance),
                           RigidTransform([0.0, 0.0, height]))
@@ -224,4 +306,4 @@ def set_standing_state(station, root_context, scenario) -> None:
 
 
 __all__ = ["make_station", "make_meshcat", "get_plant", "set_standing_state",
-           "set_held_command", "standing_command", "NUM_ACTUATORS"]
+           "set_held_command", "standing_command", "neutral_winch_command", "NUM_ACTUATORS"]

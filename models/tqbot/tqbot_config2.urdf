@@ -23,7 +23,7 @@
     <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="0.01"/>
       <inertia ixx="1e-05" ixy="0" ixz="0" iyy="1e-05" iyz="0" izz="1e-05"/></inertial>
   </link>
-  <!-- passive stiffness 200 N*m/rad: a drake RevoluteSpring added by tqbot_drake.model.add_tqbot -->
+  <!-- passive stiffness 60 N*m/rad: a drake RevoluteSpring added by tqbot_drake.model.add_tqbot -->
   <joint name="front_spine_pitch" type="revolute">
     <parent link="middle"/><child link="front_spine_link1"/>
     <origin xyz="0.343 0 0" rpy="0 0 0"/>
@@ -35,7 +35,7 @@
     <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="0.01"/>
       <inertia ixx="1e-05" ixy="0" ixz="0" iyy="1e-05" iyz="0" izz="1e-05"/></inertial>
   </link>
-  <!-- passive stiffness 100 N*m/rad: a drake RevoluteSpring added by tqbot_drake.model.add_tqbot -->
+  <!-- passive stiffness 30 N*m/rad: a drake RevoluteSpring added by tqbot_drake.model.add_tqbot -->
   <joint name="front_spine_roll" type="revolute">
     <parent link="front_spine_link1"/><child link="front_spine_link2"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -43,7 +43,7 @@
     <limit lower="-0.523599" upper="0.523599" effort="1000" velocity="100"/>
     <dynamics damping="2"/>
   </joint>
-  <!-- passive stiffness 100 N*m/rad: a drake RevoluteSpring added by tqbot_drake.model.add_tqbot -->
+  <!-- passive stiffness 30 N*m/rad: a drake RevoluteSpring added by tqbot_drake.model.add_tqbot -->
   <joint name="front_spine_yaw" type="revolute">
     <parent link="front_spine_link2"/><child link="front"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -55,7 +55,7 @@
     <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="0.01"/>
       <inertia ixx="1e-05" ixy="0" ixz="0" iyy="1e-05" iyz="0" izz="1e-05"/></inertial>
   </link>
-  <!-- passive stiffness 200 N*m/rad: a drake RevoluteSpring added by tqbot_drake.model.add_tqbot -->
+  <!-- passive stiffness 60 N*m/rad: a drake RevoluteSpring added by tqbot_drake.model.add_tqbot -->
   <joint name="rear_spine_pitch" type="revolute">
     <parent link="middle"/><child link="rear_spine_link1"/>
     <origin xyz="-0.343 0 0" rpy="0 0 0"/>
@@ -67,7 +67,7 @@
     <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="0.01"/>
       <inertia ixx="1e-05" ixy="0" ixz="0" iyy="1e-05" iyz="0" izz="1e-05"/></inertial>
   </link>
-  <!-- passive stiffness 100 N*m/rad: a drake RevoluteSpring added by tqbot_drake.model.add_tqbot -->
+  <!-- passive stiffness 30 N*m/rad: a drake RevoluteSpring added by tqbot_drake.model.add_tqbot -->
   <joint name="rear_spine_roll" type="revolute">
     <parent link="rear_spine_link1"/><child link="rear_spine_link2"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -75,7 +75,7 @@
     <limit lower="-0.523599" upper="0.523599" effort="1000" velocity="100"/>
     <dynamics damping="2"/>
   </joint>
-  <!-- passive stiffness 100 N*m/rad: a drake RevoluteSpring added by tqbot_drake.model.add_tqbot -->
+  <!-- passive stiffness 30 N*m/rad: a drake RevoluteSpring added by tqbot_drake.model.add_tqbot -->
   <joint name="rear_spine_yaw" type="revolute">
     <parent link="rear_spine_link2"/><child link="rear"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -276,7 +276,7 @@
     <parent link="middle"/><child link="winch_1_drum"/>
     <origin xyz="0 0.1 0.04" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="0" upper="0" effort="33.5" velocity="21"/>
+    <limit effort="33.5" velocity="21"/>
     <dynamics damping="0"/>
   </joint>
   <link name="winch_2_drum">
@@ -288,7 +288,7 @@
     <parent link="middle"/><child link="winch_2_drum"/>
     <origin xyz="0 -0.1 0.04" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="0" upper="0" effort="33.5" velocity="21"/>
+    <limit effort="33.5" velocity="21"/>
     <dynamics damping="0"/>
   </joint>
   <link name="winch_3_drum">
@@ -300,7 +300,7 @@
     <parent link="middle"/><child link="winch_3_drum"/>
     <origin xyz="0 0.1 -0.04" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="0" upper="0" effort="33.5" velocity="21"/>
+    <limit effort="33.5" velocity="21"/>
     <dynamics damping="0"/>
   </joint>
   <link name="winch_4_drum">
@@ -312,7 +312,7 @@
     <parent link="middle"/><child link="winch_4_drum"/>
     <origin xyz="0 -0.1 -0.04" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="0" upper="0" effort="33.5" velocity="21"/>
+    <limit effort="33.5" velocity="21"/>
     <dynamics damping="0"/>
   </joint>
   <transmission name="LF_shoulder_transmission">

@@ -1,0 +1,406 @@
+"""Spine cable statics (SPEC §2.3): from a desired spine posture to wire tensions and winch angles.
+
+Conventions (tested in ``tests/test_spine_statics.py``):
+
+* A posture is (roll, pitch, yaw) [rad] of the front segment relative to the middle segment, the
+  middle held fixed. Its rotation is R = R_y(pitch)·R_x(roll)·R_z(yaw) — the thesis's printed
+  matrix (its label "R_YZZ" is a typo for Y-X-Z) and the order of the model's spine joints
+  (``front_spine_pitch`` → ``_roll`` → ``_yaw``).
+* Points are in the front joint's frame Σ0 (centre of the gap; x forward, y left, z up; axes
+  those of the middle segment). Wire i runs from outlet A_i on the middle segment to its
+  attachment B_i on the front segment (B = U, U, Q, P for wires 1–4); l_i = B_i − A_i,
+  p_i = l_i/‖l_i‖ and w_i = A_i × p_i, W = [w_1 … w_4].
+* A wire of tension T_i pulls the front segment toward its outlet, so the wires' torque on the
+  front segment about Σ0 is −W·T. Equilibrium with an external torque t_ext (passive springs,
+  gravity) on the front segment is W·T = t_ext, i.e. the thesis's W·F_t + F_d = 0 with
+  F_d = −t_ext (the thesis sets F_d = 0).
+* Vector closure: every three columns of W independent and some β > 0 with W·β = 0. With four
+  wires in three dimensions the null space is one line, β̂ = [−N⁻¹w_4; 1] (N = [w_1 w_2 w_3]),
+  and the *closure margin* min(β̂)/max(β̂) is positive exactly under closure. SPEC §2.2 asks the
+  placement to keep it ≥ 1/3 over the workspace.
+* Tensions: the thesis's distribution [−N⁻¹(w_4 τ_4 + F_d); τ_4], with τ_4 chosen so the
+  tautest wire's unloaded tension strains it by ρ_base (the thesis's pretension ratio) and, under
+  load, raised until no wire falls below its unloaded share. The wire's stretch is Δl_i = T_i/k
+  and its commanded (unstretched) length ‖l_i‖ − Δl_i. (The thesis writes Δl_i = ‖l_i‖·ρ_i with
+  ρ_i = ρ_base·τ_i/τ_base; the two agree when k·‖l_i‖ is the same for every wire. We keep
+  Δl_i = T_i/k so the simulated wires carry the tensions the statics assumed; ρ_i = Δl_i/‖l_i‖
+  is reported.)
+* Winch angle: ψ_i = (L0_i − ℓ0_i)/r_w, with L0_i the neutral geometric length (a wire is just
+  taut at ψ = 0 in the neutral posture) and ℓ0_i the commanded rest length.
+
+The rear joint: configuration 1's wires are the front's mirrored through the middle segment's
+mid-plane, configuration 2's are translated (outlets on the rear segment, the shared point on
+the middle); `rear_posture` gives the rear segment's posture that the same wire lengths produce.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+
+NUM_WIRES = 4
+WIRE_NAMES = ("wire_1", "wire_2", "wire_3", "wire_4")  # top-left, top-right, bottom-left, -right
+_MIRROR_X = np.diag([-1.0, 1.0, 1.0])
+
+
+class SpineStaticsError(ValueError):
+    """A spine posture the cables cannot hold (outside vector closure, or N singular)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SpineGeometry:
+    """Wire outlets and attachments of one spine joint in its frame Σ0, neutral posture.
+
+    Attributes:
+        outlets: (4, 3) [m] A_1 … A_4, on the body that does not rotate in the statics.
+        attachments: (4, 3) [m] B_1 … B_4 (U, U, Q, P) on the body that rotates by R.
+    """
+
+    outlets: np.ndarray
+    attachments: np.ndarray
+
+    @staticmethod
+    def from_scenario(scenario) -> "SpineGeometry":
+        """The front joint's geometry for the scenario's spine configuration (its gap)."""
+        cables = scenario.robot.spine.cables
+        half_gap = scenario.robot.spine.variant().gap / 2
+        ax = -(half_gap + cables.outlet_depth)
+        bx = half_gap + cables.attachment_depth
+        outlets = np.array([[ax, cables.top_outlet_y, cables.top_outlet_z],
+                            [ax, -cables.top_outlet_y, cables.top_outlet_z],
+                            [ax, cables.bottom_y, cables.bottom_z],
+                            [ax, -cables.bottom_y, cables.bottom_z]])
+        attachments = np.array([[bx, 0.0, cables.top_attachment_z],
+                                [bx, 0.0, cables.top_attachment_z],
+                                [bx, cables.bottom_y, cables.bottom_z],
+                                [bx, -cables.bottom_y, cables.bottom_z]])
+        return SpineGeometry(outlets, attachments)
+
+
+def spine_rotation(posture) -> np.ndarray:
+    """R = R_y(pitch)·R_x(roll)·R_z(yaw) for posture (..., 3) = (roll, pitch, yaw); (..., 3, 3)."""
+    posture = np.asarray(posture, dtype=float)
+    roll, pitch, yaw = posture[..., 0], posture[..., 1], posture[..., 2]
+    cr, sr, cp, sp, cy, sy = (np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch),
+                              np.cos(yaw), np.sin(yaw))
+    R = np.empty(posture.shape[:-1] + (3, 3))
+    # Rows of R_x(roll)·R_z(yaw), then R_y(pitch) mixes rows 0 and 2.
+    r0 = (cy, -sy, np.zeros_like(cy))
+    r1 = (cr * sy, cr * cy, -sr)
+    r2 = (sr * sy, sr * cy, cr)
+    for j in range(3):
+        R[..., 0, j] = cp * r0[j] + sp * r2[j]
+        R[..., 1, j] = r1[j]
+        R[..., 2, j] = -sp * r0[j] + cp * r2[j]
+    return R
+
+
+def spine_posture(R) -> np.ndarray:
+    """Inverse of `spine_rotation`: (roll, pitch, yaw) of R (..., 3, 3), |roll| < π/2."""
+    R = np.asarray(R, dtype=float)
+    roll = np.arcsin(np.clip(-R[..., 1, 2], -1.0, 1.0))
+    pitch = np.arctan2(R[..., 0, 2], R[..., 2, 2])
+    yaw = np.arctan2(R[..., 1, 0], R[..., 1, 1])
+    return np.stack([roll, pitch, yaw], axis=-1)
+
+
+def rear_posture(posture, configuration: int) -> np.ndarray:
+    """The rear segment's posture (relative to the middle, rear joint frame) that the winch
+    angles of a front `posture` produce.
+
+    Configuration 1 mirrors the wires through the plane x = 0 of the middle segment: R_rear =
+    M·R·M (M = diag(−1, 1, 1)), i.e. (roll, −pitch, −yaw) — roll turns both segments the same
+    way. Configuration 2 translates them, so the middle plays the front's role over the rear:
+    R_rear = Rᵀ — roll turns the rear opposite to the front. Pitch and yaw are symmetric (both
+    ends droop, both ends bend to the same side) in both.
+    """
+    R = spine_rotation(posture)
+    if configuration == 1:
+        return spine_posture(_MIRROR_X @ R @ _MIRROR_X)
+    if configuration == 2:
+        return spine_posture(np.swapaxes(R, -1, -2))
+    raise ValueError(f"spine configuration must be 1 or 2, got {configuration!r}")
+
+
+def wire_vectors(geometry: SpineGeometry, posture):
+    """Wire vectors l_i = R·B_i − A_i (4, 3) and lengths ‖l_i‖ (4,) at a posture."""
+    R = spine_rotation(posture)
+    vectors = geometry.attachments @ R.T - geometry.outlets
+    return vectors, np.linalg.norm(vectors, axis=1)
+
+
+def wire_structure_matrix(geometry: SpineGeometry, posture) -> np.ndarray:
+    """W (3, 4): column i is A_i × p_i, p_i the unit vector from outlet to attachment."""
+    vectors, lengths = wire_vectors(geometry, posture)
+    return np.cross(geometry.outlets, vectors / lengths[:, None]).T
+
+
+def closure_null_vector(W) -> np.ndarray:
+    """β̂ = [−N⁻¹w_4; 1], the null vector of W (W·β̂ = 0) scaled to β̂_4 = 1.
+
+    Raises:
+        SpineStaticsError: N = [w_1 w_2 w_3] is singular (relative condition number > 1e10).
+    """
+    W = np.asarray(W, dtype=float)
+    N = W[:, :3]
+    if np.linalg.cond(N) > 1e10:
+        raise SpineStaticsError(
+            f"the wire structure matrix's N = [w1 w2 w3] is singular (condition number "
+            f"{np.linalg.cond(N):.3g}): wires 1-3 cannot balance wire 4")
+    return np.append(-np.linalg.solve(N, W[:, 3]), 1.0)
+
+
+def closure_margin(W) -> float:
+    """min(β̂)/max(β̂) of the null vector: > 0 under vector closure (1 = all wires equal).
+
+    Returns −inf when some three columns of W are dependent (closure fails by definition).
+    """
+    W = np.asarray(W, dtype=float)
+    scale = np.linalg.norm(W)
+    for drop in range(NUM_WIRES):
+        if abs(np.linalg.det(np.delete(W, drop, axis=1))) <= 1e-9 * scale ** 3:
+            return -math.inf
+    beta = closure_null_vector(W)
+    return float(beta.min() / beta.max()) if beta.max() > 0 else -math.inf
+
+
+def tension_distribution(W, tau_4: float, external_torque=None) -> np.ndarray:
+    """The thesis's distribution F_t = [−N⁻¹(w_4 τ_4 − t_ext); τ_4] solving W·F_t = t_ext.
+
+    Args:
+        W: the wire structure matrix (3, 4).
+        tau_4: tension chosen for wire 4 [N].
+        external_torque: t_ext (3) [N·m] on the rotating segment about Σ0 (F_d = −t_ext).
+    """
+    W = np.asarray(W, dtype=float)
+    rhs = W[:, 3] * tau_4
+    if external_torque is not None:
+        rhs = rhs - np.asarray(external_torque, dtype=float)
+    return np.append(-np.linalg.solve(W[:, :3], rhs), tau_4)
+
+
+def passive_spring_torque(posture, stiffness_rpy) -> np.ndarray:
+    """Torque (3) [N·m] of the spine joint's springs on the front segment about Σ0, middle frame.
+
+    The springs act on the joint angles (pitch, roll, yaw) = (posture[1], posture[0],
+    posture[2]) as τ_j = −K_j·q_j; the equivalent Cartesian torque t satisfies Jᵀ t = τ with J's
+    columns the joint axes [e_y, R_y·e_x, R_y·R_x·e_z].
+    """
+    roll, pitch, _ = posture
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    J = np.array([[0.0, cp, sp * cr],
+                  [1.0, 0.0, -sr],
+                  [0.0, -sp, cp * cr]])
+    k_roll, k_pitch, k_yaw = stiffness_rpy
+    tau = -np.array([k_pitch * pitch, k_roll * roll, k_yaw * posture[2]])
+    return np.linalg.solve(J.T, tau)
+
+
+def gravity_torque(posture, mass: float, p_Com, gravity=(0.0, 0.0, -9.81)) -> np.ndarray:
+    """Torque (3) [N·m] of gravity on the rotating segment (and what hangs on it) about Σ0.
+
+    Args:
+        posture: (roll, pitch, yaw).
+        mass: [kg] of the rotating segment with everything it carries.
+        p_Com: (3) its centre of mass in Σ0 at the neutral posture [m].
+        gravity: in the middle segment's frame (the bench's middle is level).
+    """
+    return np.cross(spine_rotation(posture) @ np.asarray(p_Com, float),
+                    mass * np.asarray(gravity, float))
+
+
+@dataclasses.dataclass(frozen=True)
+class SpineStatics:
+    """Everything `solve_spine_statics` derives for one posture (SI units, wire order 1–4)."""
+
+    posture: np.ndarray  # (3) roll, pitch, yaw [rad]
+    W: np.ndarray  # (3, 4)
+    margin: float  # closure margin min(β̂)/max(β̂)
+    tensions: np.ndarray  # (4) [N]
+    lengths: np.ndarray  # (4) geometric wire lengths ‖l_i‖ [m]
+    stretch: np.ndarray  # (4) Δl_i [m]
+    rest_lengths: np.ndarray  # (4) commanded unstretched lengths ‖l_i‖ − Δl_i [m]
+    pretension_ratios: np.ndarray  # (4) Δl_i / ‖l_i‖
+    winch_angles: np.ndarray  # (4) ψ_i [rad]
+
+
+def solve_spine_statics(posture, geometry: SpineGeometry, stiffness: float,
+                        pretension_ratio: float, winch_radius: float,
+                        external_torque=None) -> SpineStatics:
+    """Wire tensions, rest lengths and winch angles that hold the front segment at `posture`.
+
+    Args:
+        posture: (roll, pitch, yaw) [rad].
+        geometry: the joint's `SpineGeometry`.
+        stiffness: k of each wire [N/m].
+        pretension_ratio: ρ_base, the unloaded strain of the tautest wire.
+        winch_radius: r_w [m].
+        external_torque: t_ext on the front segment about Σ0 [N·m] (passive springs, gravity).
+
+    Raises:
+        SpineStaticsError: the posture is outside vector closure or N is singular; the message
+            names the posture and the margin.
+    """
+    posture = np.asarray(posture, dtype=float)
+    if posture.shape != (3,) or not np.all(np.isfinite(posture)):
+        raise SpineStaticsError(f"spine posture must be 3 finite angles, got {posture!r}")
+    W = wire_structure_matrix(geometry, posture)
+    margin = closure_margin(W)
+    if not margin > 0:
+        degrees = np.round(np.degrees(posture), 2).tolist()
+        raise SpineStaticsError(
+            f"spine posture (roll, pitch, yaw) = {degrees} deg is outside vector closure "
+            f"(margin {margin:.3g} <= 0): the wires cannot hold it without pushing")
+    _, lengths = wire_vectors(geometry, posture)
+    beta = closure_null_vector(W)
+    tautest = int(np.argmax(beta))
+    tau_4 = stiffness * pretension_ratio * lengths[tautest] / beta[tautest]
+    if external_torque is not None:
+        loaded = tension_distribution(W, 0.0, external_torque)
+        # Raise τ_4 until no wire falls below its unloaded share τ_4·β̂_i.
+        tau_4 += max(0.0, float(np.max(-loaded / beta)))
+    tensions = tension_distribution(W, tau_4, external_torque)
+    stretch = tensions / stiffness
+    rest = lengths - stretch
+    _, neutral = wire_vectors(geometry, np.zeros(3))
+    return SpineStatics(posture, W, margin, tensions, lengths, stretch, rest, stretch / lengths,
+                        (neutral - rest) / winch_radius)
+
+
+def closure_margin_grid(geometry: SpineGeometry, postures) -> np.ndarray:
+    """Closure margin at each posture of an (..., 3) array (−inf where closure fails)."""
+    postures = np.asarray(postures, dtype=float)
+    flat = postures.reshape(-1, 3)
+    margins = np.array([closure_margin(wire_structure_matrix(geometry, p)) for p in flat])
+    return margins.reshape(postures.shape[:-1])
+
+
+class SpineCableStatics(LeafSystem):
+    """Desired spine posture → rate-limited posture → statics → winch commands, at 300 Hz.
+
+    .. pydrake_system::
+
+        name: SpineCableStatics
+        input_ports:
+        - desired_posture
+        output_ports:
+        - winch_command
+        - posture
+        - winch_angles
+        - tensions
+        - status
+
+    ``desired_posture`` (3): front-segment (roll, pitch, yaw) [rad] relative to the middle. Each
+    control tick the commanded posture moves toward it by at most ``max_rotation_rate``·period
+    (Euclidean norm of the change, so no axis exceeds the rate), the statics solve for it, and
+    the outputs hold until the next tick:
+
+    * ``winch_command`` (20): [ψ_des (4), ψ̇_des (4), k_p (4), k_d (4), τ_ff (4)] for the four
+      winch actuators, τ_ff = r_w·(T_front + T_rear) balancing both wire ends (the rear's tension
+      taken equal to the front's: exact for configuration 1's mirror without gravity);
+    * ``posture`` (3): the rate-limited posture being held; ``winch_angles`` (4) ψ [rad];
+      ``tensions`` (4) the statics' front-wire tensions [N];
+    * ``status`` (1): 0 while every posture solved; 1 while the next posture would leave vector
+      closure (or make N singular), 2 while it would need more winch torque than the motor's
+      effort limit — in both cases the last valid command is held (the spine stops short
+      rather than being driven toward an unreachable target).
+
+    A NaN or infinite desired posture raises (it is a fault upstream, never held silently).
+
+    Args:
+        scenario: the `Scenario` (geometry, wire stiffness, pretension, winch gains and rates).
+        front_load: optional (mass [kg], p_Com (3) in Σ0) of the front segment with its legs;
+            when given, their weight is added to the load the wires balance (the gravity term
+            the thesis lacked; valid on the bench, where the middle is level and the legs hang).
+    """
+
+    def __init__(self, scenario, front_load=None):
+        super().__init__()
+        spine = scenario.robot.spine
+        self._geometry = SpineGeometry.from_scenario(scenario)
+        self._cables = spine.cables
+        self._variant = spine.variant()
+        self._winch_radius = spine.winch_radius
+        self._front_load = front_load
+        self._period = 1.0 / scenario.rates.control_rate_hz
+        self._max_step = spine.cables.max_rotation_rate * self._period
+        self._kp = scenario.actuators.winch_kp
+        self._kd = scenario.actuators.winch_kd
+        self._effort_limit = scenario.actuators.effort_limit
+        neutral = self.solve(np.zeros(3))
+        # State: posture (3), winch angles (4), tensions (4), winch rates (4), status (1).
+        initial = np.concatenate([np.zeros(3), neutral.winch_angles, neutral.tensions,
+                                  np.zeros(4), [0.0]])
+        self._state = self.DeclareDiscreteState(initial)
+        self._desired = self.DeclareVectorInputPort("desired_posture", 3)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
+        ticket = {self.xd_ticket()}
+        self.DeclareVectorOutputPort("winch_command", 20, self.CalcWinchCommand,
+                                     prerequisites_of_calc=ticket)
+        for name, part in (("posture", slice(0, 3)), ("winch_angles", slice(3, 7)),
+                           ("tensions", slice(7, 11)), ("status", slice(15, 16))):
+            self.DeclareVectorOutputPort(
+                name, part.stop - part.start,
+                lambda context, output, part=part: output.SetFromVector(
+                    context.get_discrete_state(0).get_value()[part]),
+                prerequisites_of_calc=ticket)
+
+    def external_torque(self, posture) -> np.ndarray | None:
+        """The load t_ext the wires balance at `posture` (springs and/or gravity), or None."""
+        torque = None
+        if self._cables.passive_compensation:
+            v = self._variant
+            torque = passive_spring_torque(
+                posture, (v.stiffness_roll, v.stiffness_pitch, v.stiffness_yaw))
+        if self._front_load is not None:
+            gravity = gravity_torque(posture, *self._front_load)
+            torque = gravity if torque is None else torque + gravity
+        return torque
+
+    def solve(self, posture) -> SpineStatics:
+        """The statics this system applies at `posture` (raises SpineStaticsError)."""
+        return solve_spine_statics(posture, self._geometry, self._cables.stiffness,
+                                   self._cables.pretension_ratio, self._winch_radius,
+                                   self.external_torque(posture))
+
+    def _update(self, context, discrete_state):
+        desired = self._desired.Eval(context)
+        if not np.all(np.isfinite(desired)):
+            raise ValueError(f"SpineCableStatics: desired spine posture {desired} is not finite")
+        state = context.get_discrete_state(0).get_value()
+        current = state[0:3]
+        step = desired - current
+        distance = math.sqrt(step @ step)
+        target = desired if distance <= self._max_step else current + step * (
+            self._max_step / distance)
+        new = state.copy()
+        new[11:15] = 0.0  # winch rates: zero while holding
+        try:
+            statics = self.solve(target)
+        except SpineStaticsError:
+            new[15] = 1.0
+        else:
+            if 2.0 * self._winch_radius * statics.tensions.max() > self._effort_limit:
+                new[15] = 2.0
+            else:
+                new[0:3] = target
+                new[11:15] = (statics.winch_angles - state[3:7]) / self._period
+                new[3:7] = statics.winch_angles
+                new[7:11] = statics.tensions
+                new[15] = 0.0
+        discrete_state.get_mutable_vector(0).SetFromVector(new)
+        return EventStatus.Succeeded()
+
+    def CalcWinchCommand(self, context, output: BasicVector):
+        state = context.get_discrete_state(0).get_value()
+        tau_ff = 2.0 * self._winch_radius * state[7:11]
+        output.SetFromVector(np.concatenate([state[3:7], state[11:15], np.full(4, self._kp),
+                                             np.full(4, self._kd), tau_ff]))
+
+
+__all__ = ["SpineGeometry", "SpineStaticsError", "SpineStatics", "SpineCableStatics",
+           "spine_rotation", "spine_posture", "rear_posture", "wire_vectors",
+           "wire_structure_matrix", "closure_null_vector", "closure_margin",
+           "tension_distribution", "passive_spring_torque", "gravity_torque",
+           "solve_spine_statics", "closure_margin_grid"]
