@@ -14,9 +14,10 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-# The main job on the default scenario: the standing robot, results under out/.
+# The main job on the default scenario: TQbot trots 20 s on flat ground (replay, plots and
+# metrics under out/walk), and the station's system diagram under out/diagrams.
 run: $(STAMP)
-	$(VENV)/bin/tqbot stand --out out/stand --html out/stand/replay.html
+	$(VENV)/bin/tqbot walk
 	$(VENV)/bin/tqbot diagram --out out/diagrams
 
 # The whole test suite (notebooks included).

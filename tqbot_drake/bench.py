@@ -57,22 +57,34 @@ def _standing_station(scenario):
     return diagram, lambda context: set_standing_state(station, context, scenario)
 
 
+def _walking(scenario):
+    from tqbot_drake.walking import gait_schedule, make_walking_diagram, prepare_walk
+    diagram, parts = make_walking_diagram(scenario, gait_schedule("trot"))
+    return diagram, lambda context: prepare_walk(parts, context, scenario)
+
+
 def bench_station(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
-    """Standing station vs bare plant at 1 ms and 2 ms plant steps."""
+    """Standing station and the trotting walking diagram (cable spine) vs the bare plant, at
+    1 ms and 2 ms plant steps: ``*_realtime_factor`` and ``*_cost_ratio`` (wall / bare wall)."""
     results = {}
     for label, step in (("1ms", 1e-3), ("2ms", 2e-3)):
         s = copy.deepcopy(scenario)
         s.rates.plant_time_step = s.plant.time_step = step
-        bare, station = [], []
+        bare, station, walking = [], [], []
         bare_diagram, bare_prepare = _standing_bare(s)
         station_diagram, station_prepare = _standing_station(s)
+        walking_diagram, walking_prepare = _walking(s)
         for _ in range(repeats):
             bare.append(_time_simulation(bare_diagram, bare_prepare, duration))
             station.append(_time_simulation(station_diagram, station_prepare, duration))
-        bare_wall, station_wall = float(np.median(bare)), float(np.median(station))
+            walking.append(_time_simulation(walking_diagram, walking_prepare, duration))
+        bare_wall, station_wall, walking_wall = (float(np.median(w))
+                                                 for w in (bare, station, walking))
         results[label] = dict(bare_plant_realtime_factor=duration / bare_wall,
                               station_realtime_factor=duration / station_wall,
-                              station_cost_ratio=station_wall / bare_wall)
+                              station_cost_ratio=station_wall / bare_wall,
+                              walking_realtime_factor=duration / walking_wall,
+                              walking_cost_ratio=walking_wall / bare_wall)
     return results
 
 

@@ -143,6 +143,104 @@ def cmd_spine_bench(args) -> int:
     return 0
 
 
+def plot_walk(result, out: Path) -> list[Path]:
+    """Joint set-points with stance bars, and the middle segment's roll, pitch and track."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from tqbot_drake.cpg import OSCILLATOR_NAMES
+    out.mkdir(parents=True, exist_ok=True)
+    t = result.times
+    n = min(len(t), len(result.setpoints))
+    fig, axs = plt.subplots(4, 1, figsize=(10, 10), sharex=True)
+    for k in range(3, 15):
+        axs[0].plot(t[:n], result.setpoints[:n, k], lw=0.8, label=OSCILLATOR_NAMES[k + 1])
+    axs[0].set_ylabel("leg set-points θ [rad]")
+    axs[0].legend(ncol=6, fontsize=6)
+    for leg in range(4):
+        stance = result.stance_weight[:n, leg] > 0.5
+        axs[1].fill_between(t[:n], leg + 0.1, leg + 0.9, where=stance, step="post")
+    axs[1].set_yticks([0.5, 1.5, 2.5, 3.5], ["LF", "LR", "RF", "RR"])
+    axs[1].set_ylabel("stance")
+    axs[2].plot(t, np.degrees(result.base_roll_pitch_yaw[:, 0]), label="roll")
+    axs[2].plot(t, np.degrees(result.base_roll_pitch_yaw[:, 1]), label="pitch")
+    axs[2].set_ylabel("middle segment [deg]")
+    axs[2].legend()
+    axs[3].plot(t, result.base_positions[:, 0], label="x")
+    axs[3].plot(t, result.base_positions[:, 1], label="y")
+    axs[3].set_ylabel("position [m]")
+    axs[3].set_xlabel("time [s]")
+    axs[3].legend()
+    for ax in axs:
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"tqbot walk: {result.gait}")
+    fig.tight_layout()
+    path = out / f"walk_{result.gait}.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return [path]
+
+
+def cmd_walk(args) -> int:
+    from tqbot_drake.station import make_meshcat
+    from tqbot_drake.walking import run_walk
+    scenario = _scenario(args)
+    main_job = not (args.json or args.html or args.plot)
+    out = Path(args.out)
+    html = Path(args.html) if args.html else (out / f"walk_{args.gait}.html" if main_job
+                                              else None)
+    plot_dir = Path(args.plot) if args.plot else (out if main_job else None)
+    meshcat = make_meshcat() if html else None
+    result = run_walk(scenario, args.gait, args.duration, meshcat, spine_model=args.spine,
+                      configuration=args.config)
+    summary = result.summary()
+    if html:
+        _write_html(meshcat, html)
+    if plot_dir:
+        plot_walk(result, plot_dir)
+    if main_job:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / f"walk_{args.gait}.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        for key, value in summary.items():
+            print(f"{key:>20}: {value}")
+        if main_job:
+            print(f"replay, plot and metrics in {out}")
+    return 0
+
+
+def cmd_sweep_roll_yaw(args) -> int:
+    from tqbot_drake.sweep import run_sweep, sweep_cells
+    cells = sweep_cells(args.study_amplitudes, args.amplitudes, args.phases, args.repeats)
+    result = run_sweep(Path(args.out), cells, args.duration, args.workers, args.scenario,
+                       progress=not args.json)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(json.dumps(result["summary"], indent=2))
+        print(f"{result['computed']} cells computed, {result['reused']} reused; "
+              f"{result['csv']}")
+    return 0
+
+
+def cmd_turning(args) -> int:
+    from tqbot_drake.turning import run_turning
+    result = run_turning(_scenario(args), args.offsets, args.duration, Path(args.out))
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for row in result["runs"]:
+            print(f"yaw offset {row['yaw_offset_rad']:+.2f} rad: radius "
+                  f"{row['turning_radius_m']:.2f} m, heading change "
+                  f"{row['heading_change_rad']:+.2f} rad, fell {row['fell']}")
+        print(f"figure: {result['figure']}")
+    return 0
+
+
 def cmd_model(args) -> int:
     from tqbot_drake.model import write_models
     for path in write_models(_scenario(args)):
@@ -172,6 +270,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=2.0, help="[s] simulated per timing")
     p.add_argument("--repeats", type=int, default=3, help="timings per figure (median)")
     add("model", cmd_model, "regenerate models/tqbot/*.urdf from the scenario")
+    p = add("walk", cmd_walk, "walk a gait on flat ground (no options: trot, replay, plots and "
+            "metrics under out/walk)")
+    p.add_argument("--gait", default="trot", help="a gait of the library (tqbot_drake/gaits)")
+    p.add_argument("--duration", type=float, default=20.0, help="[s]")
+    p.add_argument("--spine", choices=("cables", "joints"), default=None)
+    p.add_argument("--config", type=int, choices=(1, 2), default=None)
+    p.add_argument("--html", help="save a self-contained Meshcat replay here")
+    p.add_argument("--plot", help="directory for the plots")
+    p.add_argument("--out", default="out/walk", help="the main job's output directory")
+    p.add_argument("--json", action="store_true")
+    p = add("sweep-roll-yaw", cmd_sweep_roll_yaw,
+            "experiment 1: trot distance and stability over spine roll/yaw amplitude and phase")
+    p.add_argument("--amplitudes", type=float, nargs="*", default=[2.5, 5.0],
+                   help="[deg] amplitudes of the phase grids")
+    p.add_argument("--study-amplitudes", type=float, nargs="*",
+                   default=[0.0, 2.0, 3.0, 4.0, 6.0, 8.0],
+                   help="[deg] amplitudes of the 4 x 4 amplitude study")
+    p.add_argument("--phases", type=int, default=16, help="phase values per axis in the grids")
+    p.add_argument("--repeats", type=int, default=10, help="baseline runs without spine motion")
+    p.add_argument("--workers", type=int, default=2, help="parallel worker processes")
+    p.add_argument("--duration", type=float, default=20.0, help="[s] per run")
+    p.add_argument("--out", default="out/sweep_roll_yaw")
+    p.add_argument("--json", action="store_true")
+    p = add("turning", cmd_turning, "experiment 5: ground tracks for spine yaw offsets")
+    p.add_argument("--offsets", type=float, nargs="+", default=[-0.3, -0.15, 0.0, 0.15, 0.3],
+                   help="[rad] spine yaw offsets (negative turns left)")
+    p.add_argument("--duration", type=float, default=50.0, help="[s]")
+    p.add_argument("--out", default="out/turning")
+    p.add_argument("--json", action="store_true")
     p = add("spine-bench", cmd_spine_bench,
             "experiment 6: the cable spine on a gantry, ±20° on each axis, IMUs front and rear")
     p.add_argument("--config", type=int, choices=(1, 2), action="append",

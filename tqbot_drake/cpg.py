@@ -412,6 +412,14 @@ class CpgNetwork(LeafSystem):
         discrete_state.get_mutable_vector(self._state).SetFromVector(new)
         return EventStatus.Succeeded()
 
+    def SetSoftStart(self, context) -> None:
+        """Starts this context's amplitudes and offsets at zero (set-points at the standing
+        pose); they then grow to the gait's at a_r, a_x (time constant 50 ms)."""
+        x = context.get_mutable_discrete_state(self._state).get_mutable_value()
+        x[_R_ST] = 0.0
+        x[_R_SW] = 0.0
+        x[_X] = 0.0
+
     def CalcSetpoints(self, context, output: BasicVector):
         x = context.get_discrete_state(self._state).value()
         lam = expand_leg_weights(self._lambda.Eval(context))

@@ -109,15 +109,23 @@ def _hanging_leg_command(scenario):
 
 
 def run_spine_bench(scenario, axes=AXES, gravity_compensation: bool = False,
-                    profile: BenchProfile | None = None) -> dict:
-    """Runs the bench for the scenario's spine configuration; returns the report and logs."""
+                    profile: BenchProfile | None = None, meshcat=None) -> dict:
+    """Runs the bench for the scenario's spine configuration; returns the report and logs.
+
+    Args:
+        scenario: the `Scenario` (its spine configuration is the one tested).
+        axes: which of roll, pitch, yaw to sweep, in order.
+        gravity_compensation: add the front segment's weight to the statics.
+        profile: the commanded sweep.
+        meshcat: when given, the run is recorded there (`meshcat.StaticHtml()` then replays it).
+    """
     scenario = copy.deepcopy(scenario)
     scenario.robot.spine.model = "cables"
     profile = profile or BenchProfile()
     configuration = scenario.robot.spine.configuration
     times, postures, segments = bench_schedule(axes, profile)
     builder = DiagramBuilder()
-    station = builder.AddNamedSystem("station", make_station(scenario,
+    station = builder.AddNamedSystem("station", make_station(scenario, meshcat,
                                                              gantry_height=GANTRY_HEIGHT))
     plant = get_plant(station)
     instance = plant.GetModelInstanceByName(MODEL_NAME)
@@ -158,9 +166,15 @@ def run_spine_bench(scenario, axes=AXES, gravity_compensation: bool = False,
     for name, psi in zip(WINCH_JOINTS, neutral_winch_command(scenario)[0]):
         plant.GetJointByName(name, instance).set_angle(plant_context, psi)
     simulator.Initialize()
+    if meshcat is not None:
+        visualizer = station.GetSubsystemByName("meshcat_visualizer(illustration)")
+        visualizer.StartRecording(False)
     start = time.perf_counter()
     simulator.AdvanceTo(float(times[-1]))
     wall = time.perf_counter() - start
+    if meshcat is not None:
+        visualizer.StopRecording()
+        visualizer.PublishRecording()
     data = {name: sink.FindLog(context) for name, sink in sinks.items()}
     t = data["front"].sample_times()
     series = dict(

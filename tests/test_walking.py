@@ -1,0 +1,168 @@
+import json
+import math
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from tqbot_drake import metrics
+from tqbot_drake.cli import main
+from tqbot_drake.controller import leg_command_map, make_controller, roll_pitch_yaw
+from tqbot_drake.leg_kinematics import ControllerJointMap
+from tqbot_drake.scenario import load_scenario
+from tqbot_drake.station import default_gains
+from tqbot_drake.walking import gait_schedule, run_walk
+
+WALK_S = 5.0
+
+
+def test_stability_value_hand_case():
+    roll = np.array([0.0, 0.1, -0.1, 0.0])
+    pitch = np.array([0.0, 0.0, 0.05, 0.05])
+    # |Δα| = 0.1, 0.2, 0.1; |Δβ| = 0, 0.05, 0 → mean 0.45/3 = 0.15; max|α| 0.1, max|β| 0.05.
+    assert metrics.stability_value(roll, pitch) == pytest.approx(0.15 + 0.1 + 0.05)
+    with pytest.raises(ValueError):
+        metrics.stability_value([0.0], [0.0])
+
+
+def test_distance_displacement_speed_radius_and_falls_hand_cases():
+    square = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0, 0]], dtype=float)
+    assert metrics.travel_distance(square) == pytest.approx(4.0)
+    np.testing.assert_allclose(metrics.net_displacement(square), [0, 0], atol=1e-15)
+    line = np.array([[0, 0], [1, 1]], dtype=float)
+    np.testing.assert_allclose(metrics.net_displacement(line, heading=math.pi / 4),
+                               [math.sqrt(2), 0], atol=1e-12)
+    assert metrics.mean_forward_speed([[0, 0], [2, 0]], 4.0) == pytest.approx(0.5)
+    angles = np.linspace(0, 1.5 * math.pi, 50)
+    circle = np.column_stack([3 + 2.5 * np.cos(angles), -1 + 2.5 * np.sin(angles)])
+    assert metrics.turning_radius(circle) == pytest.approx(2.5, rel=1e-9)
+    assert metrics.turning_radius(np.column_stack([np.arange(10.0), np.zeros(10)])) == math.inf
+    assert metrics.detect_fall([0, 0.1], [0, 0.1]) is None
+    assert metrics.detect_fall([0, 0.6], [0, 0.0]) == "tilt"
+    assert metrics.detect_fall([0, 0], [0, 0], [False, True]) == "body_contact"
+
+
+def test_roll_pitch_yaw_of_quaternions():
+    from pydrake.math import RollPitchYaw
+    rpy = np.array([0.2, -0.3, 1.1])
+    q = RollPitchYaw(rpy).ToQuaternion().wxyz()
+    np.testing.assert_allclose(roll_pitch_yaw(q), rpy, atol=1e-12)
+
+
+def test_leg_command_map_zero_setpoints_is_the_standing_pose(scenario):
+    A, b = leg_command_map(scenario)
+    standing = ControllerJointMap.from_scenario(scenario).standing_q.reshape(12)
+    np.testing.assert_allclose(b[:12], standing)
+    kp, kd = default_gains(scenario)
+    np.testing.assert_allclose(b[24:36], kp[:12])
+    theta = np.zeros(15)
+    theta[3 + 4 * 1 + 0] = 0.1  # LF hip (+: foot forward) → model hip −0.1 (CONTROLLER_SIGN)
+    q = (A @ theta + b)[:12]
+    assert q[1] - standing[1] == pytest.approx(-0.1)
+
+
+@pytest.mark.parametrize("model", ["cables", "joints"])
+def test_controller_ports(scenario, model):
+    s = load_scenario(data=f"robot: {{spine: {{model: {model}}}}}")
+    controller = make_controller(s, gait_schedule("trot"))
+    assert controller.GetInputPort("feedback").size() == 45
+    assert controller.GetOutputPort("tqbot.command").size() == 80
+    assert controller.HasOutputPort("spine.joint_command") == (model == "joints")
+
+
+def _walk(gait, **kwargs):
+    return run_walk(load_scenario(), gait, WALK_S, **kwargs)
+
+
+def _stays_up(result):
+    assert not result.fell, result.fall_reason
+    assert np.max(metrics.tilt(result.base_roll_pitch_yaw[:, 0],
+                               result.base_roll_pitch_yaw[:, 1])) < 0.5
+
+
+@pytest.mark.parametrize("gait,spine", [
+    ("trot", "cables"), ("walk", "cables"),
+    pytest.param("trot", "joints", marks=pytest.mark.xfail(
+        strict=True, reason="known: with the rigid servoed spine the trot tips over at ~3 s"))])
+def test_forward_gaits_move_forward(gait, spine):
+    result = _walk(gait, spine_model=spine)
+    _stays_up(result)
+    assert result.net_displacement_m[0] > 0.15
+    assert abs(result.net_displacement_m[1]) < 0.5 * result.net_displacement_m[0]
+
+
+def test_trot_in_place_stays_near_its_start():
+    result = _walk("trot_in_place")
+    _stays_up(result)
+    assert np.linalg.norm(result.base_positions[-1, :2] - result.base_positions[0, :2]) < 0.3
+
+
+def test_turning_curves_toward_the_commanded_side():
+    headings = {}
+    for gait in ("turning_left", "turning_right"):
+        result = _walk(gait)
+        _stays_up(result)
+        yaw = np.unwrap(result.base_roll_pitch_yaw[:, 2])
+        headings[gait] = yaw[-1] - yaw[0]
+    assert headings["turning_left"] > headings["turning_right"] + 0.15
+
+
+@pytest.mark.xfail(strict=True, reason="known: backward trot, sideways, pace and bound do not "
+                   "yet walk on our model with the thesis's parameters (see the issue note)")
+@pytest.mark.parametrize("gait,direction", [("backward_trot", (-1, 0)), ("sideways_left", (0, 1)),
+                                            ("sideways_right", (0, -1)), ("pace", (1, 0)),
+                                            ("bound", (1, 0))])
+def test_gaits_not_yet_walking(gait, direction):
+    result = _walk(gait)
+    _stays_up(result)
+    moved = np.dot(result.net_displacement_m, direction)
+    assert moved > 0.1
+
+
+def test_same_seed_gives_an_identical_run():
+    a, b = (run_walk(load_scenario(data="seed: 5"), "trot", 1.0) for _ in range(2))
+    np.testing.assert_array_equal(a.base_positions, b.base_positions)
+    np.testing.assert_array_equal(a.setpoints, b.setpoints)
+
+
+def test_walk_cli_json_keys(capsys):
+    assert main(["walk", "--gait", "trot", "--duration", "0.5", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert set(summary) >= {"gait", "duration_s", "stability_value", "travel_distance_m",
+                            "net_displacement_m", "mean_speed_mps", "fell", "realtime_factor"}
+    assert len(summary["net_displacement_m"]) == 2
+
+
+def test_sweep_resumes_after_being_killed(tmp_path):
+    args = [sys.executable, "-m", "tqbot_drake.cli", "sweep-roll-yaw", "--amplitudes", "5",
+            "--study-amplitudes", "--phases", "2", "--repeats", "0", "--workers", "1",
+            "--duration", "0.4", "--out", str(tmp_path), "--json"]
+    process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    cells = tmp_path / "cells"
+    deadline = time.time() + 240
+    while time.time() < deadline and not (cells.exists() and list(cells.glob("*.json"))):
+        time.sleep(0.2)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    finished = {p.name: p.stat().st_mtime_ns for p in cells.glob("*.json")}
+    assert 1 <= len(finished) < 4
+    result = json.loads(subprocess.run(args, capture_output=True, text=True, check=True,
+                                       timeout=600).stdout.strip().splitlines()[-1])
+    assert result["cells"] == 4
+    assert result["reused"] == len(finished)
+    assert result["computed"] == 4 - len(finished)
+    for name, mtime in finished.items():
+        assert (cells / name).stat().st_mtime_ns == mtime  # not recomputed
+    rows = (tmp_path / "roll_yaw_sweep.csv").read_text().strip().splitlines()
+    assert len(rows) == 5 and rows[0].startswith("key,")
+
+
+def test_turning_reports_a_radius_per_offset(tmp_path):
+    from tqbot_drake.turning import run_turning
+    result = run_turning(load_scenario(), [-0.3, 0.3], duration=2.0, out=tmp_path)
+    assert [r["yaw_offset_rad"] for r in result["runs"]] == [-0.3, 0.3]
+    assert all(r["turning_radius_m"] > 0 for r in result["runs"])
+    assert (tmp_path / "turning_tracks.png").exists()

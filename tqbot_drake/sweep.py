@@ -1,0 +1,197 @@
+"""Experiment 1 (SPEC §6.2): the spine roll–yaw phase study in trot, as a resumable sweep.
+
+Cells (each one 20 s walk of the trot, spine pitch still, roll and yaw at one amplitude):
+
+* ``study``: amplitudes 0, 2, 3, 4, 6, 8° × roll and yaw phase lags over {0, π/2, π, 3π/2}²;
+* ``grid``: amplitudes 2.5° and 5° × roll and yaw phase lags each over 16 values (256 cells);
+* ``baseline``: no spine motion, 10 runs whose initial CPG phases differ by a seeded
+  perturbation (±0.05 rad; the simulation itself is deterministic).
+
+Every finished cell is written atomically to ``cells/<key>.json`` under the output directory
+(temporary file, then rename), so a killed sweep resumes without recomputing them; the CSV and
+heat maps are rebuilt from the cell files. Cells run in worker processes (each builds its own
+Diagram: Drake objects do not pickle, so a worker receives only the cell's plain description).
+"""
+
+import copy
+import csv
+import json
+import math
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+import numpy as np
+
+STUDY_AMPLITUDES_DEG = (0.0, 2.0, 3.0, 4.0, 6.0, 8.0)
+GRID_AMPLITUDES_DEG = (2.5, 5.0)
+FIELDS = ("key", "study", "amplitude_deg", "roll_phase", "yaw_phase", "repeat",
+          "travel_distance_m", "net_forward_m", "stability_value", "fell", "wall_s")
+
+
+def sweep_cells(study_amplitudes=STUDY_AMPLITUDES_DEG, grid_amplitudes=GRID_AMPLITUDES_DEG,
+                phases: int = 16, repeats: int = 10) -> list[dict]:
+    """The cells of the sweep, each a plain dict with a unique ``key``."""
+    cells = []
+    quarter = [k * math.pi / 2 for k in range(4)]
+    for amplitude in study_amplitudes:
+        for i, roll in enumerate(quarter):
+            for j, yaw in enumerate(quarter):
+                cells.append(dict(key=f"study_a{amplitude:g}_r{i}of4_y{j}of4", study="study",
+                                  amplitude_deg=amplitude, roll_phase=roll, yaw_phase=yaw,
+                                  repeat=0))
+    grid = [2 * math.pi * k / phases for k in range(phases)]
+    for amplitude in grid_amplitudes:
+        for i, roll in enumerate(grid):
+            for j, yaw in enumerate(grid):
+                cells.append(dict(key=f"grid_a{amplitude:g}_r{i}of{phases}_y{j}of{phases}",
+                                  study="grid", amplitude_deg=amplitude, roll_phase=roll,
+                                  yaw_phase=yaw, repeat=0))
+    for repeat in range(repeats):
+        cells.append(dict(key=f"baseline_{repeat}", study="baseline", amplitude_deg=0.0,
+                          roll_phase=0.0, yaw_phase=0.0, repeat=repeat))
+    return cells
+
+
+def cell_gait(cell):
+    """The trot of one cell: spine pitch still, roll and yaw at the cell's amplitude and lags."""
+    from tqbot_drake.cpg import PITCH, ROLL, YAW, load_gait
+    gait = copy.deepcopy(load_gait("trot"))
+    amplitude = math.radians(cell["amplitude_deg"])
+    for index in (ROLL, YAW):
+        gait.amplitude_stance[index] = gait.amplitude_swing[index] = amplitude
+    gait.amplitude_stance[PITCH] = gait.amplitude_swing[PITCH] = 0.0
+    gait.phase_lag[ROLL] = cell["roll_phase"]
+    gait.phase_lag[YAW] = cell["yaw_phase"]
+    gait.name = cell["key"]
+    return gait
+
+
+def run_cell(cell, duration: float, scenario_file: str | None) -> dict:
+    """Runs one cell (in a worker process); returns its CSV row."""
+    import time
+
+    from tqbot_drake.scenario import load_scenario
+    from tqbot_drake.walking import run_walk
+    scenario = load_scenario(scenario_file) if scenario_file else load_scenario()
+    gait = cell_gait(cell)
+    schedule = [(0.0, gait)]
+    start = time.perf_counter()
+    initial = None
+    if cell["study"] == "baseline":
+        rng = np.random.default_rng(scenario.seed * 1000 + cell["repeat"])
+        initial = (gait.phase_lag + rng.uniform(-0.05, 0.05, gait.phase_lag.shape)) % (
+            2 * math.pi)
+    result = run_walk(scenario, schedule=schedule, duration=duration,
+                      initial_phases=initial)
+    return dict(cell, travel_distance_m=result.travel_distance_m,
+                net_forward_m=result.net_displacement_m[0],
+                stability_value=result.stability_value, fell=result.fell,
+                wall_s=time.perf_counter() - start)
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+def run_sweep(out: Path, cells, duration: float = 20.0, workers: int = 2,
+              scenario_file: str | None = None, progress: bool = True) -> dict:
+    """Runs every cell not already finished under `out`; returns a summary.
+
+    Returns:
+        dict with ``computed`` and ``reused`` cell counts, the ``csv`` path and ``figures``.
+    """
+    out = Path(out)
+    cell_dir = out / "cells"
+    cell_dir.mkdir(parents=True, exist_ok=True)
+    todo = [c for c in cells if not (cell_dir / f"{c['key']}.json").exists()]
+    reused = len(cells) - len(todo)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=len(cells), initial=reused, desc="roll-yaw sweep", unit="run")
+    if todo:
+        with ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
+            futures = [pool.submit(run_cell, c, duration, scenario_file) for c in todo]
+            for future in as_completed(futures):
+                row = future.result()
+                _write_atomic(cell_dir / f"{row['key']}.json", json.dumps(row))
+                if bar is not None:
+                    bar.update(1)
+    if bar is not None:
+        bar.close()
+    rows = [json.loads((cell_dir / f"{c['key']}.json").read_text()) for c in cells]
+    csv_path = out / "roll_yaw_sweep.csv"
+    tmp = csv_path.with_name(csv_path.name + ".tmp")
+    with tmp.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=FIELDS)
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: row[k] for k in FIELDS})
+    tmp.replace(csv_path)
+    figures = plot_sweep(rows, out)
+    return dict(computed=len(todo), reused=reused, cells=len(cells), csv=str(csv_path),
+                figures=[str(p) for p in figures], summary=summarize(rows))
+
+
+def summarize(rows) -> dict:
+    """Per study and amplitude: mean and best distance and stability; the baseline's spread."""
+    out = {}
+    for study in ("study", "grid"):
+        for amplitude in sorted({r["amplitude_deg"] for r in rows if r["study"] == study}):
+            cell = [r for r in rows if r["study"] == study and r["amplitude_deg"] == amplitude]
+            best = max(cell, key=lambda r: r["travel_distance_m"])
+            out[f"{study}_{amplitude:g}deg"] = dict(
+                runs=len(cell), mean_distance_m=float(np.mean([r["travel_distance_m"]
+                                                               for r in cell])),
+                best_distance_m=best["travel_distance_m"],
+                best_roll_phase=best["roll_phase"], best_yaw_phase=best["yaw_phase"],
+                mean_stability=float(np.mean([r["stability_value"] for r in cell])),
+                falls=int(sum(r["fell"] for r in cell)))
+    base = [r for r in rows if r["study"] == "baseline"]
+    if base:
+        d = [r["travel_distance_m"] for r in base]
+        out["baseline"] = dict(runs=len(base), mean_distance_m=float(np.mean(d)),
+                               std_distance_m=float(np.std(d)),
+                               mean_stability=float(np.mean([r["stability_value"]
+                                                             for r in base])),
+                               falls=int(sum(r["fell"] for r in base)))
+    return out
+
+
+def plot_sweep(rows, out: Path) -> list[Path]:
+    """Heat maps of distance and stability over (roll phase, yaw phase) per grid amplitude,
+    and the amplitude study's mean distance and stability per amplitude."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    written = []
+    for study in ("grid", "study"):
+        for amplitude in sorted({r["amplitude_deg"] for r in rows if r["study"] == study}):
+            cell = [r for r in rows if r["study"] == study and r["amplitude_deg"] == amplitude]
+            rolls = sorted({r["roll_phase"] for r in cell})
+            yaws = sorted({r["yaw_phase"] for r in cell})
+            fig, axs = plt.subplots(1, 2, figsize=(11, 4.5))
+            for ax, metric, label in ((axs[0], "travel_distance_m", "travel distance [m]"),
+                                      (axs[1], "stability_value", "stability value S")):
+                grid = np.full((len(rolls), len(yaws)), np.nan)
+                for r in cell:
+                    grid[rolls.index(r["roll_phase"]), yaws.index(r["yaw_phase"])] = r[metric]
+                image = ax.imshow(grid, origin="lower", aspect="auto",
+                                  extent=(-0.5, len(yaws) - 0.5, -0.5, len(rolls) - 0.5))
+                ax.set(xlabel=f"yaw phase [2π/{len(yaws)}]",
+                       ylabel=f"roll phase [2π/{len(rolls)}]", title=label)
+                fig.colorbar(image, ax=ax)
+            fig.suptitle(f"trot, spine roll & yaw {amplitude:g}° ({study})")
+            fig.tight_layout()
+            path = out / f"roll_yaw_{study}_{amplitude:g}deg.png"
+            fig.savefig(path, dpi=100)
+            plt.close(fig)
+            written.append(path)
+    return written
+
+
+__all__ = ["sweep_cells", "run_sweep", "run_cell", "cell_gait", "summarize", "plot_sweep",
+           "STUDY_AMPLITUDES_DEG", "GRID_AMPLITUDES_DEG"]

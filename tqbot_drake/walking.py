@@ -1,0 +1,240 @@
+"""The main job: TQbot walks a gait on flat ground, and the numbers say how well.
+
+`make_walking_diagram` wires `make_controller` to `make_station`; `run_walk` simulates it from
+the standing pose (the CPG's amplitudes and offsets grow from zero, time constant 50 ms) and
+computes the metrics of `tqbot_drake.metrics` from the middle segment's logged state.
+"""
+
+import copy
+import dataclasses
+import time
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import VectorLogSink
+
+from tqbot_drake import metrics
+from tqbot_drake.controller import make_controller, roll_pitch_yaw
+from tqbot_drake.cpg import load_gait
+from tqbot_drake.model import MODEL_NAME
+from tqbot_drake.station import get_plant, make_station, set_held_command, set_standing_state
+
+LOG_RATE_HZ = 50.0  # [Hz] metrics and plots are computed from samples at this rate
+
+
+class BodyContactMonitor(LeafSystem):
+    """Records, at a fixed rate, whether any robot body other than a foot touches the ground.
+
+    .. pydrake_system::
+
+        name: BodyContactMonitor
+        input_ports:
+        - contact_results
+
+    Its samples (time, touching) accumulate in ``samples`` (a publish event; no state).
+    """
+
+    def __init__(self, plant, rate_hz: float = LOG_RATE_HZ):
+        super().__init__()
+        instance = plant.GetModelInstanceByName(MODEL_NAME)
+        self._allowed = {int(plant.world_body().index())} | {
+            int(plant.GetBodyByName(f"{leg}_foot", instance).index())
+            for leg in ("LF", "LR", "RF", "RR")}
+        self._contacts = self.DeclareAbstractInputPort(
+            "contact_results", plant.get_contact_results_output_port().Allocate())
+        self.samples = []
+        self.DeclarePeriodicPublishEvent(1.0 / rate_hz, 0.0, self._record)
+
+    def _record(self, context):
+        results = self._contacts.Eval(context)
+        touching = False
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            if (int(info.bodyA_index()) not in self._allowed
+                    or int(info.bodyB_index()) not in self._allowed):
+                touching = True
+                break
+        self.samples.append((context.get_time(), touching))
+
+
+def gait_schedule(gait, yaw_offset: float | None = None):
+    """[(0, Gait)] for a gait name (or Gait), optionally turning with a spine yaw offset."""
+    gait = load_gait(gait) if isinstance(gait, str) else gait
+    if yaw_offset is not None:
+        gait = gait.with_yaw_offset(yaw_offset)
+    return [(0.0, gait)]
+
+
+def make_walking_diagram(scenario, schedule, meshcat=None, topology: str = "divergent_2",
+                         initial_phases=None):
+    """Controller + station + loggers. Returns (diagram, parts) with parts a dict holding
+    ``station``, ``controller``, ``state_log``, ``setpoint_log``, ``stance_log`` and
+    ``contact_monitor``."""
+    builder = DiagramBuilder()
+    station = builder.AddNamedSystem("station", make_station(scenario, meshcat))
+    controller = builder.AddNamedSystem("controller", make_controller(
+        scenario, schedule, topology, initial_phases))
+    builder.Connect(controller.GetOutputPort("tqbot.command"),
+                    station.GetInputPort("tqbot.command"))
+    if station.HasInputPort("spine.joint_command"):
+        builder.Connect(controller.GetOutputPort("spine.joint_command"),
+                        station.GetInputPort("spine.joint_command"))
+    for name in ("imu.attitude", "imu.angular_velocity"):
+        builder.Connect(station.GetOutputPort(name), controller.GetInputPort(name))
+    period = 1.0 / LOG_RATE_HZ
+    parts = dict(station=station, controller=controller)
+    for key, system, port in (("state_log", station, "tqbot.state"),
+                              ("setpoint_log", controller, "setpoints"),
+                              ("stance_log", controller, "stance_weight")):
+        output = system.GetOutputPort(port)
+        parts[key] = builder.AddNamedSystem(key, VectorLogSink(output.size(), period))
+        builder.Connect(output, parts[key].get_input_port())
+    plant = get_plant(station)
+    parts["contact_monitor"] = builder.AddNamedSystem("body_contact_monitor",
+                                                      BodyContactMonitor(plant))
+    builder.Connect(station.GetOutputPort("plant.contact_results"),
+                    parts["contact_monitor"].get_input_port())
+    diagram = builder.Build()
+    diagram.set_name("tqbot_walking")
+    return diagram, parts
+
+
+@dataclasses.dataclass
+class WalkResult:
+    """One walking run: its metrics and the series they came from (sampled at LOG_RATE_HZ)."""
+
+    gait: str
+    duration_s: float
+    stability_value: float
+    travel_distance_m: float
+    net_displacement_m: tuple  # (forward x, left y) in the start heading's frame
+    mean_speed_mps: float
+    fell: bool
+    fall_reason: str | None
+    fall_time_s: float | None
+    realtime_factor: float
+    times: np.ndarray
+    base_positions: np.ndarray  # (N, 3) middle segment in World [m]
+    base_roll_pitch_yaw: np.ndarray  # (N, 3) [rad]
+    setpoints: np.ndarray  # (N, 15) CPG set-points [rad]
+    stance_weight: np.ndarray  # (N, 4) λ per leg
+    joint_positions: np.ndarray  # (N, nq − 7) the robot's joint angles [rad]
+
+    def summary(self) -> dict:
+        """The JSON object of `tqbot walk --json`."""
+        return dict(gait=self.gait, duration_s=self.duration_s,
+                    stability_value=self.stability_value,
+                    travel_distance_m=self.travel_distance_m,
+                    net_displacement_m=list(self.net_displacement_m),
+                    mean_speed_mps=self.mean_speed_mps, fell=self.fell,
+                    fall_reason=self.fall_reason, realtime_factor=self.realtime_factor)
+
+
+def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
+             yaw_offset: float | None = None, spine_model: str | None = None,
+             configuration: int | None = None, stop_on_fall: bool = True,
+             schedule=None, initial_phases=None) -> WalkResult:
+    """Simulates a gait on flat ground from the standing pose.
+
+    Args:
+        scenario: the `Scenario` (copied; the overrides below apply to the copy).
+        gait: a gait name from the library, or a `Gait`.
+        duration: [s] simulated.
+        meshcat: record the run there (save `meshcat.StaticHtml()` for a replay).
+        yaw_offset: spine yaw offset X_3 [rad] (turning; negative left).
+        spine_model: "cables" or "joints" (the scenario's when None).
+        configuration: spine configuration 1 or 2 (the scenario's when None).
+        stop_on_fall: end the simulation at the first second with a fall detected.
+        schedule: a full gait schedule instead of `gait` and `yaw_offset`.
+        initial_phases: (16,) CPG start phases (default: the gait's lags).
+    """
+    scenario = copy.deepcopy(scenario)
+    if spine_model is not None:
+        scenario.robot.spine.model = spine_model
+    if configuration is not None:
+        scenario.robot.spine.configuration = configuration
+    schedule = schedule or gait_schedule(gait, yaw_offset)
+    diagram, parts = make_walking_diagram(scenario, schedule, meshcat,
+                                          initial_phases=initial_phases)
+    station = parts["station"]
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    prepare_walk(parts, context, scenario)
+    simulator.Initialize()
+    recording = meshcat is not None
+    if recording:
+        visualizer = station.GetSubsystemByName("meshcat_visualizer(illustration)")
+        visualizer.StartRecording(False)
+    start = time.perf_counter()
+    t, fall = 0.0, None
+    while t < duration - 1e-9:
+        t = min(duration, t + 1.0)
+        simulator.AdvanceTo(t)
+        if stop_on_fall:
+            fall = _fall_so_far(parts, context)
+            if fall is not None:
+                break
+    wall = time.perf_counter() - start
+    if recording:
+        visualizer.StopRecording()
+        visualizer.PublishRecording()
+    return _result(scenario, schedule, parts, context, t, wall)
+
+
+def prepare_walk(parts, context, scenario) -> None:
+    """Standing pose, CPG soft start, and the motors holding the controller's first command."""
+    station, controller = parts["station"], parts["controller"]
+    set_standing_state(station, context, scenario)
+    cpg = controller.GetSubsystemByName("cpg")
+    cpg.SetSoftStart(cpg.GetMyMutableContextFromRoot(context))
+    set_held_command(station, context, controller.GetOutputPort("tqbot.command").Eval(
+        controller.GetMyContextFromRoot(context)))
+
+
+def _rpy_from_state(x):
+    return roll_pitch_yaw(x[:, 0:4])
+
+
+def _fall_so_far(parts, context):
+    x = parts["state_log"].FindLog(context).data().T
+    rpy = _rpy_from_state(x)
+    contact = [touching for _, touching in parts["contact_monitor"].samples]
+    return metrics.detect_fall(rpy[:, 0], rpy[:, 1], contact)
+
+
+def _result(scenario, schedule, parts, context, simulated, wall) -> WalkResult:
+    log = parts["state_log"].FindLog(context)
+    times, x = log.sample_times(), log.data().T
+    rpy = _rpy_from_state(x)
+    xyz = x[:, 4:7]
+    contact = np.array([touching for _, touching in parts["contact_monitor"].samples])
+    reason = metrics.detect_fall(rpy[:, 0], rpy[:, 1], contact)
+    fall_time = None
+    if reason is not None:
+        tilted = np.nonzero(metrics.tilt(rpy[:, 0], rpy[:, 1]) > metrics.FALL_TILT)[0]
+        touched = np.nonzero(contact)[0] if len(contact) else np.array([], dtype=int)
+        candidates = ([times[tilted[0]]] if len(tilted) else []) + (
+            [parts["contact_monitor"].samples[touched[0]][0]] if len(touched) else [])
+        fall_time = float(min(candidates))
+    heading = float(rpy[0, 2])
+    displacement = metrics.net_displacement(xyz, heading)
+    plant = get_plant(parts["station"])
+    nq = plant.num_positions(plant.GetModelInstanceByName(MODEL_NAME))
+    gait = schedule[0][1].name if len(schedule) == 1 else "+".join(g.name for _, g in schedule)
+    return WalkResult(
+        gait=gait, duration_s=float(simulated),
+        stability_value=metrics.stability_value(rpy[:, 0], rpy[:, 1]),
+        travel_distance_m=metrics.travel_distance(xyz),
+        net_displacement_m=(float(displacement[0]), float(displacement[1])),
+        mean_speed_mps=float(displacement[0] / simulated),
+        fell=reason is not None, fall_reason=reason, fall_time_s=fall_time,
+        realtime_factor=float(simulated / wall), times=times, base_positions=xyz,
+        base_roll_pitch_yaw=rpy,
+        setpoints=parts["setpoint_log"].FindLog(context).data().T,
+        stance_weight=parts["stance_log"].FindLog(context).data().T,
+        joint_positions=x[:, 7:nq])
+
+
+__all__ = ["run_walk", "make_walking_diagram", "prepare_walk", "gait_schedule", "WalkResult",
+           "BodyContactMonitor", "LOG_RATE_HZ"]
