@@ -100,6 +100,14 @@ class SpineVariant:
     Each spine joint is three revolute joints in series (pitch y, roll x, yaw z, so that the
     front segment's rotation is R_y·R_x·R_z as in SPEC §2.3) with a torsional spring and damper
     per axis.
+
+    Why lumped, not built from tetrahedra and springs: the passive part carries compression and
+    constrains translation, so to first order it is a 3-DOF rotational joint with stiffness
+    (SPEC §2.1), and its bars and springs are unknown figures. Built explicitly, its light
+    tetrahedra would need explicit spring forces on bodies of tens of grams, which break the
+    explicit-integration bound at a 1 ms step (DRAKE_NOTES: light bodies, not the segments, are
+    what diverge); the joints' springs and damping here are implicit in SAP and cost nothing.
+    The active part — the wires — is simulated as what it is (`tqbot_drake.cables`).
     """
 
     gap: float = _check("positive", 0.15)  # [m] between segments (thesis: 0.10 / 0.15)
