@@ -205,3 +205,33 @@ def test_order_parameter_is_one_at_lock():
     h, _ = order_parameter(gait.phase_lag + 0.7, gait.phase_lag)
     assert h == pytest.approx(1.0)
     assert SHOULDERS[0] == 4 and KNEES[-1] == 15
+
+
+def test_compiled_kernels_agree_with_the_pure_functions():
+    from tqbot_drake import cpg
+    rng = np.random.default_rng(3)
+    gait = cpg.load_gait("walk")
+    vector = gait.as_vector()
+    network = cpg.CpgNetwork("divergent_1", 300.0, gait)
+    x = np.concatenate([rng.uniform(0, 2 * np.pi, 16), rng.uniform(0, 0.5, 48),
+                        rng.uniform(5, 8, 16)])
+    lam4 = np.array([1.0, 0.0, 1.0, 0.0])
+    lam16 = cpg.expand_leg_weights(lam4)
+    new = np.empty(80)
+    cpg._update_kernel(x, vector, lam4, network._src, network._dst, network._weights,
+                       network._dt, network._decay_r, network._decay_x, new)
+    rate = cpg.phase_rate(x[:16], lam16, vector, network._src, network._dst, network._weights)
+    np.testing.assert_allclose(new[64:], rate, atol=1e-12)
+    np.testing.assert_allclose(new[:16], (x[:16] + network._dt * rate) % (2 * np.pi), atol=1e-12)
+    np.testing.assert_allclose(new[16:32], vector[:16] + (x[16:32] - vector[:16])
+                               * np.exp(-cpg.AMPLITUDE_RATE / 300.0), atol=1e-12)
+    feedback = rng.normal(size=45) * 0.1
+    out = np.empty(15)
+    cpg._setpoints_kernel(x, lam4, feedback, out)
+    np.testing.assert_allclose(out, cpg.setpoints(x[:16], x[16:32], x[32:48], x[48:64], lam16,
+                                                  feedback), atol=1e-12)
+    phases, rates, mu = rng.uniform(0, 2 * np.pi, 4), rng.uniform(-3, 8, 4), rng.uniform(0, 3, 4)
+    phases[0], mu[0] = 0.0, 0.0  # θ̇' = 0 case
+    weight = np.empty(4)
+    cpg._stance_weight_kernel(phases, rates, mu, weight)
+    np.testing.assert_array_equal(weight, cpg.stance_weight(phases, rates, mu))

@@ -184,3 +184,16 @@ def test_spine_statics_system_limits_rate_refuses_nan_and_holds_outside_closure(
     np.testing.assert_array_equal(system.GetOutputPort("posture").Eval(context), held)
     assert held[0] < 1.4
     system.solve(held)  # the held posture is valid
+
+
+def test_system_load_is_springs_plus_gravity(scenario):
+    from tqbot_drake.spine_statics import gravity_torque
+    v = scenario.robot.spine.variant()
+    load = (9.5, np.array([0.12, 0.01, -0.2]))
+    system = SpineCableStatics(scenario, front_load=load)
+    posture = np.array([0.2, -0.15, 0.1])
+    expected = passive_spring_torque(posture, (v.stiffness_roll, v.stiffness_pitch,
+                                               v.stiffness_yaw)) + gravity_torque(posture, *load)
+    np.testing.assert_allclose(system.external_torque(posture), expected, atol=1e-12)
+    statics = system.solve(posture)
+    np.testing.assert_allclose(statics.W @ statics.tensions, expected, atol=1e-9)

@@ -27,12 +27,22 @@ at which an unperturbed leg oscillator turns. A gait file may override it
 (``reference_frequency``).
 """
 
+import bisect
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numba
 import numpy as np
 import yaml
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+from pydrake.systems.framework import (
+    BasicVector,
+    Diagram,
+    DiagramBuilder,
+    EventStatus,
+    LeafSystem,
+)
+from pydrake.systems.primitives import ConstantVectorSource, MatrixGain, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
 
 NUM_OSCILLATORS = 16
 NUM_OUTPUTS = 15  # oscillators 1..15 produce set-points
@@ -327,6 +337,54 @@ def expand_leg_weights(lambda4) -> np.ndarray:
     return out
 
 
+# --- Compiled kernels ------------------------------------------------------------------------
+# The systems below run these at 300 Hz; each is the pure function above, fused and compiled
+# (numba) so one tick costs microseconds instead of tens of numpy calls. Tests check that they
+# agree with the pure functions.
+
+@numba.njit(cache=True)
+def _update_kernel(x, gait, lam4, src, dst, weights, dt, decay_r, decay_x, new):
+    n = 16
+    lam = np.ones(n)
+    for k in range(4, n):
+        lam[k] = lam4[(k - 4) % 4]
+    rate = np.empty(n)
+    for i in range(n):
+        rate[i] = 2 * np.pi * (lam[i] * gait[4 * n + i] + (1 - lam[i]) * gait[5 * n + i])
+    for e in range(src.shape[0]):
+        j, i = src[e], dst[e]
+        rate[i] += weights[e] * np.sin((x[j] - gait[3 * n + j]) - (x[i] - gait[3 * n + i]))
+    two_pi = 2 * np.pi
+    for i in range(n):
+        new[i] = (x[i] + dt * rate[i]) % two_pi
+        new[n + i] = gait[i] + (x[n + i] - gait[i]) * decay_r
+        new[2 * n + i] = gait[n + i] + (x[2 * n + i] - gait[n + i]) * decay_r
+        new[3 * n + i] = gait[2 * n + i] + (x[3 * n + i] - gait[2 * n + i]) * decay_x
+        new[4 * n + i] = rate[i]
+
+
+@numba.njit(cache=True)
+def _setpoints_kernel(x, lam4, feedback, out):
+    n = 16
+    for k in range(1, n):
+        lam = lam4[(k - 4) % 4] if k >= 4 else 1.0
+        amplitude = lam * x[n + k] + (1 - lam) * x[2 * n + k] + feedback[15 + k - 1]
+        out[k - 1] = x[3 * n + k] + feedback[k - 1] + amplitude * np.cos(x[k] + feedback[
+            30 + k - 1])
+
+
+@numba.njit(cache=True)
+def _stance_weight_kernel(hip_phase, hip_rate, mu, out):
+    for leg in range(4):
+        angle = hip_phase[leg] + mu[leg]
+        d1 = -np.sin(angle) * hip_rate[leg]
+        if d1 != 0.0:
+            out[leg] = (abs(d1) - d1) / (2 * abs(d1))
+        else:
+            d2 = -np.cos(angle) * hip_rate[leg] * hip_rate[leg]
+            out[leg] = 1.0 if d2 <= 0.0 else 0.0
+
+
 # --- Systems ---------------------------------------------------------------------------------
 
 # CpgNetwork discrete state layout.
@@ -385,7 +443,12 @@ class CpgNetwork(LeafSystem):
         self._lambda = self.DeclareVectorInputPort("stance_weight", 4)
         self._feedback = self.DeclareVectorInputPort("feedback", FEEDBACK_SIZE)
         self._zero_feedback = np.zeros(FEEDBACK_SIZE)
+        self._src, self._dst = self._src.astype(np.int64), self._dst.astype(np.int64)
+        self._new, self._setpoints = np.empty(80), np.empty(NUM_OUTPUTS)
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._Update)
+        # The whole state (80: phases, r_st, r_sw, x, phase rates) as a C++ output, so that
+        # `add_cpg` can feed the internal feedback without a Python call per tick.
+        self.DeclareStateOutputPort("state", self._state)
         state_only = {self.xd_ticket()}
         self.DeclareVectorOutputPort("setpoints", NUM_OUTPUTS, self.CalcSetpoints)
         self.DeclareVectorOutputPort("phases", NUM_OSCILLATORS, self.CalcPhases,
@@ -397,19 +460,13 @@ class CpgNetwork(LeafSystem):
                                                             self._gait.ticket()})
 
     def _Update(self, context, discrete_state):
-        x = context.get_discrete_state(self._state).value()
-        gait = self._gait.Eval(context)
-        lam = expand_leg_weights(self._lambda.Eval(context))
-        rate = phase_rate(x[_PHASE], lam, gait, self._src, self._dst, self._weights)
-        n = NUM_OSCILLATORS
-        new = np.empty(80)
-        new[_PHASE] = (x[_PHASE] + self._dt * rate) % (2 * np.pi)
-        # Exact solution of ṙ = a (R − r) over one tick.
-        new[_R_ST] = gait[0:n] + (x[_R_ST] - gait[0:n]) * self._decay_r
-        new[_R_SW] = gait[n:2 * n] + (x[_R_SW] - gait[n:2 * n]) * self._decay_r
-        new[_X] = gait[2 * n:3 * n] + (x[_X] - gait[2 * n:3 * n]) * self._decay_x
-        new[_RATE] = rate
-        discrete_state.get_mutable_vector(self._state).SetFromVector(new)
+        # phase_rate, then forward Euler on φ and the exact solution of ṙ = a (R − r) over one
+        # tick for r and x (see _update_kernel).
+        # The kernel writes straight into the next state (a view of Drake's storage).
+        _update_kernel(context.get_discrete_state(self._state).value(),
+                       self._gait.Eval(context), self._lambda.Eval(context), self._src,
+                       self._dst, self._weights, self._dt, self._decay_r, self._decay_x,
+                       discrete_state.get_mutable_vector(self._state).get_mutable_value())
         return EventStatus.Succeeded()
 
     def SetSoftStart(self, context) -> None:
@@ -421,11 +478,11 @@ class CpgNetwork(LeafSystem):
         x[_X] = 0.0
 
     def CalcSetpoints(self, context, output: BasicVector):
-        x = context.get_discrete_state(self._state).value()
-        lam = expand_leg_weights(self._lambda.Eval(context))
         feedback = (self._feedback.Eval(context) if self._feedback.HasValue(context)
                     else self._zero_feedback)
-        output.SetFromVector(setpoints(x[_PHASE], x[_R_ST], x[_R_SW], x[_X], lam, feedback))
+        _setpoints_kernel(context.get_discrete_state(self._state).value(),
+                          self._lambda.Eval(context), feedback, self._setpoints)
+        output.SetFromVector(self._setpoints)
 
     def CalcPhases(self, context, output: BasicVector):
         output.SetFromVector(context.get_discrete_state(self._state).value()[_PHASE])
@@ -463,14 +520,16 @@ class InternalFeedback(LeafSystem):
         self._phases = self.DeclareVectorInputPort("phases", NUM_OSCILLATORS)
         self._rates = self.DeclareVectorInputPort("hip_phase_rates", 4)
         self._mu = self.DeclareVectorInputPort("phase_offset", 4)
+        self._weight = np.empty(4)
         self.DeclareVectorOutputPort("stance_weight", 4, self.CalcStanceWeight)
 
     def CalcStanceWeight(self, context, output: BasicVector):
-        output.SetFromVector(stance_weight(self._phases.Eval(context)[HIPS],
-                                           self._rates.Eval(context), self._mu.Eval(context)))
+        _stance_weight_kernel(self._phases.Eval(context)[HIPS], self._rates.Eval(context),
+                              self._mu.Eval(context), self._weight)
+        output.SetFromVector(self._weight)
 
 
-class GaitScheduler(LeafSystem):
+class GaitScheduler(Diagram):
     """Switches gait parameter sets at given times.
 
     .. pydrake_system::
@@ -480,6 +539,10 @@ class GaitScheduler(LeafSystem):
         - gait
         - phase_offset
 
+    ``gait`` (96, `Gait.as_vector`) and ``phase_offset`` (4, μ per leg) of the schedule entry in
+    force. Built from C++ sources (a zero-order-hold trajectory, or a constant for a one-entry
+    schedule), so the 300 Hz loop makes no Python call for it.
+
     Args:
         schedule: [(start_time, Gait), ...] in increasing time, the first at t = 0.
     """
@@ -488,27 +551,37 @@ class GaitScheduler(LeafSystem):
         super().__init__()
         if not schedule or schedule[0][0] != 0:
             raise ValueError("a gait schedule starts at t = 0")
-        times = [t for t, _ in schedule]
+        times = [float(t) for t, _ in schedule]
         if any(b <= a for a, b in zip(times, times[1:])):
             raise ValueError(f"gait switch times must increase: {times}")
         self.schedule = list(schedule)
-        self._times = np.array(times)
-        self._vectors = [g.as_vector() for _, g in schedule]
-        self._offsets = [g.stance_phase_offset for _, g in schedule]
-        self.DeclareVectorOutputPort("gait", Gait.VECTOR_SIZE, self.CalcGait,
-                                     prerequisites_of_calc={self.time_ticket()})
-        self.DeclareVectorOutputPort("phase_offset", 4, self.CalcPhaseOffset,
-                                     prerequisites_of_calc={self.time_ticket()})
+        self._time_list = times
+        values = np.array([np.concatenate([g.as_vector(), g.stance_phase_offset])
+                           for _, g in schedule])
+        builder = DiagramBuilder()
+        if len(schedule) == 1:
+            source = builder.AddNamedSystem("gait_table", ConstantVectorSource(values[0]))
+        else:
+            # Right-continuous steps: at a switch time the new gait is in force. The last
+            # break only closes the final step.
+            breaks = times + [times[-1] + 1.0]
+            table = PiecewisePolynomial.ZeroOrderHold(breaks, np.vstack([values,
+                                                                         values[-1:]]).T)
+            source = builder.AddNamedSystem("gait_table", TrajectorySource(table))
+        size = Gait.VECTOR_SIZE
+        select_gait = np.eye(size + 4)[:size]
+        select_offset = np.eye(size + 4)[size:]
+        gait = builder.AddNamedSystem("gait", MatrixGain(select_gait))
+        offset = builder.AddNamedSystem("phase_offset", MatrixGain(select_offset))
+        builder.Connect(source.get_output_port(), gait.get_input_port())
+        builder.Connect(source.get_output_port(), offset.get_input_port())
+        builder.ExportOutput(gait.get_output_port(), "gait")
+        builder.ExportOutput(offset.get_output_port(), "phase_offset")
+        builder.BuildInto(self)
 
     def index(self, time: float) -> int:
         """The schedule entry in force at `time`."""
-        return int(np.searchsorted(self._times, time, side="right") - 1)
-
-    def CalcGait(self, context, output: BasicVector):
-        output.SetFromVector(self._vectors[self.index(context.get_time())])
-
-    def CalcPhaseOffset(self, context, output: BasicVector):
-        output.SetFromVector(self._offsets[self.index(context.get_time())])
+        return bisect.bisect_right(self._time_list, time) - 1
 
 
 def add_cpg(builder, schedule, topology="divergent_2", rate_hz=300.0, initial_phases=None,
@@ -520,7 +593,12 @@ def add_cpg(builder, schedule, topology="divergent_2", rate_hz=300.0, initial_ph
     internal = builder.AddNamedSystem(f"{name}_internal_feedback", InternalFeedback())
     builder.Connect(scheduler.GetOutputPort("gait"), cpg.GetInputPort("gait"))
     builder.Connect(scheduler.GetOutputPort("phase_offset"), internal.GetInputPort("phase_offset"))
-    builder.Connect(cpg.GetOutputPort("phases"), internal.GetInputPort("phases"))
-    builder.Connect(cpg.GetOutputPort("hip_phase_rates"), internal.GetInputPort("hip_phase_rates"))
+    # Phases and hip rates reach the internal feedback through C++ selectors of the state.
+    eye = np.eye(80)
+    phases = builder.AddNamedSystem(f"{name}_phases", MatrixGain(eye[_PHASE]))
+    hip_rates = builder.AddNamedSystem(f"{name}_hip_rates", MatrixGain(eye[_RATE][HIPS]))
+    for selector, port in ((phases, "phases"), (hip_rates, "hip_phase_rates")):
+        builder.Connect(cpg.GetOutputPort("state"), selector.get_input_port())
+        builder.Connect(selector.get_output_port(), internal.GetInputPort(port))
     builder.Connect(internal.GetOutputPort("stance_weight"), cpg.GetInputPort("stance_weight"))
     return cpg, internal, scheduler

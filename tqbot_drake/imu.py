@@ -15,6 +15,7 @@ Randomness is a pure function of (seed, sample index): the same seed gives the s
 whatever else the simulation does, and re-initialising a Context replays them.
 """
 
+import numba
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
@@ -27,15 +28,6 @@ _BLOCK = 1024  # samples of noise drawn at once
 # Discrete state layout.
 _QUAT, _GYRO, _ACCEL, _GYRO_BIAS, _ACCEL_BIAS, _TICK = (slice(0, 4), slice(4, 7), slice(7, 10),
                                                       slice(10, 13), slice(13, 16), 16)
-
-
-def _quat_multiply(a, b):
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array([aw * bw - ax * bx - ay * by - az * bz,
-                     aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw])
 
 
 class ImuSensor(LeafSystem):
@@ -73,6 +65,9 @@ class ImuSensor(LeafSystem):
         self._accel_white = imu.accel_noise_density * np.sqrt(rate_hz)
         self._gyro_walk = imu.gyro_bias_random_walk / np.sqrt(rate_hz)
         self._accel_walk = imu.accel_bias_random_walk / np.sqrt(rate_hz)
+        self._params = np.array([self._gyro_walk, self._accel_walk, self._gyro_white,
+                                 self._accel_white, imu.gyro_range, imu.accel_range,
+                                 imu.attitude_noise])
         self._block_index, self._block = None, None
         self._true_attitude = self.DeclareVectorInputPort("true_attitude", 4)
         self._true_angular_velocity = self.DeclareVectorInputPort("true_angular_velocity", 3)
@@ -104,26 +99,38 @@ class ImuSensor(LeafSystem):
 
     def _Sample(self, context, discrete_state):
         x = discrete_state.get_mutable_vector(self._state).get_mutable_value()
-        tick = int(x[_TICK])
-        n = self.noise(tick)
-        imu = self._imu
-        x[_GYRO_BIAS] += self._gyro_walk * n[6:9]
-        x[_ACCEL_BIAS] += self._accel_walk * n[9:12]
-        gyro = self._true_angular_velocity.Eval(context) + x[_GYRO_BIAS] \
-            + self._gyro_white * n[0:3]
-        accel = self._true_acceleration.Eval(context) + x[_ACCEL_BIAS] \
-            + self._accel_white * n[3:6]
-        # Saturation is the sensor's physics (±2000 °/s, ±8 g), not a clean-up of bad data.
-        x[_GYRO] = np.minimum(np.maximum(gyro, -imu.gyro_range), imu.gyro_range)
-        x[_ACCEL] = np.minimum(np.maximum(accel, -imu.accel_range), imu.accel_range)
-        # Attitude error: a small rotation δ (first order, q ⊗ [1, δ/2], renormalised).
-        q = self._true_attitude.Eval(context)
-        half = 0.5 * imu.attitude_noise * n[12:15]
-        quat = _quat_multiply(q, (1.0, half[0], half[1], half[2]))
-        quat *= (1.0 if quat[0] >= 0 else -1.0) / np.sqrt(quat @ quat)
-        x[_QUAT] = quat
-        x[_TICK] = tick + 1
+        _sample_kernel(x, self.noise(int(x[_TICK])), self._true_angular_velocity.Eval(context),
+                       self._true_acceleration.Eval(context), self._true_attitude.Eval(context),
+                       self._params)
         return EventStatus.Succeeded()
+
+
+@numba.njit(cache=True)
+def _sample_kernel(x, n, true_rate, true_acceleration, q, params):
+    """One sample, in place on the state x: bias random walks, white noise, saturation (the
+    sensor's physics, ±2000 °/s and ±8 g, not a clean-up of bad data), and the attitude error,
+    a small rotation δ applied as q ⊗ [1, δ/2] and renormalised (sign: w ≥ 0).
+
+    params = (gyro_walk, accel_walk, gyro_white, accel_white, gyro_range, accel_range,
+    attitude_noise).
+    """
+    gyro_walk, accel_walk, gyro_white, accel_white, gyro_range, accel_range, attitude = params
+    for i in range(3):
+        x[10 + i] += gyro_walk * n[6 + i]
+        x[13 + i] += accel_walk * n[9 + i]
+        gyro = true_rate[i] + x[10 + i] + gyro_white * n[i]
+        accel = true_acceleration[i] + x[13 + i] + accel_white * n[3 + i]
+        x[4 + i] = min(max(gyro, -gyro_range), gyro_range)
+        x[7 + i] = min(max(accel, -accel_range), accel_range)
+    bx, by, bz = 0.5 * attitude * n[12], 0.5 * attitude * n[13], 0.5 * attitude * n[14]
+    aw, ax, ay, az = q[0], q[1], q[2], q[3]
+    w = aw - ax * bx - ay * by - az * bz
+    qx = aw * bx + ax + ay * bz - az * by
+    qy = aw * by - ax * bz + ay + az * bx
+    qz = aw * bz + ax * by - ay * bx + az
+    scale = (1.0 if w >= 0 else -1.0) / np.sqrt(w * w + qx * qx + qy * qy + qz * qz)
+    x[0], x[1], x[2], x[3] = w * scale, qx * scale, qy * scale, qz * scale
+    x[16] += 1.0
 
 
 class BodyAttitude(LeafSystem):

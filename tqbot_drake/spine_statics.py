@@ -36,6 +36,7 @@ the middle); `rear_posture` gives the rear segment's posture that the same wire 
 import dataclasses
 import math
 
+import numba
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
@@ -59,6 +60,15 @@ class SpineGeometry:
 
     outlets: np.ndarray
     attachments: np.ndarray
+
+    def __post_init__(self):
+        object.__setattr__(self, "outlets", np.ascontiguousarray(self.outlets, dtype=float))
+        object.__setattr__(self, "attachments", np.ascontiguousarray(self.attachments,
+                                                                     dtype=float))
+
+    def neutral_lengths(self) -> np.ndarray:
+        """‖B_i − A_i‖ (4) in the neutral posture: the rest lengths at winch angle 0 [m]."""
+        return np.linalg.norm(self.attachments - self.outlets, axis=1)
 
     @staticmethod
     def from_scenario(scenario) -> "SpineGeometry":
@@ -245,27 +255,110 @@ def solve_spine_statics(posture, geometry: SpineGeometry, stiffness: float,
     posture = np.asarray(posture, dtype=float)
     if posture.shape != (3,) or not np.all(np.isfinite(posture)):
         raise SpineStaticsError(f"spine posture must be 3 finite angles, got {posture!r}")
-    W = wire_structure_matrix(geometry, posture)
-    margin = closure_margin(W)
-    if not margin > 0:
+    load = np.zeros(3) if external_torque is None else np.asarray(external_torque, float)
+    W, tensions, lengths = np.empty((3, 4)), np.empty(4), np.empty(4)
+    status, margin = _statics_kernel(posture, geometry.outlets, geometry.attachments,
+                                     float(stiffness), float(pretension_ratio), load, W,
+                                     tensions, lengths)
+    if status != 0:
         degrees = np.round(np.degrees(posture), 2).tolist()
         raise SpineStaticsError(
             f"spine posture (roll, pitch, yaw) = {degrees} deg is outside vector closure "
-            f"(margin {margin:.3g} <= 0): the wires cannot hold it without pushing")
-    _, lengths = wire_vectors(geometry, posture)
-    beta = closure_null_vector(W)
-    tautest = int(np.argmax(beta))
-    tau_4 = stiffness * pretension_ratio * lengths[tautest] / beta[tautest]
-    if external_torque is not None:
-        loaded = tension_distribution(W, 0.0, external_torque)
-        # Raise τ_4 until no wire falls below its unloaded share τ_4·β̂_i.
-        tau_4 += max(0.0, float(np.max(-loaded / beta)))
-    tensions = tension_distribution(W, tau_4, external_torque)
+            f"(margin {margin:.3g} <= 0): the wires cannot hold it without pushing"
+            + ("; N = [w1 w2 w3] is singular" if status == 2 else ""))
     stretch = tensions / stiffness
     rest = lengths - stretch
-    _, neutral = wire_vectors(geometry, np.zeros(3))
     return SpineStatics(posture, W, margin, tensions, lengths, stretch, rest, stretch / lengths,
-                        (neutral - rest) / winch_radius)
+                        (geometry.neutral_lengths() - rest) / winch_radius)
+
+
+@numba.njit(cache=True)
+def _statics_kernel(posture, outlets, attachments, stiffness, rho, load, W, tensions, lengths):
+    """`solve_spine_statics`'s arithmetic (W, closure, tensions) for one posture, compiled.
+
+    Writes W (3, 4), tensions (4) and lengths (4); returns (status, margin) with status 0 ok,
+    1 outside vector closure, 2 N singular.
+    """
+    roll, pitch, yaw = posture[0], posture[1], posture[2]
+    cr, sr, cp, sp, cy, sy = (np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch),
+                              np.cos(yaw), np.sin(yaw))
+    R = np.empty((3, 3))
+    r0 = (cy, -sy, 0.0)
+    r1 = (cr * sy, cr * cy, -sr)
+    r2 = (sr * sy, sr * cy, cr)
+    for j in range(3):
+        R[0, j] = cp * r0[j] + sp * r2[j]
+        R[1, j] = r1[j]
+        R[2, j] = -sp * r0[j] + cp * r2[j]
+    for i in range(4):
+        a = outlets[i]
+        l = np.empty(3)
+        for r in range(3):
+            l[r] = (R[r, 0] * attachments[i, 0] + R[r, 1] * attachments[i, 1]
+                    + R[r, 2] * attachments[i, 2]) - a[r]
+        length = np.sqrt(l[0] * l[0] + l[1] * l[1] + l[2] * l[2])
+        lengths[i] = length
+        p = l / length
+        W[0, i] = a[1] * p[2] - a[2] * p[1]
+        W[1, i] = a[2] * p[0] - a[0] * p[2]
+        W[2, i] = a[0] * p[1] - a[1] * p[0]
+    scale = np.sqrt(np.sum(W * W))
+    minors = np.empty(4)
+    for drop in range(4):
+        c = [k for k in range(4) if k != drop]
+        x, y, z = W[:, c[0]], W[:, c[1]], W[:, c[2]]
+        minors[drop] = (x[0] * (y[1] * z[2] - y[2] * z[1]) - x[1] * (y[0] * z[2] - y[2] * z[0])
+                        + x[2] * (y[0] * z[1] - y[1] * z[0]))
+        if abs(minors[drop]) <= 1e-9 * scale ** 3:
+            return (2 if drop == 3 else 1), -np.inf
+    N = W[:, :3].copy()
+    beta = np.empty(4)
+    beta[:3] = -np.linalg.solve(N, W[:, 3].copy())
+    beta[3] = 1.0
+    if beta.max() <= 0.0:
+        return 1, -np.inf
+    margin = beta.min() / beta.max()
+    if not margin > 0.0:
+        return 1, margin
+    tautest = np.argmax(beta)
+    tau_4 = stiffness * rho * lengths[tautest] / beta[tautest]
+    loaded = np.linalg.solve(N, load.copy())
+    raise_by = 0.0
+    for i in range(3):
+        raise_by = max(raise_by, -loaded[i] / beta[i])
+    tau_4 += raise_by
+    tensions[:3] = -np.linalg.solve(N, W[:, 3] * tau_4 - load)
+    tensions[3] = tau_4
+    return 0, margin
+
+
+@numba.njit(cache=True)
+def _load_kernel(posture, stiffness_rpy, passive, mass, p_com, gravity):
+    """`passive_spring_torque` (when passive) + `gravity_torque` (when mass > 0), compiled."""
+    roll, pitch, yaw = posture[0], posture[1], posture[2]
+    torque = np.zeros(3)
+    if passive:
+        cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
+        J = np.array([[0.0, cp, sp * cr], [1.0, 0.0, -sr], [0.0, -sp, cp * cr]])
+        tau = np.array([-stiffness_rpy[1] * pitch, -stiffness_rpy[0] * roll,
+                        -stiffness_rpy[2] * yaw])
+        torque += np.linalg.solve(J.T.copy(), tau)
+    if mass > 0.0:
+        cy, sy = np.cos(yaw), np.sin(yaw)
+        cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
+        r0 = np.array([cy, -sy, 0.0])
+        r1 = np.array([cr * sy, cr * cy, -sr])
+        r2 = np.array([sr * sy, sr * cy, cr])
+        R = np.empty((3, 3))
+        R[0] = cp * r0 + sp * r2
+        R[1] = r1
+        R[2] = -sp * r0 + cp * r2
+        c = R @ p_com
+        f = mass * gravity
+        torque[0] += c[1] * f[2] - c[2] * f[1]
+        torque[1] += c[2] * f[0] - c[0] * f[2]
+        torque[2] += c[0] * f[1] - c[1] * f[0]
+    return torque
 
 
 def closure_margin_grid(geometry: SpineGeometry, postures) -> np.ndarray:
@@ -328,6 +421,11 @@ class SpineCableStatics(LeafSystem):
         self._kp = scenario.actuators.winch_kp
         self._kd = scenario.actuators.winch_kd
         self._effort_limit = scenario.actuators.effort_limit
+        v = self._variant
+        self._stiffness_rpy = np.array([v.stiffness_roll, v.stiffness_pitch, v.stiffness_yaw])
+        self._gravity = np.array([0.0, 0.0, -9.81])
+        self._neutral_lengths = self._geometry.neutral_lengths()
+        self._W, self._tensions, self._lengths = np.empty((3, 4)), np.empty(4), np.empty(4)
         neutral = self.solve(np.zeros(3))
         # State: posture (3), winch angles (4), tensions (4), winch rates (4), status (1).
         initial = np.concatenate([np.zeros(3), neutral.winch_angles, neutral.tensions,
@@ -346,17 +444,12 @@ class SpineCableStatics(LeafSystem):
                     context.get_discrete_state(0).get_value()[part]),
                 prerequisites_of_calc=ticket)
 
-    def external_torque(self, posture) -> np.ndarray | None:
-        """The load t_ext the wires balance at `posture` (springs and/or gravity), or None."""
-        torque = None
-        if self._cables.passive_compensation:
-            v = self._variant
-            torque = passive_spring_torque(
-                posture, (v.stiffness_roll, v.stiffness_pitch, v.stiffness_yaw))
-        if self._front_load is not None:
-            gravity = gravity_torque(posture, *self._front_load)
-            torque = gravity if torque is None else torque + gravity
-        return torque
+    def external_torque(self, posture) -> np.ndarray:
+        """The load t_ext the wires balance at `posture` (springs and/or gravity) [N·m]."""
+        mass, p_com = self._front_load if self._front_load is not None else (0.0, np.zeros(3))
+        return _load_kernel(np.asarray(posture, dtype=float), self._stiffness_rpy,
+                            self._cables.passive_compensation, float(mass),
+                            np.asarray(p_com, dtype=float), self._gravity)
 
     def solve(self, posture) -> SpineStatics:
         """The statics this system applies at `posture` (raises SpineStaticsError)."""
@@ -376,19 +469,22 @@ class SpineCableStatics(LeafSystem):
             self._max_step / distance)
         new = state.copy()
         new[11:15] = 0.0  # winch rates: zero while holding
-        try:
-            statics = self.solve(target)
-        except SpineStaticsError:
+        status, _ = _statics_kernel(target, self._geometry.outlets, self._geometry.attachments,
+                                    self._cables.stiffness, self._cables.pretension_ratio,
+                                    self.external_torque(target), self._W, self._tensions,
+                                    self._lengths)
+        if status != 0:
             new[15] = 1.0
+        elif 2.0 * self._winch_radius * self._tensions.max() > self._effort_limit:
+            new[15] = 2.0
         else:
-            if 2.0 * self._winch_radius * statics.tensions.max() > self._effort_limit:
-                new[15] = 2.0
-            else:
-                new[0:3] = target
-                new[11:15] = (statics.winch_angles - state[3:7]) / self._period
-                new[3:7] = statics.winch_angles
-                new[7:11] = statics.tensions
-                new[15] = 0.0
+            rest = self._lengths - self._tensions / self._cables.stiffness
+            winch_angles = (self._neutral_lengths - rest) / self._winch_radius
+            new[0:3] = target
+            new[11:15] = (winch_angles - state[3:7]) / self._period
+            new[3:7] = winch_angles
+            new[7:11] = self._tensions
+            new[15] = 0.0
         discrete_state.get_mutable_vector(0).SetFromVector(new)
         return EventStatus.Succeeded()
 
