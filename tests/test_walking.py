@@ -83,10 +83,8 @@ def _stays_up(result):
                                result.base_roll_pitch_yaw[:, 1])) < 0.5
 
 
-@pytest.mark.parametrize("gait,spine", [
-    ("trot", "cables"), ("walk", "cables"),
-    pytest.param("trot", "joints", marks=pytest.mark.xfail(
-        strict=True, reason="known: with the rigid servoed spine the trot tips over at ~3 s"))])
+@pytest.mark.parametrize("gait,spine", [("trot", "cables"), ("trot", "joints"),
+                                        ("walk", "cables")])
 def test_forward_gaits_move_forward(gait, spine):
     result = _walk(gait, spine_model=spine)
     _stays_up(result)

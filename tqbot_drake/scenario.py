@@ -176,10 +176,12 @@ class Spine:
     configuration_1: SpineVariant = _sub(_spine_config_1)
     configuration_2: SpineVariant = _sub(SpineVariant)
     cables: Cables = _sub(Cables)
-    # "joints" model only: the spine joints' ideal position servos (the thesis's rigid joints
+    # "joints" model only: the spine joints' position servos (the thesis's rigid joints
     # "hard-coded to move together"), built-in PD on each of the six spine joints (assumed).
-    servo_kp: float = _check("positive", 2000.0)  # [N·m/rad]
-    servo_kd: float = _check("nonnegative", 40.0)  # [N·m·s/rad]
+    # Measured on the 5 s trot: at 2000 N·m/rad (kd 40) the robot tips over at 2.9 s; at 500
+    # (kd 20) it walks 0.73 m; at 200 (kd 10) 0.20 m.
+    servo_kp: float = _check("positive", 500.0)  # [N·m/rad]
+    servo_kd: float = _check("nonnegative", 20.0)  # [N·m·s/rad]
     winch_radius: float = _check("positive", 0.015)  # [m] r_w (assumed, SPEC §2.2)
     winch_drum_mass: float = _check("positive", 0.05)  # [kg] (assumed)
 
