@@ -84,12 +84,28 @@ def _stays_up(result):
 
 
 @pytest.mark.parametrize("gait,spine", [("trot", "cables"), ("trot", "joints"),
-                                        ("walk", "cables")])
+                                        ("walk", "cables"), ("bound", "cables")])
 def test_forward_gaits_move_forward(gait, spine):
     result = _walk(gait, spine_model=spine)
     _stays_up(result)
     assert result.net_displacement_m[0] > 0.15
     assert abs(result.net_displacement_m[1]) < 0.5 * result.net_displacement_m[0]
+
+
+def test_backward_trot_moves_backward():
+    result = _walk("backward_trot")
+    _stays_up(result)
+    assert result.net_displacement_m[0] < -0.15
+    assert abs(result.net_displacement_m[1]) < 0.5 * abs(result.net_displacement_m[0])
+
+
+@pytest.mark.parametrize("gait,side", [("sideways_left", 1.0), ("sideways_right", -1.0)])
+def test_sideways_gaits_move_sideways(gait, side):
+    result = _walk(gait)
+    _stays_up(result)
+    forward, left = result.net_displacement_m
+    assert side * left > 0.1
+    assert abs(left) > abs(forward)
 
 
 def test_trot_in_place_stays_near_its_start():
@@ -108,16 +124,12 @@ def test_turning_curves_toward_the_commanded_side():
     assert headings["turning_left"] > headings["turning_right"] + 0.15
 
 
-@pytest.mark.xfail(strict=True, reason="known: backward trot, sideways, pace and bound do not "
-                   "yet walk on our model with the thesis's parameters (see the issue note)")
-@pytest.mark.parametrize("gait,direction", [("backward_trot", (-1, 0)), ("sideways_left", (0, 1)),
-                                            ("sideways_right", (0, -1)), ("pace", (1, 0)),
-                                            ("bound", (1, 0))])
-def test_gaits_not_yet_walking(gait, direction):
-    result = _walk(gait)
+@pytest.mark.xfail(strict=True, reason="known: the pace tips over sideways on our model within "
+                   "1.2 s with the thesis's parameters (see the issue note)")
+def test_pace_moves_forward():
+    result = _walk("pace")
     _stays_up(result)
-    moved = np.dot(result.net_displacement_m, direction)
-    assert moved > 0.1
+    assert result.net_displacement_m[0] > 0.15
 
 
 def test_same_seed_gives_an_identical_run():

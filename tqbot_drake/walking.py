@@ -24,7 +24,9 @@ LOG_RATE_HZ = 50.0  # [Hz] metrics and plots are computed from samples at this r
 
 
 class BodyContactMonitor(LeafSystem):
-    """Records, at a fixed rate, whether any robot body other than a foot touches the ground.
+    """Records, at a fixed rate, whether a body segment (front, middle, rear) touches anything.
+
+    Legs touching the ground (a calf brushing it) are not a fall; the trunk touching it is.
 
     .. pydrake_system::
 
@@ -38,9 +40,8 @@ class BodyContactMonitor(LeafSystem):
     def __init__(self, plant, rate_hz: float = LOG_RATE_HZ):
         super().__init__()
         instance = plant.GetModelInstanceByName(MODEL_NAME)
-        self._allowed = {int(plant.world_body().index())} | {
-            int(plant.GetBodyByName(f"{leg}_foot", instance).index())
-            for leg in ("LF", "LR", "RF", "RR")}
+        self._trunk = {int(plant.GetBodyByName(name, instance).index())
+                       for name in ("front", "middle", "rear")}
         self._contacts = self.DeclareAbstractInputPort(
             "contact_results", plant.get_contact_results_output_port().Allocate())
         self.samples = []
@@ -51,8 +52,8 @@ class BodyContactMonitor(LeafSystem):
         touching = False
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
-            if (int(info.bodyA_index()) not in self._allowed
-                    or int(info.bodyB_index()) not in self._allowed):
+            if (int(info.bodyA_index()) in self._trunk
+                    or int(info.bodyB_index()) in self._trunk):
                 touching = True
                 break
         self.samples.append((context.get_time(), touching))
