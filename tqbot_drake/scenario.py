@@ -226,7 +226,10 @@ class Actuators:
     # Command → motor delay in whole control periods (both drivers; 0 = none, assumed).
     latency_ticks: int = _check("nonnegative", 0)
     leg_kp: float = _check("nonnegative", 150.0)  # [N·m/rad] default leg stiffness (assumed)
-    leg_kd: float = _check("nonnegative", 3.0)  # [N·m·s/rad] default leg damping (assumed)
+    # [N·m·s/rad] default leg damping (assumed). Measured over 20 s of each gait (kp 150): at 3
+    # the turning, trot-in-place and walk runs tip over in roll (6.4, 5.5, 17.8 s); at 6 the
+    # sideways gaits drift backward more than sideways; 4.5 keeps every gait but the pace up.
+    leg_kd: float = _check("nonnegative", 4.5)
     winch_kp: float = _check("nonnegative", 20.0)  # [N·m/rad] default winch stiffness (assumed)
     winch_kd: float = _check("nonnegative", 0.5)  # [N·m·s/rad] (assumed)
 
