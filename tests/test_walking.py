@@ -1,5 +1,6 @@
 import json
 import math
+import os
 import signal
 import subprocess
 import sys
@@ -150,12 +151,15 @@ def test_sweep_resumes_after_being_killed(tmp_path):
     args = [sys.executable, "-m", "tqbot_drake.cli", "sweep-roll-yaw", "--amplitudes", "5",
             "--study-amplitudes", "--phases", "2", "--repeats", "0", "--workers", "1",
             "--duration", "0.4", "--out", str(tmp_path), "--json"]
-    process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    # Its own process group, so that the kill takes the worker processes with it (as a
+    # killed job's would go).
+    process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                               start_new_session=True)
     cells = tmp_path / "cells"
     deadline = time.time() + 240
     while time.time() < deadline and not (cells.exists() and list(cells.glob("*.json"))):
         time.sleep(0.2)
-    process.send_signal(signal.SIGKILL)
+    os.killpg(process.pid, signal.SIGKILL)
     process.wait()
     finished = {p.name: p.stat().st_mtime_ns for p in cells.glob("*.json")}
     assert 1 <= len(finished) < 4

@@ -72,9 +72,18 @@ def render_diagram(diagram, out_dir: Path, name: str) -> list[Path]:
 
 
 def cmd_diagram(args) -> int:
+    from tqbot_drake.controller import make_controller
+    from tqbot_drake.spine_drive import make_spine_drive
     from tqbot_drake.station import make_station
+    from tqbot_drake.walking import gait_schedule, make_walking_diagram
     scenario = _scenario(args)
-    written = render_diagram(make_station(scenario), Path(args.out), "tqbot_station")
+    out = Path(args.out)
+    written = render_diagram(make_station(scenario), out, "tqbot_station")
+    written += render_diagram(make_controller(scenario, gait_schedule("trot")), out,
+                              "tqbot_controller")
+    written += render_diagram(make_spine_drive(scenario), out, "spine_drive")
+    written += render_diagram(make_walking_diagram(scenario, gait_schedule("trot"))[0], out,
+                              "tqbot_walking")
     if not shutil.which("dot"):
         print("note: Graphviz `dot` not found; wrote the .dot only", file=sys.stderr)
     for path in written:
@@ -263,7 +272,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--html", help="save a self-contained Meshcat replay here")
     p.add_argument("--out", help="directory for stand.json and a height plot")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p = add("diagram", cmd_diagram, "write the station's system diagram (.dot, .svg)")
+    p = add("diagram", cmd_diagram, "write the system diagrams of the station, the controller, "
+            "the spine drive and the walking diagram (.dot, .svg)")
     p.add_argument("--out", default=str(DIAGRAMS_DIR))
     p = add("bench", cmd_bench, "benchmarks: cost ratios measured in one run")
     p.add_argument("--json", action="store_true")

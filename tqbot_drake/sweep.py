@@ -90,6 +90,17 @@ def run_cell(cell, duration: float, scenario_file: str | None) -> dict:
                 wall_s=time.perf_counter() - start)
 
 
+def _die_with_parent() -> None:
+    """Worker initializer: on Linux, end this worker when the sweep's process dies (a killed
+    sweep leaves no orphans running cells nobody will collect)."""
+    try:
+        import ctypes
+        import signal
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
 def _write_atomic(path: Path, text: str) -> None:
     tmp = path.with_name(path.name + f".tmp{os.getpid()}")
     tmp.write_text(text)
@@ -113,7 +124,8 @@ def run_sweep(out: Path, cells, duration: float = 20.0, workers: int = 2,
         from tqdm import tqdm
         bar = tqdm(total=len(cells), initial=reused, desc="roll-yaw sweep", unit="run")
     if todo:
-        with ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
+        with ProcessPoolExecutor(max_workers=max(1, workers),
+                                 initializer=_die_with_parent) as pool:
             futures = [pool.submit(run_cell, c, duration, scenario_file) for c in todo]
             for future in as_completed(futures):
                 row = future.result()
