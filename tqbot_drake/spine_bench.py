@@ -29,7 +29,13 @@ from tqbot_drake.leg_kinematics import LegLengths, inverse_kinematics, standing_
 from tqbot_drake.model import LEG_JOINTS, MODEL_NAME, WINCH_JOINTS
 from tqbot_drake.spine_drive import leg_part, make_spine_drive
 from tqbot_drake.spine_statics import rear_posture, spine_posture
-from tqbot_drake.station import default_gains, get_plant, make_station, neutral_winch_command
+from tqbot_drake.station import (
+    default_gains,
+    get_plant,
+    make_station,
+    meshcat_recording,
+    neutral_winch_command,
+)
 
 AXES = ("roll", "pitch", "yaw")
 GANTRY_HEIGHT = 1.0  # [m] middle segment above the ground
@@ -166,15 +172,10 @@ def run_spine_bench(scenario, axes=AXES, gravity_compensation: bool = False,
     for name, psi in zip(WINCH_JOINTS, neutral_winch_command(scenario)[0]):
         plant.GetJointByName(name, instance).set_angle(plant_context, psi)
     simulator.Initialize()
-    if meshcat is not None:
-        visualizer = station.GetSubsystemByName("meshcat_visualizer(illustration)")
-        visualizer.StartRecording(False)
-    start = time.perf_counter()
-    simulator.AdvanceTo(float(times[-1]))
-    wall = time.perf_counter() - start
-    if meshcat is not None:
-        visualizer.StopRecording()
-        visualizer.PublishRecording()
+    with meshcat_recording(station, meshcat):
+        start = time.perf_counter()
+        simulator.AdvanceTo(float(times[-1]))
+        wall = time.perf_counter() - start
     data = {name: sink.FindLog(context) for name, sink in sinks.items()}
     t = data["front"].sample_times()
     series = dict(

@@ -9,7 +9,13 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
 from tqbot_drake.model import MODEL_NAME
-from tqbot_drake.station import get_plant, make_station, set_standing_state, standing_command
+from tqbot_drake.station import (
+    get_plant,
+    make_station,
+    meshcat_recording,
+    set_standing_state,
+    standing_command,
+)
 
 
 @dataclass
@@ -61,16 +67,10 @@ def run_stand(scenario, duration: float | None = None, meshcat=None) -> StandRes
     context = simulator.get_mutable_context()
     set_standing_state(station, context, scenario)
     simulator.Initialize()
-    recording = meshcat is not None
-    if recording:
-        visualizer = station.GetSubsystemByName("meshcat_visualizer(illustration)")
-        visualizer.StartRecording(False)
-    start = time.perf_counter()
-    simulator.AdvanceTo(duration)
-    wall = time.perf_counter() - start
-    if recording:
-        visualizer.StopRecording()
-        visualizer.PublishRecording()
+    with meshcat_recording(station, meshcat):
+        start = time.perf_counter()
+        simulator.AdvanceTo(duration)
+        wall = time.perf_counter() - start
     log = logger.FindLog(context)
     times, x = log.sample_times(), log.data().T
     quaternions, positions = x[:, 0:4], x[:, 4:7]

@@ -23,6 +23,8 @@ Simulation-only outputs carry the ``plant.`` prefix: ``plant.body_poses``,
 ``plant.contact_results``.
 """
 
+import contextlib
+
 import numpy as np
 from pydrake.geometry import Box, Meshcat, MeshcatParams
 from pydrake.math import RigidTransform
@@ -255,6 +257,22 @@ def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuild
     return diagram
 
 
+@contextlib.contextmanager
+def meshcat_recording(station, meshcat):
+    """Records what `station` draws in Meshcat during the with-block, then publishes it (so
+    `meshcat.StaticHtml()` replays it). Does nothing when `meshcat` is None."""
+    if meshcat is None:
+        yield
+        return
+    visualizer = station.GetSubsystemByName("meshcat_visualizer(illustration)")
+    visualizer.StartRecording(False)
+    try:
+        yield
+    finally:
+        visualizer.StopRecording()
+        visualizer.PublishRecording()
+
+
 def get_plant(station):
     """The station's MultibodyPlant."""
     return station.GetSubsystemByName(PLANT_NAME)
@@ -305,5 +323,5 @@ def set_standing_state(station, root_context, scenario) -> None:
         set_held_command(station, root_context, standing_command(scenario, mass))
 
 
-__all__ = ["make_station", "make_meshcat", "get_plant", "set_standing_state",
+__all__ = ["make_station", "make_meshcat", "meshcat_recording", "get_plant", "set_standing_state",
            "set_held_command", "standing_command", "neutral_winch_command", "NUM_ACTUATORS"]

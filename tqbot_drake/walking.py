@@ -18,7 +18,13 @@ from tqbot_drake import metrics
 from tqbot_drake.controller import make_controller, roll_pitch_yaw
 from tqbot_drake.cpg import load_gait
 from tqbot_drake.model import MODEL_NAME
-from tqbot_drake.station import get_plant, make_station, set_held_command, set_standing_state
+from tqbot_drake.station import (
+    get_plant,
+    make_station,
+    meshcat_recording,
+    set_held_command,
+    set_standing_state,
+)
 
 LOG_RATE_HZ = 50.0  # [Hz] metrics and plots are computed from samples at this rate
 
@@ -163,23 +169,15 @@ def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
     context = simulator.get_mutable_context()
     prepare_walk(parts, context, scenario)
     simulator.Initialize()
-    recording = meshcat is not None
-    if recording:
-        visualizer = station.GetSubsystemByName("meshcat_visualizer(illustration)")
-        visualizer.StartRecording(False)
-    start = time.perf_counter()
-    t, fall = 0.0, None
-    while t < duration - 1e-9:
-        t = min(duration, t + 1.0)
-        simulator.AdvanceTo(t)
-        if stop_on_fall:
-            fall = _fall_so_far(parts, context)
-            if fall is not None:
+    with meshcat_recording(station, meshcat):
+        start = time.perf_counter()
+        t = 0.0
+        while t < duration - 1e-9:
+            t = min(duration, t + 1.0)
+            simulator.AdvanceTo(t)
+            if stop_on_fall and _fall_so_far(parts, context) is not None:
                 break
-    wall = time.perf_counter() - start
-    if recording:
-        visualizer.StopRecording()
-        visualizer.PublishRecording()
+        wall = time.perf_counter() - start
     return _result(scenario, schedule, parts, context, t, wall)
 
 
