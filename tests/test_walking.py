@@ -85,7 +85,8 @@ def _stays_up(result):
 
 
 @pytest.mark.parametrize("gait,spine", [("trot", "cables"), ("trot", "joints"),
-                                        ("walk", "cables"), ("bound", "cables")])
+                                        ("walk", "cables"), ("bound", "cables"),
+                                        ("pace", "cables")])
 def test_forward_gaits_move_forward(gait, spine):
     result = _walk(gait, spine_model=spine)
     _stays_up(result)
@@ -123,14 +124,6 @@ def test_turning_curves_toward_the_commanded_side():
         yaw = np.unwrap(result.base_roll_pitch_yaw[:, 2])
         headings[gait] = yaw[-1] - yaw[0]
     assert headings["turning_left"] > headings["turning_right"] + 0.15
-
-
-@pytest.mark.xfail(strict=True, reason="known: the pace tips over sideways on our model within "
-                   "1.2 s with the thesis's parameters (see the issue note)")
-def test_pace_moves_forward():
-    result = _walk("pace")
-    _stays_up(result)
-    assert result.net_displacement_m[0] > 0.15
 
 
 def test_same_seed_gives_an_identical_run():
