@@ -219,10 +219,18 @@ class CableForces(LeafSystem):
                 "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
                 lambda context, output: output.set_value(self._cache.Eval(context)["forces"]),
                 prerequisites_of_calc=ticket)
-        for name, size in (("generalized_forces", nv), ("tensions", n), ("lengths", n),
-                           ("slack", n)):
+        names = ("generalized_forces", "tensions", "lengths", "slack")
+        if kinematics == "joints":
+            # The plant pulls generalized_forces every step: computed straight into the output
+            # (one Python call per step, no cache round trip). The diagnostics use the cache.
+            self._scratch = {key: np.zeros(n) for key in names[1:]}
+            self.DeclareVectorOutputPort("generalized_forces", nv, self._CalcGeneralizedForces,
+                                         prerequisites_of_calc={self._state.ticket()})
+            names = names[1:]
+        sizes = {"generalized_forces": nv, "tensions": n, "lengths": n, "slack": n}
+        for name in names:
             self.DeclareVectorOutputPort(
-                name, size, lambda context, output, name=name: output.SetFromVector(
+                name, sizes[name], lambda context, output, name=name: output.SetFromVector(
                     self._cache.Eval(context)[name]), prerequisites_of_calc=ticket)
 
     def _setup_chains(self, plant, chains, bodies_a):
@@ -254,14 +262,21 @@ class CableForces(LeafSystem):
                                    for chain, a in zip(chains, bodies_a)])
         self._joint_v = self._chain_v - nq  # velocity index of each chain joint (nv-space)
 
+    def _CalcGeneralizedForces(self, context, output):
+        scratch = self._scratch
+        self._run_chain_kernel(self._state.Eval(context), scratch["tensions"],
+                               scratch["lengths"], scratch["slack"], output.get_mutable_value())
+
+    def _run_chain_kernel(self, x, tensions, lengths, slack, generalized):
+        _chain_kernel(x, self._X_PF, self._X_MC, self._axis, self._chain_q, self._chain_v,
+                      self._joint_v, self._chain_length, self._cable_chain, self._p_on_tip,
+                      self._point_local, self._L0, self._r_w, self._q_index, self._v_index,
+                      self._k, self._c, self._winch_v, tensions, lengths, slack, generalized)
+
     def _calc_joints(self, context, value):
         out = value.get_mutable_value()
-        _chain_kernel(self._state.Eval(context), self._X_PF, self._X_MC, self._axis,
-                      self._chain_q, self._chain_v, self._joint_v, self._chain_length,
-                      self._cable_chain, self._p_on_tip, self._point_local, self._L0,
-                      self._r_w, self._q_index, self._v_index, self._k, self._c,
-                      self._winch_v, out["tensions"], out["lengths"], out["slack"],
-                      out["generalized_forces"])
+        self._run_chain_kernel(self._state.Eval(context), out["tensions"], out["lengths"],
+                               out["slack"], out["generalized_forces"])
 
     @property
     def cables(self):

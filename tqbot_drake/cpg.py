@@ -444,7 +444,6 @@ class CpgNetwork(LeafSystem):
         self._feedback = self.DeclareVectorInputPort("feedback", FEEDBACK_SIZE)
         self._zero_feedback = np.zeros(FEEDBACK_SIZE)
         self._src, self._dst = self._src.astype(np.int64), self._dst.astype(np.int64)
-        self._new, self._setpoints = np.empty(80), np.empty(NUM_OUTPUTS)
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._Update)
         # The whole state (80: phases, r_st, r_sw, x, phase rates) as a C++ output, so that
         # `add_cpg` can feed the internal feedback without a Python call per tick.
@@ -481,8 +480,7 @@ class CpgNetwork(LeafSystem):
         feedback = (self._feedback.Eval(context) if self._feedback.HasValue(context)
                     else self._zero_feedback)
         _setpoints_kernel(context.get_discrete_state(self._state).value(),
-                          self._lambda.Eval(context), feedback, self._setpoints)
-        output.SetFromVector(self._setpoints)
+                          self._lambda.Eval(context), feedback, output.get_mutable_value())
 
     def CalcPhases(self, context, output: BasicVector):
         output.SetFromVector(context.get_discrete_state(self._state).value()[_PHASE])
@@ -520,13 +518,11 @@ class InternalFeedback(LeafSystem):
         self._phases = self.DeclareVectorInputPort("phases", NUM_OSCILLATORS)
         self._rates = self.DeclareVectorInputPort("hip_phase_rates", 4)
         self._mu = self.DeclareVectorInputPort("phase_offset", 4)
-        self._weight = np.empty(4)
         self.DeclareVectorOutputPort("stance_weight", 4, self.CalcStanceWeight)
 
     def CalcStanceWeight(self, context, output: BasicVector):
         _stance_weight_kernel(self._phases.Eval(context)[HIPS], self._rates.Eval(context),
-                              self._mu.Eval(context), self._weight)
-        output.SetFromVector(self._weight)
+                              self._mu.Eval(context), output.get_mutable_value())
 
 
 class GaitScheduler(Diagram):
@@ -556,27 +552,20 @@ class GaitScheduler(Diagram):
             raise ValueError(f"gait switch times must increase: {times}")
         self.schedule = list(schedule)
         self._time_list = times
-        values = np.array([np.concatenate([g.as_vector(), g.stance_phase_offset])
-                           for _, g in schedule])
         builder = DiagramBuilder()
-        if len(schedule) == 1:
-            source = builder.AddNamedSystem("gait_table", ConstantVectorSource(values[0]))
-        else:
-            # Right-continuous steps: at a switch time the new gait is in force. The last
-            # break only closes the final step.
-            breaks = times + [times[-1] + 1.0]
-            table = PiecewisePolynomial.ZeroOrderHold(breaks, np.vstack([values,
-                                                                         values[-1:]]).T)
-            source = builder.AddNamedSystem("gait_table", TrajectorySource(table))
-        size = Gait.VECTOR_SIZE
-        select_gait = np.eye(size + 4)[:size]
-        select_offset = np.eye(size + 4)[size:]
-        gait = builder.AddNamedSystem("gait", MatrixGain(select_gait))
-        offset = builder.AddNamedSystem("phase_offset", MatrixGain(select_offset))
-        builder.Connect(source.get_output_port(), gait.get_input_port())
-        builder.Connect(source.get_output_port(), offset.get_input_port())
-        builder.ExportOutput(gait.get_output_port(), "gait")
-        builder.ExportOutput(offset.get_output_port(), "phase_offset")
+        for port, values in (("gait", np.array([g.as_vector() for _, g in schedule])),
+                             ("phase_offset", np.array([g.stance_phase_offset
+                                                        for _, g in schedule]))):
+            if len(schedule) == 1:
+                source = ConstantVectorSource(values[0])
+            else:
+                # Right-continuous steps: at a switch time the new gait is in force. The last
+                # break only closes the final step.
+                breaks = times + [times[-1] + 1.0]
+                source = TrajectorySource(PiecewisePolynomial.ZeroOrderHold(
+                    breaks, np.vstack([values, values[-1:]]).T))
+            builder.AddNamedSystem(port, source)
+            builder.ExportOutput(source.get_output_port(), port)
         builder.BuildInto(self)
 
     def index(self, time: float) -> int:
