@@ -93,7 +93,9 @@ def bench_cables(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
 
     ``cable_cost_ratio`` = wall(cables) / wall(joints), both at the scenario's plant step (1 ms);
     ``cable_step_us`` = the wall-time difference per plant step, i.e. what the `CableForces`
-    system (8 wire ends) adds to one step inside the diagram, framework overhead included.
+    system (8 wire ends) adds to one step inside the diagram, framework overhead included (a
+    difference of two timings: expect ±10 µs between runs); ``cable_calc_us`` = one evaluation
+    of the cable forces alone (Python call, state read, compiled kernel, output write).
     """
     walls = {"cables": [], "joints": []}
     built = {}
@@ -106,7 +108,24 @@ def bench_cables(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
             walls[model].append(_time_simulation(diagram, prepare, duration))
     cables, joints = (float(np.median(walls[m])) for m in ("cables", "joints"))
     steps = duration / scenario.plant.time_step
-    return dict(cable_cost_ratio=cables / joints, cable_step_us=(cables - joints) / steps * 1e6)
+    return dict(cable_cost_ratio=cables / joints, cable_step_us=(cables - joints) / steps * 1e6,
+                cable_calc_us=_cable_calc_us(built["cables"][0]))
+
+
+def _cable_calc_us(diagram, evaluations: int = 2000) -> float:
+    """Wall time of one evaluation of the cables' generalized forces (what the plant pulls
+    each step), the state changing before every evaluation so nothing is cached."""
+    station = diagram.GetSubsystemByName("station")
+    cables = station.GetSubsystemByName("spine_cables")
+    context = cables.CreateDefaultContext()
+    state = np.zeros(cables.GetInputPort("state").size())
+    port = cables.GetOutputPort("generalized_forces")
+    start = time.perf_counter()
+    for i in range(evaluations):
+        state[0] = 1.0 + 1e-9 * i
+        cables.GetInputPort("state").FixValue(context, state)
+        port.Eval(context)
+    return (time.perf_counter() - start) / evaluations * 1e6
 
 
 def bench_cpg(scenario, repeats: int = 3) -> dict:
