@@ -22,6 +22,7 @@ DiscreteTimeDelay, with latency) at the control rate (300 Hz): it is sampled and
 Latency (``actuators.latency_ticks`` control periods) applies to both drivers.
 """
 
+import numba
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
@@ -83,6 +84,24 @@ def hybrid_torque(command_blocks, q, v, effort_limit, corner_speed, speed_limit)
     return np.clip(tau, -limit, limit)
 
 
+_NO_GAINS = np.zeros(0)
+
+
+@numba.njit(cache=True)
+def _command_ok(command, fixed_gains) -> bool:
+    """All entries finite, gains (entries 32..63) non-negative and, if fixed_gains is not
+    empty, equal to them."""
+    for i in range(command.shape[0]):
+        if not np.isfinite(command[i]):
+            return False
+    for i in range(2 * NUM_ACTUATORS, 4 * NUM_ACTUATORS):
+        if command[i] < 0.0:
+            return False
+        if fixed_gains.shape[0] and command[i] != fixed_gains[i - 2 * NUM_ACTUATORS]:
+            return False
+    return True
+
+
 class CommandValidator(LeafSystem):
     """Passes the actuator command through, refusing one that must not reach the motors.
 
@@ -108,10 +127,11 @@ class CommandValidator(LeafSystem):
 
     def CalcCommand(self, context, output: BasicVector):
         command = self._input.Eval(context)
-        check_command(command)
-        if self._gains is not None and not np.array_equal(
-                command[2 * NUM_ACTUATORS:4 * NUM_ACTUATORS], self._gains):
-            self._refuse_gains(command)
+        # One compiled pass decides; only a bad command goes on to the detailed messages.
+        if not _command_ok(command, self._gains if self._gains is not None else _NO_GAINS):
+            check_command(command)  # raises on a non-finite or negative entry
+            if self._gains is not None:
+                self._refuse_gains(command)  # raises on a gain the model does not have
         output.SetFromVector(command)
 
     def _refuse_gains(self, command):
