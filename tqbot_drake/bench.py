@@ -65,26 +65,29 @@ def _walking(scenario):
 
 def bench_station(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
     """Standing station and the trotting walking diagram (cable spine) vs the bare plant, at
-    1 ms and 2 ms plant steps: ``*_realtime_factor`` and ``*_cost_ratio`` (wall / bare wall)."""
+    1 ms and 2 ms plant steps: ``*_realtime_factor`` and ``*_cost_ratio`` (wall / bare wall).
+    ``station_joints_cost_ratio`` is the standing station with the "joints" spine (no cables):
+    the station's own systems (validator, IMU) without the wires' per-step cost."""
     results = {}
     for label, step in (("1ms", 1e-3), ("2ms", 2e-3)):
         s = copy.deepcopy(scenario)
         s.rates.plant_time_step = s.plant.time_step = step
-        bare, station, walking = [], [], []
-        bare_diagram, bare_prepare = _standing_bare(s)
-        station_diagram, station_prepare = _standing_station(s)
-        walking_diagram, walking_prepare = _walking(s)
+        joints = copy.deepcopy(s)
+        joints.robot.spine.model = "joints"
+        cases = {"bare": _standing_bare(s), "station": _standing_station(s),
+                 "station_joints": _standing_station(joints), "walking": _walking(s)}
+        walls = {name: [] for name in cases}
         for _ in range(repeats):
-            bare.append(_time_simulation(bare_diagram, bare_prepare, duration))
-            station.append(_time_simulation(station_diagram, station_prepare, duration))
-            walking.append(_time_simulation(walking_diagram, walking_prepare, duration))
-        bare_wall, station_wall, walking_wall = (float(np.median(w))
-                                                 for w in (bare, station, walking))
-        results[label] = dict(bare_plant_realtime_factor=duration / bare_wall,
-                              station_realtime_factor=duration / station_wall,
-                              station_cost_ratio=station_wall / bare_wall,
-                              walking_realtime_factor=duration / walking_wall,
-                              walking_cost_ratio=walking_wall / bare_wall)
+            for name, (diagram, prepare) in cases.items():
+                walls[name].append(_time_simulation(diagram, prepare, duration))
+        wall = {name: float(np.median(w)) for name, w in walls.items()}
+        results[label] = dict(
+            bare_plant_realtime_factor=duration / wall["bare"],
+            station_realtime_factor=duration / wall["station"],
+            station_cost_ratio=wall["station"] / wall["bare"],
+            station_joints_cost_ratio=wall["station_joints"] / wall["bare"],
+            walking_realtime_factor=duration / wall["walking"],
+            walking_cost_ratio=wall["walking"] / wall["bare"])
     return results
 
 
