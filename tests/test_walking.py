@@ -173,3 +173,19 @@ def test_turning_reports_a_radius_per_offset(tmp_path):
     assert [r["yaw_offset_rad"] for r in result["runs"]] == [-0.3, 0.3]
     assert all(r["turning_radius_m"] > 0 for r in result["runs"])
     assert (tmp_path / "turning_tracks.png").exists()
+
+
+@pytest.mark.parametrize("configuration", [1, 2])
+def test_joint_spine_targets_follow_the_cable_spines_rear_posture(configuration):
+    from tqbot_drake.controller import SPINE_ROLL_SIGN, spine_joint_map
+    from tqbot_drake.spine_statics import rear_posture
+    S = spine_joint_map(configuration)
+    for axis in range(3):
+        setpoints = np.zeros(15)
+        setpoints[axis] = 0.2
+        front = setpoints[:3] * np.array([SPINE_ROLL_SIGN, 1.0, 1.0])  # (roll, pitch, yaw)
+        rear = rear_posture(front, configuration)
+        targets = S @ setpoints  # front (pitch, roll, yaw), rear (pitch, roll, yaw), rates
+        np.testing.assert_allclose(targets[0:3], front[[1, 0, 2]], atol=1e-12)
+        np.testing.assert_allclose(targets[3:6], rear[[1, 0, 2]], atol=1e-12)
+        np.testing.assert_array_equal(targets[6:], 0.0)
