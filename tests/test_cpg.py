@@ -233,5 +233,7 @@ def test_compiled_kernels_agree_with_the_pure_functions():
     phases, rates, mu = rng.uniform(0, 2 * np.pi, 4), rng.uniform(-3, 8, 4), rng.uniform(0, 3, 4)
     phases[0], mu[0] = 0.0, 0.0  # θ̇' = 0 case
     weight = np.empty(4)
-    cpg._stance_weight_kernel(phases, rates, mu, weight)
+    all_phases = np.zeros(16)
+    all_phases[cpg.HIPS] = phases
+    cpg._stance_weight_kernel(all_phases, rates, mu, weight)
     np.testing.assert_array_equal(weight, cpg.stance_weight(phases, rates, mu))

@@ -374,9 +374,9 @@ def _setpoints_kernel(x, lam4, feedback, out):
 
 
 @numba.njit(cache=True)
-def _stance_weight_kernel(hip_phase, hip_rate, mu, out):
+def _stance_weight_kernel(phases, hip_rate, mu, out):
     for leg in range(4):
-        angle = hip_phase[leg] + mu[leg]
+        angle = phases[8 + leg] + mu[leg]  # oscillators 8..11 are the hips
         d1 = -np.sin(angle) * hip_rate[leg]
         if d1 != 0.0:
             out[leg] = (abs(d1) - d1) / (2 * abs(d1))
@@ -521,7 +521,7 @@ class InternalFeedback(LeafSystem):
         self.DeclareVectorOutputPort("stance_weight", 4, self.CalcStanceWeight)
 
     def CalcStanceWeight(self, context, output: BasicVector):
-        _stance_weight_kernel(self._phases.Eval(context)[HIPS], self._rates.Eval(context),
+        _stance_weight_kernel(self._phases.Eval(context), self._rates.Eval(context),
                               self._mu.Eval(context), output.get_mutable_value())
 
 
