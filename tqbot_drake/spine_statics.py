@@ -65,10 +65,12 @@ class SpineGeometry:
         object.__setattr__(self, "outlets", np.ascontiguousarray(self.outlets, dtype=float))
         object.__setattr__(self, "attachments", np.ascontiguousarray(self.attachments,
                                                                      dtype=float))
+        object.__setattr__(self, "_neutral", np.linalg.norm(self.attachments - self.outlets,
+                                                            axis=1))
 
     def neutral_lengths(self) -> np.ndarray:
         """‖B_i − A_i‖ (4) in the neutral posture: the rest lengths at winch angle 0 [m]."""
-        return np.linalg.norm(self.attachments - self.outlets, axis=1)
+        return self._neutral
 
     @staticmethod
     def from_scenario(scenario) -> "SpineGeometry":
@@ -91,18 +93,27 @@ class SpineGeometry:
 def spine_rotation(posture) -> np.ndarray:
     """R = R_y(pitch)·R_x(roll)·R_z(yaw) for posture (..., 3) = (roll, pitch, yaw); (..., 3, 3)."""
     posture = np.asarray(posture, dtype=float)
-    roll, pitch, yaw = posture[..., 0], posture[..., 1], posture[..., 2]
+    flat = np.ascontiguousarray(posture.reshape(-1, 3))
+    R = np.empty((len(flat), 3, 3))
+    for k in range(len(flat)):
+        R[k] = _rotation(flat[k])
+    return R.reshape(posture.shape[:-1] + (3, 3))
+
+
+@numba.njit(cache=True)
+def _rotation(posture):
+    """`spine_rotation` of one posture (the one place the formula is written)."""
+    roll, pitch, yaw = posture[0], posture[1], posture[2]
     cr, sr, cp, sp, cy, sy = (np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch),
                               np.cos(yaw), np.sin(yaw))
-    R = np.empty(posture.shape[:-1] + (3, 3))
     # Rows of R_x(roll)·R_z(yaw), then R_y(pitch) mixes rows 0 and 2.
-    r0 = (cy, -sy, np.zeros_like(cy))
-    r1 = (cr * sy, cr * cy, -sr)
-    r2 = (sr * sy, sr * cy, cr)
-    for j in range(3):
-        R[..., 0, j] = cp * r0[j] + sp * r2[j]
-        R[..., 1, j] = r1[j]
-        R[..., 2, j] = -sp * r0[j] + cp * r2[j]
+    r0 = np.array([cy, -sy, 0.0])
+    r1 = np.array([cr * sy, cr * cy, -sr])
+    r2 = np.array([sr * sy, sr * cy, cr])
+    R = np.empty((3, 3))
+    R[0] = cp * r0 + sp * r2
+    R[1] = r1
+    R[2] = -sp * r0 + cp * r2
     return R
 
 
@@ -142,23 +153,25 @@ def wire_vectors(geometry: SpineGeometry, posture):
 
 def wire_structure_matrix(geometry: SpineGeometry, posture) -> np.ndarray:
     """W (3, 4): column i is A_i × p_i, p_i the unit vector from outlet to attachment."""
-    vectors, lengths = wire_vectors(geometry, posture)
-    return np.cross(geometry.outlets, vectors / lengths[:, None]).T
+    W, lengths = np.empty((3, 4)), np.empty(4)
+    _structure(np.asarray(posture, dtype=float), geometry.outlets, geometry.attachments, W,
+               lengths)
+    return W
 
 
-def closure_null_vector(W) -> np.ndarray:
-    """β̂ = [−N⁻¹w_4; 1], the null vector of W (W·β̂ = 0) scaled to β̂_4 = 1.
-
-    Raises:
-        SpineStaticsError: N = [w_1 w_2 w_3] is singular (relative condition number > 1e10).
-    """
-    W = np.asarray(W, dtype=float)
-    N = W[:, :3]
-    if np.linalg.cond(N) > 1e10:
-        raise SpineStaticsError(
-            f"the wire structure matrix's N = [w1 w2 w3] is singular (condition number "
-            f"{np.linalg.cond(N):.3g}): wires 1-3 cannot balance wire 4")
-    return np.append(-np.linalg.solve(N, W[:, 3]), 1.0)
+@numba.njit(cache=True)
+def _structure(posture, outlets, attachments, W, lengths):
+    """W and the wire lengths ‖l_i‖ at a posture, written into the given arrays."""
+    R = _rotation(posture)
+    for i in range(4):
+        a = outlets[i]
+        l = R @ attachments[i] - a
+        length = np.sqrt(l @ l)
+        lengths[i] = length
+        p = l / length
+        W[0, i] = a[1] * p[2] - a[2] * p[1]
+        W[1, i] = a[2] * p[0] - a[0] * p[2]
+        W[2, i] = a[0] * p[1] - a[1] * p[0]
 
 
 def closure_margin(W) -> float:
@@ -166,13 +179,31 @@ def closure_margin(W) -> float:
 
     Returns −inf when some three columns of W are dependent (closure fails by definition).
     """
-    W = np.asarray(W, dtype=float)
-    scale = np.linalg.norm(W)
-    for drop in range(NUM_WIRES):
-        if abs(np.linalg.det(np.delete(W, drop, axis=1))) <= 1e-9 * scale ** 3:
-            return -math.inf
-    beta = closure_null_vector(W)
-    return float(beta.min() / beta.max()) if beta.max() > 0 else -math.inf
+    _, margin, _ = _closure(np.ascontiguousarray(W, dtype=float))
+    return float(margin)
+
+
+@numba.njit(cache=True)
+def _closure(W):
+    """(status, margin, β̂) of W: status 0 under closure, 1 outside it, 2 when N is singular.
+
+    Every three columns must be independent (3×3 determinants against a relative threshold);
+    then β̂ = [−N⁻¹w_4; 1] and margin = min(β̂)/max(β̂).
+    """
+    scale = np.sqrt(np.sum(W * W))
+    beta = np.ones(4)
+    for drop in range(4):
+        c = [k for k in range(4) if k != drop]
+        x, y, z = W[:, c[0]], W[:, c[1]], W[:, c[2]]
+        minor = (x[0] * (y[1] * z[2] - y[2] * z[1]) - x[1] * (y[0] * z[2] - y[2] * z[0])
+                 + x[2] * (y[0] * z[1] - y[1] * z[0]))
+        if abs(minor) <= 1e-9 * scale ** 3:
+            return (2 if drop == 3 else 1), -np.inf, beta
+    beta[:3] = -np.linalg.solve(W[:, :3].copy(), W[:, 3].copy())
+    if beta.max() <= 0.0:
+        return 1, -np.inf, beta
+    margin = beta.min() / beta.max()
+    return (0 if margin > 0.0 else 1), margin, beta
 
 
 def tension_distribution(W, tau_4: float, external_torque=None) -> np.ndarray:
@@ -197,14 +228,8 @@ def passive_spring_torque(posture, stiffness_rpy) -> np.ndarray:
     posture[2]) as τ_j = −K_j·q_j; the equivalent Cartesian torque t satisfies Jᵀ t = τ with J's
     columns the joint axes [e_y, R_y·e_x, R_y·R_x·e_z].
     """
-    roll, pitch, _ = posture
-    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
-    J = np.array([[0.0, cp, sp * cr],
-                  [1.0, 0.0, -sr],
-                  [0.0, -sp, cp * cr]])
-    k_roll, k_pitch, k_yaw = stiffness_rpy
-    tau = -np.array([k_pitch * pitch, k_roll * roll, k_yaw * posture[2]])
-    return np.linalg.solve(J.T, tau)
+    return _spring_torque(np.asarray(posture, dtype=float),
+                          np.asarray(stiffness_rpy, dtype=float))
 
 
 def gravity_torque(posture, mass: float, p_Com, gravity=(0.0, 0.0, -9.81)) -> np.ndarray:
@@ -216,8 +241,26 @@ def gravity_torque(posture, mass: float, p_Com, gravity=(0.0, 0.0, -9.81)) -> np
         p_Com: (3) its centre of mass in Σ0 at the neutral posture [m].
         gravity: in the middle segment's frame (the bench's middle is level).
     """
-    return np.cross(spine_rotation(posture) @ np.asarray(p_Com, float),
-                    mass * np.asarray(gravity, float))
+    return _gravity_torque(np.asarray(posture, dtype=float), float(mass),
+                           np.asarray(p_Com, dtype=float), np.asarray(gravity, dtype=float))
+
+
+@numba.njit(cache=True)
+def _spring_torque(posture, stiffness_rpy):
+    roll, pitch, yaw = posture[0], posture[1], posture[2]
+    cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
+    J = np.array([[0.0, cp, sp * cr], [1.0, 0.0, -sr], [0.0, -sp, cp * cr]])
+    tau = np.array([-stiffness_rpy[1] * pitch, -stiffness_rpy[0] * roll,
+                    -stiffness_rpy[2] * yaw])
+    return np.linalg.solve(J.T.copy(), tau)
+
+
+@numba.njit(cache=True)
+def _gravity_torque(posture, mass, p_com, gravity):
+    c = _rotation(posture) @ p_com
+    f = mass * gravity
+    return np.array([c[1] * f[2] - c[2] * f[1], c[2] * f[0] - c[0] * f[2],
+                     c[0] * f[1] - c[1] * f[0]])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -267,9 +310,9 @@ def solve_spine_statics(posture, geometry: SpineGeometry, stiffness: float,
             f"(margin {margin:.3g} <= 0): the wires cannot hold it without pushing"
             + ("; N = [w1 w2 w3] is singular" if status == 2 else ""))
     stretch = tensions / stiffness
-    rest = lengths - stretch
-    return SpineStatics(posture, W, margin, tensions, lengths, stretch, rest, stretch / lengths,
-                        (geometry.neutral_lengths() - rest) / winch_radius)
+    return SpineStatics(posture, W, margin, tensions, lengths, stretch, lengths - stretch,
+                        stretch / lengths,
+                        winch_angles(geometry, lengths, tensions, stiffness, winch_radius))
 
 
 @numba.njit(cache=True)
@@ -279,49 +322,14 @@ def _statics_kernel(posture, outlets, attachments, stiffness, rho, load, W, tens
     Writes W (3, 4), tensions (4) and lengths (4); returns (status, margin) with status 0 ok,
     1 outside vector closure, 2 N singular.
     """
-    roll, pitch, yaw = posture[0], posture[1], posture[2]
-    cr, sr, cp, sp, cy, sy = (np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch),
-                              np.cos(yaw), np.sin(yaw))
-    R = np.empty((3, 3))
-    r0 = (cy, -sy, 0.0)
-    r1 = (cr * sy, cr * cy, -sr)
-    r2 = (sr * sy, sr * cy, cr)
-    for j in range(3):
-        R[0, j] = cp * r0[j] + sp * r2[j]
-        R[1, j] = r1[j]
-        R[2, j] = -sp * r0[j] + cp * r2[j]
-    for i in range(4):
-        a = outlets[i]
-        l = np.empty(3)
-        for r in range(3):
-            l[r] = (R[r, 0] * attachments[i, 0] + R[r, 1] * attachments[i, 1]
-                    + R[r, 2] * attachments[i, 2]) - a[r]
-        length = np.sqrt(l[0] * l[0] + l[1] * l[1] + l[2] * l[2])
-        lengths[i] = length
-        p = l / length
-        W[0, i] = a[1] * p[2] - a[2] * p[1]
-        W[1, i] = a[2] * p[0] - a[0] * p[2]
-        W[2, i] = a[0] * p[1] - a[1] * p[0]
-    scale = np.sqrt(np.sum(W * W))
-    minors = np.empty(4)
-    for drop in range(4):
-        c = [k for k in range(4) if k != drop]
-        x, y, z = W[:, c[0]], W[:, c[1]], W[:, c[2]]
-        minors[drop] = (x[0] * (y[1] * z[2] - y[2] * z[1]) - x[1] * (y[0] * z[2] - y[2] * z[0])
-                        + x[2] * (y[0] * z[1] - y[1] * z[0]))
-        if abs(minors[drop]) <= 1e-9 * scale ** 3:
-            return (2 if drop == 3 else 1), -np.inf
-    N = W[:, :3].copy()
-    beta = np.empty(4)
-    beta[:3] = -np.linalg.solve(N, W[:, 3].copy())
-    beta[3] = 1.0
-    if beta.max() <= 0.0:
-        return 1, -np.inf
-    margin = beta.min() / beta.max()
-    if not margin > 0.0:
-        return 1, margin
+    _structure(posture, outlets, attachments, W, lengths)
+    status, margin, beta = _closure(W)
+    if status != 0:
+        return status, margin
     tautest = np.argmax(beta)
     tau_4 = stiffness * rho * lengths[tautest] / beta[tautest]
+    N = W[:, :3].copy()
+    # Raise τ_4 until no wire falls below its unloaded share τ_4·β̂_i.
     loaded = np.linalg.solve(N, load.copy())
     raise_by = 0.0
     for i in range(3):
@@ -332,33 +340,10 @@ def _statics_kernel(posture, outlets, attachments, stiffness, rho, load, W, tens
     return 0, margin
 
 
-@numba.njit(cache=True)
-def _load_kernel(posture, stiffness_rpy, passive, mass, p_com, gravity):
-    """`passive_spring_torque` (when passive) + `gravity_torque` (when mass > 0), compiled."""
-    roll, pitch, yaw = posture[0], posture[1], posture[2]
-    torque = np.zeros(3)
-    if passive:
-        cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
-        J = np.array([[0.0, cp, sp * cr], [1.0, 0.0, -sr], [0.0, -sp, cp * cr]])
-        tau = np.array([-stiffness_rpy[1] * pitch, -stiffness_rpy[0] * roll,
-                        -stiffness_rpy[2] * yaw])
-        torque += np.linalg.solve(J.T.copy(), tau)
-    if mass > 0.0:
-        cy, sy = np.cos(yaw), np.sin(yaw)
-        cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
-        r0 = np.array([cy, -sy, 0.0])
-        r1 = np.array([cr * sy, cr * cy, -sr])
-        r2 = np.array([sr * sy, sr * cy, cr])
-        R = np.empty((3, 3))
-        R[0] = cp * r0 + sp * r2
-        R[1] = r1
-        R[2] = -sp * r0 + cp * r2
-        c = R @ p_com
-        f = mass * gravity
-        torque[0] += c[1] * f[2] - c[2] * f[1]
-        torque[1] += c[2] * f[0] - c[0] * f[2]
-        torque[2] += c[0] * f[1] - c[1] * f[0]
-    return torque
+def winch_angles(geometry: SpineGeometry, lengths, tensions, stiffness: float,
+                 winch_radius: float) -> np.ndarray:
+    """ψ_i = (L0_i − ℓ0_i)/r_w with rest length ℓ0_i = ‖l_i‖ − T_i/k [rad]."""
+    return (geometry.neutral_lengths() - (lengths - tensions / stiffness)) / winch_radius
 
 
 def closure_margin_grid(geometry: SpineGeometry, postures) -> np.ndarray:
@@ -415,7 +400,10 @@ class SpineCableStatics(LeafSystem):
         self._cables = spine.cables
         self._variant = spine.variant()
         self._winch_radius = spine.winch_radius
-        self._front_load = front_load
+        # (mass, p_Com, gravity) as the compiled gravity term takes them, or None.
+        self._front_load = None if front_load is None else (
+            float(front_load[0]), np.asarray(front_load[1], dtype=float),
+            np.array([0.0, 0.0, -9.81]))
         self._period = 1.0 / scenario.rates.control_rate_hz
         self._max_step = spine.cables.max_rotation_rate * self._period
         self._kp = scenario.actuators.winch_kp
@@ -423,8 +411,6 @@ class SpineCableStatics(LeafSystem):
         self._effort_limit = scenario.actuators.effort_limit
         v = self._variant
         self._stiffness_rpy = np.array([v.stiffness_roll, v.stiffness_pitch, v.stiffness_yaw])
-        self._gravity = np.array([0.0, 0.0, -9.81])
-        self._neutral_lengths = self._geometry.neutral_lengths()
         self._W, self._tensions, self._lengths = np.empty((3, 4)), np.empty(4), np.empty(4)
         neutral = self.solve(np.zeros(3))
         # State: posture (3), winch angles (4), tensions (4), winch rates (4), status (1).
@@ -446,10 +432,12 @@ class SpineCableStatics(LeafSystem):
 
     def external_torque(self, posture) -> np.ndarray:
         """The load t_ext the wires balance at `posture` (springs and/or gravity) [N·m]."""
-        mass, p_com = self._front_load if self._front_load is not None else (0.0, np.zeros(3))
-        return _load_kernel(np.asarray(posture, dtype=float), self._stiffness_rpy,
-                            self._cables.passive_compensation, float(mass),
-                            np.asarray(p_com, dtype=float), self._gravity)
+        posture = np.asarray(posture, dtype=float)
+        torque = (_spring_torque(posture, self._stiffness_rpy)
+                  if self._cables.passive_compensation else np.zeros(3))
+        if self._front_load is not None:
+            torque += _gravity_torque(posture, *self._front_load)
+        return torque
 
     def solve(self, posture) -> SpineStatics:
         """The statics this system applies at `posture` (raises SpineStaticsError)."""
@@ -478,11 +466,11 @@ class SpineCableStatics(LeafSystem):
         elif 2.0 * self._winch_radius * self._tensions.max() > self._effort_limit:
             new[15] = 2.0
         else:
-            rest = self._lengths - self._tensions / self._cables.stiffness
-            winch_angles = (self._neutral_lengths - rest) / self._winch_radius
+            angles = winch_angles(self._geometry, self._lengths, self._tensions,
+                                  self._cables.stiffness, self._winch_radius)
             new[0:3] = target
-            new[11:15] = (winch_angles - state[3:7]) / self._period
-            new[3:7] = winch_angles
+            new[11:15] = (angles - state[3:7]) / self._period
+            new[3:7] = angles
             new[7:11] = self._tensions
             new[15] = 0.0
         discrete_state.get_mutable_vector(0).SetFromVector(new)
@@ -497,6 +485,6 @@ class SpineCableStatics(LeafSystem):
 
 __all__ = ["SpineGeometry", "SpineStaticsError", "SpineStatics", "SpineCableStatics",
            "spine_rotation", "spine_posture", "rear_posture", "wire_vectors",
-           "wire_structure_matrix", "closure_null_vector", "closure_margin",
+           "wire_structure_matrix", "closure_margin", "winch_angles",
            "tension_distribution", "passive_spring_torque", "gravity_torque",
            "solve_spine_statics", "closure_margin_grid"]

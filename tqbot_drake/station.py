@@ -57,7 +57,7 @@ from tqbot_drake.model import (
     WINCH_JOINTS,
     add_tqbot,
 )
-from tqbot_drake.spine_statics import SpineCableStatics
+from tqbot_drake.spine_statics import SpineGeometry, solve_spine_statics
 
 PLANT_NAME = "plant"
 COMMAND_HOLD = "command_hold"
@@ -135,7 +135,11 @@ def default_gains(scenario):
 
 def neutral_winch_command(scenario) -> np.ndarray:
     """(ψ, τ_ff) (4 each) holding the cable spine straight with its pretension (SPEC §2.3)."""
-    statics = SpineCableStatics(scenario).solve(np.zeros(3))
+    # At the neutral posture the passive springs exert nothing: no load term needed.
+    cables = scenario.robot.spine.cables
+    statics = solve_spine_statics(np.zeros(3), SpineGeometry.from_scenario(scenario),
+                                  cables.stiffness, cables.pretension_ratio,
+                                  scenario.robot.spine.winch_radius)
     return statics.winch_angles, 2.0 * scenario.robot.spine.winch_radius * statics.tensions
 
 
