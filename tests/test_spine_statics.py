@@ -61,13 +61,19 @@ def test_rotation_convention_is_y_x_z_and_round_trips():
         np.testing.assert_allclose(spine_posture(R), [roll, pitch, yaw], atol=1e-12)
 
 
-def test_rotation_matches_the_models_spine_joints(scenario):
+def _plant_with_front_posture(scenario, roll, pitch, yaw):
+    """The robot's plant and a context with the front spine joint at (roll, pitch, yaw)."""
     plant, _, _ = add_plant(DiagramBuilder(), scenario)
     context = plant.CreateDefaultContext()
-    roll, pitch, yaw = 0.2, -0.3, 0.15
     for name, angle in zip(("front_spine_roll", "front_spine_pitch", "front_spine_yaw"),
                            (roll, pitch, yaw)):
         plant.GetJointByName(name).set_angle(context, angle)
+    return plant, context
+
+
+def test_rotation_matches_the_models_spine_joints(scenario):
+    roll, pitch, yaw = 0.2, -0.3, 0.15
+    plant, context = _plant_with_front_posture(scenario, roll, pitch, yaw)
     X_MF = plant.GetFrameByName("front").CalcPose(context, plant.GetFrameByName("middle"))
     np.testing.assert_allclose(X_MF.rotation().matrix(), spine_rotation([roll, pitch, yaw]),
                                atol=1e-12)
@@ -135,12 +141,8 @@ def test_statics_balance_the_load_and_strain_the_tautest_wire_by_rho(scenario):
 
 
 def test_passive_torque_maps_to_the_joint_springs(scenario):
-    plant, _, _ = add_plant(DiagramBuilder(), scenario)
-    context = plant.CreateDefaultContext()
     roll, pitch, yaw = 0.25, -0.2, 0.3
-    for name, angle in zip(("front_spine_roll", "front_spine_pitch", "front_spine_yaw"),
-                           (roll, pitch, yaw)):
-        plant.GetJointByName(name).set_angle(context, angle)
+    plant, context = _plant_with_front_posture(scenario, roll, pitch, yaw)
     middle, front = plant.GetFrameByName("middle"), plant.GetFrameByName("front")
     J = plant.CalcJacobianAngularVelocity(context, JacobianWrtVariable.kV, front, middle,
                                           middle)

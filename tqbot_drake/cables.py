@@ -109,8 +109,9 @@ class CableForces(LeafSystem):
     chains' joint torques in "joints" mode (connect to the plant's applied generalized force
     input); ``spatial_forces`` one ExternallyAppliedSpatialForce per touched body ("bodies"
     mode; connect to the applied spatial force input); ``tensions`` T [N], ``lengths`` ℓ [m],
-    ``slack`` (1 where ℓ ≤ ℓ0, else 0), one entry per cable. All come from one cache entry,
-    computed once per context.
+    ``slack`` (1 where ℓ ≤ ℓ0, else 0), one entry per cable. They come from one cache entry,
+    computed once per context — except, in "joints" mode, ``generalized_forces``, which the
+    plant pulls every step and which is computed straight into the output.
 
     Args:
         plant: the finalized MultibodyPlant the cables live in.
@@ -151,7 +152,6 @@ class CableForces(LeafSystem):
         self._point_slot = np.array([slot[int(b.index())] for b in bodies_a + bodies_b])
         self._point_local = np.array([c.p_AP for c in cables] + [c.p_BQ for c in cables],
                                      dtype=float)
-        self._n = n
         self._k = np.array([c.stiffness for c in cables], dtype=float)
         self._c = np.array([c.damping for c in cables], dtype=float)
         self._L0 = np.array([c.rest_length for c in cables], dtype=float)
@@ -159,13 +159,10 @@ class CableForces(LeafSystem):
         nq, nv = plant.num_positions(), plant.num_velocities()
         self._q_index = np.array([w.position_start() if w else 0 for w in winches])
         self._v_index = np.array([nq + w.velocity_start() if w else 0 for w in winches])
-        # Generalized forces on the winch joints: G (nv × n) maps −r_w·T to them.
-        self._winch_map = np.zeros((nv, n))
-        for k, w in enumerate(winches):
-            if w is not None:
-                self._winch_map[w.velocity_start(), k] = -self._r_w[k]
+        # Velocity index of each cable's winch joint (−1: no winch), where −r_w·T acts.
         self._winch_v = np.array([w.velocity_start() if w else -1 for w in winches],
                                  dtype=np.int64)
+        self._nv = nv
         self._numbers = self._stability_numbers(plant, bodies_a, bodies_b, winches, time_step)
         worst = int(np.argmax(self._numbers))
         if self._numbers[worst] > max_stability_number:
@@ -327,7 +324,10 @@ class CableForces(LeafSystem):
         for force, F in zip(self._forces, wrench):
             force.F_Bq_W = SpatialForce(F[:3], F[3:])
         out["forces"] = self._forces
-        out["generalized_forces"] = self._winch_map @ out["tensions"]
+        generalized = np.zeros(self._nv)
+        winch = self._winch_v >= 0
+        np.add.at(generalized, self._winch_v[winch], -(self._r_w * out["tensions"])[winch])
+        out["generalized_forces"] = generalized
 
 
 @numba.njit(cache=True)

@@ -30,7 +30,6 @@ from tqbot_drake.leg_kinematics import CONTROLLER_SIGN, ControllerJointMap
 from tqbot_drake.spine_drive import LEG_COMMAND_SIZE, command_merge_matrix, make_spine_drive
 from tqbot_drake.station import default_gains
 
-NUM_LEG_JOINTS = 12
 # The thesis's roll set-point has the opposite sign to our roll (R_x, positive lifts the left
 # side): with its trot lags as printed, our robot walks backward (measured, 4 s of trot with
 # the 0.4 rad knee lift: −1.0 m; roll negated: +0.41 m; negating yaw instead: −0.18 m). One
@@ -46,7 +45,7 @@ def leg_command_map(scenario):
     """
     joint_map = ControllerJointMap.from_scenario(scenario)
     A = np.zeros((LEG_COMMAND_SIZE, NUM_OUTPUTS))
-    sign = np.broadcast_to(CONTROLLER_SIGN, (4, 3)).reshape(12)
+    sign = CONTROLLER_SIGN.reshape(12)
     for leg in range(4):
         for joint in range(3):
             row = 3 * leg + joint  # leg-major model order

@@ -224,6 +224,13 @@ def standing_foot_positions(lengths: LegLengths, leg_height: float) -> np.ndarra
     return p
 
 
+def standing_leg_angles(scenario) -> np.ndarray:
+    """Model joint angles (4, 3) of the scenario's IK standing pose (feet below the hips)."""
+    lengths = LegLengths.from_scenario(scenario.robot.leg)
+    return inverse_kinematics(standing_foot_positions(lengths, scenario.stand.leg_height),
+                              lengths)
+
+
 class ControllerJointMap:
     """The one place where controller angles θ become model joint angles q and back.
 
@@ -237,9 +244,7 @@ class ControllerJointMap:
     @staticmethod
     def from_scenario(scenario) -> "ControllerJointMap":
         """With the scenario's IK standing pose as the controller's zero."""
-        lengths = LegLengths.from_scenario(scenario.robot.leg)
-        feet = standing_foot_positions(lengths, scenario.stand.leg_height)
-        return ControllerJointMap(inverse_kinematics(feet, lengths))
+        return ControllerJointMap(standing_leg_angles(scenario))
 
     def to_model(self, theta: np.ndarray) -> np.ndarray:
         """Controller angles (..., 4, 3), leg-major → model angles (..., 4, 3)."""

@@ -25,7 +25,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from tqbot_drake.actuators import pack_command
 from tqbot_drake.imu import add_imu
-from tqbot_drake.leg_kinematics import LegLengths, inverse_kinematics, standing_foot_positions
+from tqbot_drake.leg_kinematics import standing_leg_angles
 from tqbot_drake.model import LEG_JOINTS, MODEL_NAME, WINCH_JOINTS
 from tqbot_drake.spine_drive import leg_part, make_spine_drive
 from tqbot_drake.spine_statics import rear_posture, spine_posture
@@ -38,7 +38,7 @@ from tqbot_drake.station import (
 )
 
 AXES = ("roll", "pitch", "yaw")
-GANTRY_HEIGHT = 1.0  # [m] middle segment above the ground
+GANTRY_HEIGHT = 1.0  # [m] middle segment above the ground (assumed: the legs hang clear)
 HOLD_AVERAGE = 0.3  # [s] averaged at the end of each hold
 
 
@@ -107,9 +107,7 @@ def front_segment_load(plant, context):
 
 def _hanging_leg_command(scenario):
     """Leg motors hold the standing joint angles (no ground, so no weight feed-forward)."""
-    lengths = LegLengths.from_scenario(scenario.robot.leg)
-    q = inverse_kinematics(standing_foot_positions(lengths, scenario.stand.leg_height),
-                           lengths).reshape(12)
+    q = standing_leg_angles(scenario).reshape(12)
     kp, kd = default_gains(scenario)
     return leg_part(pack_command(np.concatenate([q, np.zeros(4)]), 0.0, kp, kd, 0.0)), q
 

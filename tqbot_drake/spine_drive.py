@@ -11,7 +11,7 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import MatrixGain, Multiplexer
 
-from tqbot_drake.actuators import COMMAND_FIELDS, COMMAND_SIZE, NUM_ACTUATORS
+from tqbot_drake.actuators import COMMAND_FIELDS, COMMAND_SIZE, NUM_ACTUATORS, unpack_command
 from tqbot_drake.spine_statics import SpineCableStatics
 
 NUM_LEG_MOTORS = 12
@@ -39,8 +39,7 @@ def command_merge_matrix() -> np.ndarray:
 
 def leg_part(command) -> np.ndarray:
     """The 60-entry leg command inside a full 80-entry command."""
-    blocks = np.asarray(command, dtype=float).reshape(len(COMMAND_FIELDS), NUM_ACTUATORS)
-    return blocks[:, :NUM_LEG_MOTORS].reshape(-1)
+    return unpack_command(np.asarray(command, dtype=float))[:, :NUM_LEG_MOTORS].reshape(-1)
 
 
 def make_spine_drive(scenario, front_load=None):

@@ -43,12 +43,7 @@ from tqbot_drake.actuators import (
 )
 from tqbot_drake.cables import add_spine_cables
 from tqbot_drake.imu import add_imu
-from tqbot_drake.leg_kinematics import (
-    LegLengths,
-    foot_jacobian,
-    inverse_kinematics,
-    standing_foot_positions,
-)
+from tqbot_drake.leg_kinematics import LegLengths, foot_jacobian, standing_leg_angles
 from tqbot_drake.model import (
     ACTUATED_JOINTS,
     MODEL_NAME,
@@ -152,8 +147,7 @@ def standing_command(scenario, total_mass: float) -> np.ndarray:
     balances the wires' pull on the drums).
     """
     lengths = LegLengths.from_scenario(scenario.robot.leg)
-    q_legs = inverse_kinematics(standing_foot_positions(lengths, scenario.stand.leg_height),
-                                lengths)
+    q_legs = standing_leg_angles(scenario)
     ground_force = np.array([0.0, 0.0, total_mass * 9.81 / 4])
     tau_legs = -np.einsum("lij,i->lj", foot_jacobian(q_legs, lengths), ground_force)
     winch_q, winch_tau = np.zeros(4), np.zeros(4)
@@ -307,9 +301,7 @@ def set_standing_state(station, root_context, scenario) -> None:
     plant = station if isinstance(station, MultibodyPlant) else get_plant(station)
     context = plant.GetMyMutableContextFromRoot(root_context)
     instance = plant.GetModelInstanceByName(MODEL_NAME)
-    lengths = LegLengths.from_scenario(scenario.robot.leg)
-    q_legs = inverse_kinematics(standing_foot_positions(lengths, scenario.stand.leg_height),
-                                lengths).reshape(12)
+    q_legs = standing_leg_angles(scenario).reshape(12)
     for name, q in zip(ACTUATED_JOINTS[:12], q_legs):
         plant.GetJointByName(name, instance).set_angle(context, q)
     for name in SPINE_JOINTS:
