@@ -70,3 +70,17 @@ def test_console_script_entry_point():
     out = subprocess.run([sys.executable, "-m", "tqbot_drake.cli", "--help"],
                          capture_output=True, text=True, check=True).stdout
     assert "stand" in out and "bench" in out
+
+
+def test_bench_json_carries_every_key(capsys):
+    # Tiny timings: this checks the JSON contract of `tqbot bench`, not the speed.
+    assert main(["bench", "--json", "--duration", "0.05", "--repeats", "1"]) == 0
+    results = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    for step in ("1ms", "2ms"):
+        assert set(results[step]) == {
+            "bare_plant_realtime_factor", "station_realtime_factor", "station_cost_ratio",
+            "station_joints_cost_ratio", "walking_realtime_factor", "walking_cost_ratio"}
+        assert all(v > 0 for v in results[step].values())
+    for key in ("cable_step_us", "cable_cost_ratio", "cable_calc_us", "cpg_update_us",
+                "cpg_alone_23s_wall_s"):
+        assert key in results

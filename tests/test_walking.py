@@ -171,7 +171,10 @@ def test_turning_reports_a_radius_per_offset(tmp_path):
     from tqbot_drake.turning import run_turning
     result = run_turning(load_scenario(), [-0.3, 0.3], duration=2.0, out=tmp_path)
     assert [r["yaw_offset_rad"] for r in result["runs"]] == [-0.3, 0.3]
-    assert all(r["turning_radius_m"] > 0 for r in result["runs"])
+    left, right = result["runs"]
+    # Negative offsets turn left (counter-clockwise): measured +0.01 vs −0.10 rad in 2 s.
+    assert left["heading_change_rad"] > right["heading_change_rad"] + 0.05
+    assert all(np.isfinite(r["turning_radius_m"]) for r in result["runs"])
     assert (tmp_path / "turning_tracks.png").exists()
 
 

@@ -63,32 +63,57 @@ def _walking(scenario):
     return diagram, lambda context: prepare_walk(parts, context, scenario)
 
 
+def _timed_cases(scenario, duration: float, repeats: int, names) -> tuple[dict, dict]:
+    """Median wall times [s] of the named cases (bare, station, station_joints, walking),
+    interleaved so the machine's drift hits them alike; and the built (diagram, prepare)."""
+    joints = copy.deepcopy(scenario)
+    joints.robot.spine.model = "joints"
+    build = {"bare": lambda: _standing_bare(scenario),
+             "station": lambda: _standing_station(scenario),
+             "station_joints": lambda: _standing_station(joints),
+             "walking": lambda: _walking(scenario)}
+    cases = {name: build[name]() for name in names}
+    walls = {name: [] for name in cases}
+    for _ in range(repeats):
+        for name, (diagram, prepare) in cases.items():
+            walls[name].append(_time_simulation(diagram, prepare, duration))
+    return {name: float(np.median(w)) for name, w in walls.items()}, cases
+
+
+def _station_keys(wall, duration: float) -> dict:
+    return dict(bare_plant_realtime_factor=duration / wall["bare"],
+                station_realtime_factor=duration / wall["station"],
+                station_cost_ratio=wall["station"] / wall["bare"],
+                station_joints_cost_ratio=wall["station_joints"] / wall["bare"],
+                walking_realtime_factor=duration / wall["walking"],
+                walking_cost_ratio=wall["walking"] / wall["bare"])
+
+
+def _cable_keys(wall, cases, duration: float, time_step: float) -> dict:
+    steps = duration / time_step
+    return dict(cable_cost_ratio=wall["station"] / wall["station_joints"],
+                cable_step_us=(wall["station"] - wall["station_joints"]) / steps * 1e6,
+                cable_calc_us=_cable_calc_us(cases["station"][0]))
+
+
+def _at_step(scenario, step: float):
+    s = copy.deepcopy(scenario)
+    s.rates.plant_time_step = s.plant.time_step = step
+    return s
+
+
+_STEPS = (("1ms", 1e-3), ("2ms", 2e-3))
+_ALL_CASES = ("bare", "station", "station_joints", "walking")
+
+
 def bench_station(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
     """Standing station and the trotting walking diagram (cable spine) vs the bare plant, at
     1 ms and 2 ms plant steps: ``*_realtime_factor`` and ``*_cost_ratio`` (wall / bare wall).
     ``station_joints_cost_ratio`` is the standing station with the "joints" spine (no cables):
     the station's own systems (validator, IMU) without the wires' per-step cost."""
-    results = {}
-    for label, step in (("1ms", 1e-3), ("2ms", 2e-3)):
-        s = copy.deepcopy(scenario)
-        s.rates.plant_time_step = s.plant.time_step = step
-        joints = copy.deepcopy(s)
-        joints.robot.spine.model = "joints"
-        cases = {"bare": _standing_bare(s), "station": _standing_station(s),
-                 "station_joints": _standing_station(joints), "walking": _walking(s)}
-        walls = {name: [] for name in cases}
-        for _ in range(repeats):
-            for name, (diagram, prepare) in cases.items():
-                walls[name].append(_time_simulation(diagram, prepare, duration))
-        wall = {name: float(np.median(w)) for name, w in walls.items()}
-        results[label] = dict(
-            bare_plant_realtime_factor=duration / wall["bare"],
-            station_realtime_factor=duration / wall["station"],
-            station_cost_ratio=wall["station"] / wall["bare"],
-            station_joints_cost_ratio=wall["station_joints"] / wall["bare"],
-            walking_realtime_factor=duration / wall["walking"],
-            walking_cost_ratio=wall["walking"] / wall["bare"])
-    return results
+    return {label: _station_keys(_timed_cases(_at_step(scenario, step), duration, repeats,
+                                              _ALL_CASES)[0], duration)
+            for label, step in _STEPS}
 
 
 def bench_cables(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
@@ -100,19 +125,8 @@ def bench_cables(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
     difference of two timings: expect ±10 µs between runs); ``cable_calc_us`` = one evaluation
     of the cable forces alone (Python call, state read, compiled kernel, output write).
     """
-    walls = {"cables": [], "joints": []}
-    built = {}
-    for model in walls:
-        s = copy.deepcopy(scenario)
-        s.robot.spine.model = model
-        built[model] = _standing_station(s)
-    for _ in range(repeats):
-        for model, (diagram, prepare) in built.items():
-            walls[model].append(_time_simulation(diagram, prepare, duration))
-    cables, joints = (float(np.median(walls[m])) for m in ("cables", "joints"))
-    steps = duration / scenario.plant.time_step
-    return dict(cable_cost_ratio=cables / joints, cable_step_us=(cables - joints) / steps * 1e6,
-                cable_calc_us=_cable_calc_us(built["cables"][0]))
+    wall, cases = _timed_cases(scenario, duration, repeats, ("station", "station_joints"))
+    return _cable_keys(wall, cases, duration, scenario.plant.time_step)
 
 
 def _cable_calc_us(diagram, evaluations: int = 2000) -> float:
@@ -153,8 +167,15 @@ def bench_cpg(scenario, repeats: int = 3) -> dict:
 
 def run_benchmarks(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
     """Every benchmark, as the JSON object of `tqbot bench --json`."""
-    results = bench_station(scenario, duration, repeats)
-    results.update(bench_cables(scenario, duration, repeats))
+    # One set of timings per step serves both the station and the cable figures (the cables'
+    # from the 1 ms one).
+    results = {}
+    for label, step in _STEPS:
+        s = _at_step(scenario, step)
+        wall, cases = _timed_cases(s, duration, repeats, _ALL_CASES)
+        results[label] = _station_keys(wall, duration)
+        if label == "1ms":
+            results.update(_cable_keys(wall, cases, duration, step))
     results.update(bench_cpg(scenario, repeats))
     return results
 

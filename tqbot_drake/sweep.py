@@ -5,7 +5,8 @@ Cells (each one 20 s walk of the trot, spine pitch still, roll and yaw at one am
 * ``study``: amplitudes 0, 2, 3, 4, 6, 8° × roll and yaw phase lags over {0, π/2, π, 3π/2}²;
 * ``grid``: amplitudes 2.5° and 5° × roll and yaw phase lags each over 16 values (256 cells);
 * ``baseline``: no spine motion, 10 runs whose initial CPG phases differ by a seeded
-  perturbation (±0.05 rad; the simulation itself is deterministic).
+  perturbation (uniform ±0.05 rad, assumed: the simulation itself is deterministic, so the
+  thesis's 10 baseline runs need some variation to differ at all).
 
 Every finished cell is written atomically to ``cells/<key>.json`` under the output directory
 (temporary file, then rename), so a killed sweep resumes without recomputing them; the CSV and
@@ -25,6 +26,7 @@ import numpy as np
 
 STUDY_AMPLITUDES_DEG = (0.0, 2.0, 3.0, 4.0, 6.0, 8.0)
 GRID_AMPLITUDES_DEG = (2.5, 5.0)
+BASELINE_PHASE_SPREAD = 0.05  # [rad] ± initial-phase perturbation of the baseline runs (assumed)
 FIELDS = ("key", "study", "amplitude_deg", "roll_phase", "yaw_phase", "repeat",
           "travel_distance_m", "net_forward_m", "stability_value", "fell", "wall_s")
 
@@ -80,8 +82,8 @@ def run_cell(cell, duration: float, scenario_file: str | None) -> dict:
     initial = None
     if cell["study"] == "baseline":
         rng = np.random.default_rng(scenario.seed * 1000 + cell["repeat"])
-        initial = (gait.phase_lag + rng.uniform(-0.05, 0.05, gait.phase_lag.shape)) % (
-            2 * math.pi)
+        initial = (gait.phase_lag + rng.uniform(-BASELINE_PHASE_SPREAD, BASELINE_PHASE_SPREAD,
+                                                gait.phase_lag.shape)) % (2 * math.pi)
     result = run_walk(scenario, schedule=schedule, duration=duration,
                       initial_phases=initial)
     return dict(cell, travel_distance_m=result.travel_distance_m,
