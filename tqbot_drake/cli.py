@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from tqbot_drake.atomic import write_text_atomic
 from tqbot_drake.scenario import ScenarioError, load_scenario
 
 DIAGRAMS_DIR = Path(__file__).resolve().parent.parent / "diagrams"
@@ -17,10 +18,7 @@ def _scenario(args):
 
 
 def _write_html(meshcat, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(meshcat.StaticHtml())
-    tmp.replace(path)
+    write_text_atomic(path, meshcat.StaticHtml())
 
 
 def cmd_stand(args) -> int:
@@ -35,7 +33,7 @@ def cmd_stand(args) -> int:
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        (out / "stand.json").write_text(json.dumps(summary, indent=2) + "\n")
+        write_text_atomic(out / "stand.json", json.dumps(summary, indent=2) + "\n")
         _plot_stand(result, out / "stand_base_height.png")
     if args.json:
         print(json.dumps(summary))
@@ -211,7 +209,7 @@ def cmd_walk(args) -> int:
         plot_walk(result, plot_dir)
     if main_job:
         out.mkdir(parents=True, exist_ok=True)
-        (out / f"walk_{args.gait}.json").write_text(json.dumps(summary, indent=2) + "\n")
+        write_text_atomic(out / f"walk_{args.gait}.json", json.dumps(summary, indent=2) + "\n")
     if args.json:
         print(json.dumps(summary))
     else:

@@ -24,6 +24,7 @@ from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource, V
 from pydrake.trajectories import PiecewisePolynomial
 
 from tqbot_drake.actuators import pack_command
+from tqbot_drake.atomic import write_text_atomic
 from tqbot_drake.imu import add_imu
 from tqbot_drake.leg_kinematics import standing_leg_angles
 from tqbot_drake.model import LEG_JOINTS, MODEL_NAME, WINCH_JOINTS
@@ -283,10 +284,7 @@ def bench_report(results) -> dict:
 
 def write_json(report, path: Path) -> None:
     """Writes a report atomically (temporary file, then rename)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(report, indent=2))
-    tmp.replace(path)
+    write_text_atomic(path, json.dumps(report, indent=2))
 
 
 __all__ = ["run_spine_bench", "bench_schedule", "BenchProfile", "front_segment_load",

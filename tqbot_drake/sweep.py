@@ -16,13 +16,15 @@ Diagram: Drake objects do not pickle, so a worker receives only the cell's plain
 
 import copy
 import csv
+import io
 import json
 import math
-import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
+
+from tqbot_drake.atomic import write_text_atomic
 
 STUDY_AMPLITUDES_DEG = (0.0, 2.0, 3.0, 4.0, 6.0, 8.0)
 GRID_AMPLITUDES_DEG = (2.5, 5.0)
@@ -103,12 +105,6 @@ def _die_with_parent() -> None:
         pass
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    tmp.write_text(text)
-    tmp.replace(path)
-
-
 def run_sweep(out: Path, cells, duration: float = 20.0, workers: int = 2,
               scenario_file: str | None = None, progress: bool = True) -> dict:
     """Runs every cell not already finished under `out`; returns a summary.
@@ -131,20 +127,18 @@ def run_sweep(out: Path, cells, duration: float = 20.0, workers: int = 2,
             futures = [pool.submit(run_cell, c, duration, scenario_file) for c in todo]
             for future in as_completed(futures):
                 row = future.result()
-                _write_atomic(cell_dir / f"{row['key']}.json", json.dumps(row))
+                write_text_atomic(cell_dir / f"{row['key']}.json", json.dumps(row))
                 if bar is not None:
                     bar.update(1)
     if bar is not None:
         bar.close()
     rows = [json.loads((cell_dir / f"{c['key']}.json").read_text()) for c in cells]
-    csv_path = out / "roll_yaw_sweep.csv"
-    tmp = csv_path.with_name(csv_path.name + ".tmp")
-    with tmp.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=FIELDS)
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: row[k] for k in FIELDS})
-    tmp.replace(csv_path)
+    table = io.StringIO(newline="")
+    writer = csv.DictWriter(table, fieldnames=FIELDS)
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: row[k] for k in FIELDS})
+    csv_path = write_text_atomic(out / "roll_yaw_sweep.csv", table.getvalue())
     figures = plot_sweep(rows, out)
     return dict(computed=len(todo), reused=reused, cells=len(cells), csv=str(csv_path),
                 figures=[str(p) for p in figures], summary=summarize(rows))
