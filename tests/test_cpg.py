@@ -217,9 +217,8 @@ def test_compiled_kernels_agree_with_the_pure_functions():
                         rng.uniform(5, 8, 16)])
     lam4 = np.array([1.0, 0.0, 1.0, 0.0])
     lam16 = cpg.expand_leg_weights(lam4)
-    new = np.empty(80)
-    cpg._update_kernel(x, vector, lam4, network._src, network._dst, network._weights,
-                       network._dt, network._decay_r, network._decay_x, new)
+    new = x.copy()
+    cpg._update_kernel(new, vector, lam4, network._edges, network._params)
     rate = cpg.phase_rate(x[:16], lam16, vector, network._src, network._dst, network._weights)
     np.testing.assert_allclose(new[64:], rate, atol=1e-12)
     np.testing.assert_allclose(new[:16], (x[:16] + network._dt * rate) % (2 * np.pi), atol=1e-12)

@@ -156,7 +156,7 @@ def test_passive_torque_maps_to_the_joint_springs(scenario):
 
 def _tick(system, context, desired):
     system.GetInputPort("desired_posture").FixValue(context, desired)
-    context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context).value())
+    context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context))
 
 
 def test_spine_statics_system_limits_rate_refuses_nan_and_holds_outside_closure(scenario):
@@ -173,7 +173,13 @@ def test_spine_statics_system_limits_rate_refuses_nan_and_holds_outside_closure(
     np.testing.assert_allclose(previous, target, atol=1e-12)
     assert system.GetOutputPort("status").Eval(context)[0] == 0
     command = system.GetOutputPort("winch_command").Eval(context)
-    np.testing.assert_allclose(command[:4], system.solve(target).winch_angles)
+    statics = system.solve(target)
+    np.testing.assert_allclose(command[:4], statics.winch_angles)
+    np.testing.assert_array_equal(command[4:8], 0.0)  # holding: no winch rate
+    np.testing.assert_allclose(command[8:16], [scenario.actuators.winch_kp] * 4
+                               + [scenario.actuators.winch_kd] * 4)
+    np.testing.assert_allclose(command[16:],
+                               2 * scenario.robot.spine.winch_radius * statics.tensions)
     for bad in ([np.nan, 0, 0], [0, np.inf, 0]):
         with pytest.raises(ValueError, match="not finite"):
             _tick(system, context, bad)
@@ -199,3 +205,22 @@ def test_system_load_is_springs_plus_gravity(scenario):
     np.testing.assert_allclose(system.external_torque(posture), expected, atol=1e-12)
     statics = system.solve(posture)
     np.testing.assert_allclose(statics.W @ statics.tensions, expected, atol=1e-9)
+
+
+def test_compiled_tick_applies_the_systems_own_load(scenario):
+    """One tick toward a posture within the rate limit lands on it, with the winch angles and
+    feed-forward of `solve` (springs and gravity), and winch rates of the angle change."""
+    load = (9.5, np.array([0.12, 0.01, -0.2]))
+    system = SpineCableStatics(scenario, front_load=load)
+    context = system.CreateDefaultContext()
+    before = system.GetOutputPort("winch_angles").Eval(context).copy()
+    posture = np.array([0.002, -0.001, 0.0015])
+    _tick(system, context, posture)
+    statics = system.solve(posture)
+    command = system.GetOutputPort("winch_command").Eval(context)
+    np.testing.assert_allclose(system.GetOutputPort("posture").Eval(context), posture)
+    np.testing.assert_allclose(command[:4], statics.winch_angles, atol=1e-12)
+    np.testing.assert_allclose(command[4:8], (statics.winch_angles - before)
+                               * scenario.rates.control_rate_hz, rtol=1e-9)
+    np.testing.assert_allclose(command[16:], 2 * scenario.robot.spine.winch_radius
+                               * statics.tensions, rtol=1e-12)

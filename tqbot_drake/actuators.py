@@ -123,7 +123,10 @@ class CommandValidator(LeafSystem):
         super().__init__()
         self._gains = None if fixed_gains is None else np.asarray(fixed_gains, dtype=float)
         self._input = self.DeclareVectorInputPort("command", COMMAND_SIZE)
-        self.DeclareVectorOutputPort("command", COMMAND_SIZE, self.CalcCommand)
+        # The output depends on the command alone: a command that does not change (a held
+        # pose) is checked once, not at every sample of the hold.
+        self.DeclareVectorOutputPort("command", COMMAND_SIZE, self.CalcCommand,
+                                     prerequisites_of_calc={self._input.ticket()})
 
     def CalcCommand(self, context, output: BasicVector):
         command = self._input.Eval(context)

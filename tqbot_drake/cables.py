@@ -184,12 +184,13 @@ class CableForces(LeafSystem):
             kinematics = "bodies" if None in chains else "joints"
         self._kinematics = kinematics
         self._state = self.DeclareVectorInputPort("state", plant.num_multibody_states())
-        allocate_arrays = {"generalized_forces": np.zeros(nv), "tensions": np.zeros(n),
-                           "lengths": np.zeros(n), "slack": np.zeros(n)}
+        allocate_arrays = {"generalized_forces": np.zeros(nv)}
         if kinematics == "joints":
             self._setup_chains(plant, chains, bodies_a)
+            allocate_arrays["diagnostics"] = np.zeros((3, n))  # tensions, lengths, slack
             calc = self._calc_joints
         else:
+            allocate_arrays.update(tensions=np.zeros(n), lengths=np.zeros(n), slack=np.zeros(n))
             self._poses = self.DeclareAbstractInputPort(
                 "body_poses", plant.get_body_poses_output_port().Allocate())
             self._velocities = self.DeclareAbstractInputPort(
@@ -220,15 +221,21 @@ class CableForces(LeafSystem):
         if kinematics == "joints":
             # The plant pulls generalized_forces every step: computed straight into the output
             # (one Python call per step, no cache round trip). The diagnostics use the cache.
-            self._scratch = {key: np.zeros(n) for key in names[1:]}
+            self._scratch = np.zeros((3, n))
             self.DeclareVectorOutputPort("generalized_forces", nv, self._CalcGeneralizedForces,
                                          prerequisites_of_calc={self._state.ticket()})
             names = names[1:]
         sizes = {"generalized_forces": nv, "tensions": n, "lengths": n, "slack": n}
         for name in names:
-            self.DeclareVectorOutputPort(
-                name, sizes[name], lambda context, output, name=name: output.SetFromVector(
-                    self._cache.Eval(context)[name]), prerequisites_of_calc=ticket)
+            if kinematics == "joints":  # tensions, lengths, slack: rows of the diagnostics
+                row = names.index(name)
+                calc_output = (lambda context, output, row=row: output.SetFromVector(
+                    self._cache.Eval(context)["diagnostics"][row]))
+            else:
+                calc_output = (lambda context, output, name=name: output.SetFromVector(
+                    self._cache.Eval(context)[name]))
+            self.DeclareVectorOutputPort(name, sizes[name], calc_output,
+                                         prerequisites_of_calc=ticket)
 
     def _setup_chains(self, plant, chains, bodies_a):
         """Packs each cable's revolute chain (root → tip) into arrays for `_chain_kernel`."""
@@ -258,22 +265,23 @@ class CableForces(LeafSystem):
         self._p_on_tip = np.array([int(chain[1].index()) == int(a.index())
                                    for chain, a in zip(chains, bodies_a)])
         self._joint_v = self._chain_v - nq  # velocity index of each chain joint (nv-space)
+        n = len(chains)
+        self._ints = np.concatenate([
+            [count, depth, n], self._chain_length, self._chain_q.ravel(), self._chain_v.ravel(),
+            self._joint_v.ravel(), self._cable_chain, self._p_on_tip.astype(np.int64),
+            self._q_index, self._v_index, self._winch_v]).astype(np.int64)
+        self._floats = np.concatenate([
+            self._X_PF.ravel(), self._X_MC.ravel(), self._axis.ravel(), self._point_local.ravel(),
+            self._L0, self._r_w, self._k, self._c]).astype(float)
 
     def _CalcGeneralizedForces(self, context, output):
-        scratch = self._scratch
-        self._run_chain_kernel(self._state.Eval(context), scratch["tensions"],
-                               scratch["lengths"], scratch["slack"], output.get_mutable_value())
-
-    def _run_chain_kernel(self, x, tensions, lengths, slack, generalized):
-        _chain_kernel(x, self._X_PF, self._X_MC, self._axis, self._chain_q, self._chain_v,
-                      self._joint_v, self._chain_length, self._cable_chain, self._p_on_tip,
-                      self._point_local, self._L0, self._r_w, self._q_index, self._v_index,
-                      self._k, self._c, self._winch_v, tensions, lengths, slack, generalized)
+        _chain_kernel(self._state.Eval(context), self._floats, self._ints, self._scratch,
+                      output.get_mutable_value())
 
     def _calc_joints(self, context, value):
         out = value.get_mutable_value()
-        self._run_chain_kernel(self._state.Eval(context), out["tensions"], out["lengths"],
-                               out["slack"], out["generalized_forces"])
+        _chain_kernel(self._state.Eval(context), self._floats, self._ints, out["diagnostics"],
+                      out["generalized_forces"])
 
     @property
     def cables(self):
@@ -427,56 +435,108 @@ def _apply(T, v, translate):
 
 
 @numba.njit(cache=True)
-def _chain_kernel(x, X_PF, X_MC, axis, chain_q, chain_v, joint_v, chain_length, cable_chain,
-                  p_on_tip, point_local, L0, r_w, q_index, v_index, k, c, winch_v, tensions,
-                  lengths, slack, generalized):
-    """Cables across revolute chains, in each chain's root frame (see `CableForces`)."""
-    count, depth = chain_q.shape
+def _mul4(A, B, out):
+    """out = A·B for 4×4 rigid transforms (last row 0 0 0 1); out may not alias A or B."""
+    for i in range(3):
+        for j in range(4):
+            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+        out[i, 3] += A[i, 3]
+    out[3, 0], out[3, 1], out[3, 2], out[3, 3] = 0.0, 0.0, 0.0, 1.0
+
+
+@numba.njit(cache=True)
+def _chain_kernel(x, floats, ints, diagnostics, generalized):
+    """Cables across revolute chains, in each chain's root frame (see `CableForces`).
+
+    The set-up arrays come packed (one compiled call with few arguments is what keeps this
+    cheap at every plant step; `CableForces._setup_chains` writes them):
+
+    * ints: count, depth, n, then chain_length (count), chain_q, chain_v, joint_v (count·depth
+      each: state index of each joint angle and rate, velocity index of each joint),
+      cable_chain, p_on_tip, q_index, v_index, winch_v (n each);
+    * floats: X_PF, X_MC (count·depth·16: parent → joint frame and joint → child transforms),
+      axis (count·depth·3), point_local (2n·3: P_1…P_n then Q_1…Q_n), L0, r_w, k, c (n each).
+
+    Writes diagnostics (3, n): tensions, lengths, slack flags; and generalized (nv).
+    """
+    count, depth, n = ints[0], ints[1], ints[2]
+    cd = count * depth
+    o = 3
+    chain_length = ints[o:o + count]
+    o += count
+    chain_q = ints[o:o + cd].reshape(count, depth)
+    chain_v = ints[o + cd:o + 2 * cd].reshape(count, depth)
+    joint_v = ints[o + 2 * cd:o + 3 * cd].reshape(count, depth)
+    o += 3 * cd
+    cable_chain, p_on_tip = ints[o:o + n], ints[o + n:o + 2 * n]
+    q_index, v_index, winch_v = ints[o + 2 * n:o + 3 * n], ints[o + 3 * n:o + 4 * n], \
+        ints[o + 4 * n:o + 5 * n]
+    X_PF = floats[:16 * cd].reshape(count, depth, 4, 4)
+    X_MC = floats[16 * cd:32 * cd].reshape(count, depth, 4, 4)
+    axis = floats[32 * cd:35 * cd].reshape(count, depth, 3)
+    o = 35 * cd
+    point_local = floats[o:o + 6 * n].reshape(2 * n, 3)
+    o += 6 * n
+    L0, r_w, k, c = floats[o:o + n], floats[o + n:o + 2 * n], floats[o + 2 * n:o + 3 * n], \
+        floats[o + 3 * n:o + 4 * n]
+
     X_RT = np.empty((count, 4, 4))  # tip pose in root frame
     axes = np.zeros((count, depth, 3))  # joint axes a_j in root frame
     origins = np.zeros((count, depth, 3))  # joint origins o_j in root frame
+    T, U = np.empty((4, 4)), np.empty((4, 4))
     for ch in range(count):
-        T = np.eye(4)
+        T[:, :] = 0.0
+        for i in range(4):
+            T[i, i] = 1.0
         for j in range(chain_length[ch]):
-            T = T @ X_PF[ch, j]
-            axes[ch, j] = _apply(T, axis[ch, j], False)
-            origins[ch, j] = T[:3, 3]
-            T = T @ _rotation_about(axis[ch, j], x[chain_q[ch, j]]) @ X_MC[ch, j]
+            _mul4(T, X_PF[ch, j], U)
+            a = axis[ch, j]
+            for i in range(3):
+                axes[ch, j, i] = U[i, 0] * a[0] + U[i, 1] * a[1] + U[i, 2] * a[2]
+                origins[ch, j, i] = U[i, 3]
+            _mul4(U, _rotation_about(a, x[chain_q[ch, j]]), T)
+            _mul4(T, X_MC[ch, j], U)
+            T[:, :] = U
         X_RT[ch] = T
     generalized[:] = 0.0
-    n = L0.shape[0]
+    tip, root_point, v_tip = np.empty(3), np.empty(3), np.empty(3)
     for m in range(n):
         ch = cable_chain[m]
-        local_P, local_Q = point_local[m], point_local[n + m]
         # The chain-side ("tip") point moves with the joints; the root-side one is fixed here.
-        if p_on_tip[m]:
-            tip, root_point = _apply(X_RT[ch], local_P, True), local_Q
-        else:
-            tip, root_point = _apply(X_RT[ch], local_Q, True), local_P
-        v_tip = np.zeros(3)
+        local_tip, root_point[:] = ((point_local[m], point_local[n + m]) if p_on_tip[m]
+                                    else (point_local[n + m], point_local[m]))
+        X = X_RT[ch]
+        for i in range(3):
+            tip[i] = (X[i, 0] * local_tip[0] + X[i, 1] * local_tip[1] + X[i, 2] * local_tip[2]
+                      + X[i, 3])
+        v_tip[:] = 0.0
         for j in range(chain_length[ch]):
-            a, r = axes[ch, j], tip - origins[ch, j]
+            a = axes[ch, j]
+            r0, r1, r2 = (tip[0] - origins[ch, j, 0], tip[1] - origins[ch, j, 1],
+                          tip[2] - origins[ch, j, 2])
             rate_j = x[chain_v[ch, j]]
-            v_tip[0] += rate_j * (a[1] * r[2] - a[2] * r[1])
-            v_tip[1] += rate_j * (a[2] * r[0] - a[0] * r[2])
-            v_tip[2] += rate_j * (a[0] * r[1] - a[1] * r[0])
+            v_tip[0] += rate_j * (a[1] * r2 - a[2] * r1)
+            v_tip[1] += rate_j * (a[2] * r0 - a[0] * r2)
+            v_tip[2] += rate_j * (a[0] * r1 - a[1] * r0)
         # u points from the root-side point to the tip; stretch rate = u·v_tip.
-        d = tip - root_point
-        length = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-        u = d / length
+        d0, d1, d2 = tip[0] - root_point[0], tip[1] - root_point[1], tip[2] - root_point[2]
+        length = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        u0, u1, u2 = d0 / length, d1 / length, d2 / length
         stretch = length - L0[m] + r_w[m] * x[q_index[m]]
-        rate = u[0] * v_tip[0] + u[1] * v_tip[1] + u[2] * v_tip[2] + r_w[m] * x[v_index[m]]
+        rate = u0 * v_tip[0] + u1 * v_tip[1] + u2 * v_tip[2] + r_w[m] * x[v_index[m]]
         tension = 0.0
         if stretch > 0.0:
             tension = max(0.0, k[m] * stretch + c[m] * rate)
-        tensions[m], lengths[m] = tension, length
-        slack[m] = 1.0 if stretch <= 0.0 else 0.0
-        f = -tension * u  # on the tip point, toward the root-side point
+        diagnostics[0, m], diagnostics[1, m] = tension, length
+        diagnostics[2, m] = 1.0 if stretch <= 0.0 else 0.0
+        f0, f1, f2 = -tension * u0, -tension * u1, -tension * u2  # on the tip, toward the root
         for j in range(chain_length[ch]):
-            a, r = axes[ch, j], tip - origins[ch, j]
-            generalized[joint_v[ch, j]] += (a[0] * (r[1] * f[2] - r[2] * f[1])
-                                            + a[1] * (r[2] * f[0] - r[0] * f[2])
-                                            + a[2] * (r[0] * f[1] - r[1] * f[0]))
+            a = axes[ch, j]
+            r0, r1, r2 = (tip[0] - origins[ch, j, 0], tip[1] - origins[ch, j, 1],
+                          tip[2] - origins[ch, j, 2])
+            generalized[joint_v[ch, j]] += (a[0] * (r1 * f2 - r2 * f1)
+                                            + a[1] * (r2 * f0 - r0 * f2)
+                                            + a[2] * (r0 * f1 - r1 * f0))
         if winch_v[m] >= 0:
             generalized[winch_v[m]] -= r_w[m] * tension
 

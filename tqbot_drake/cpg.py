@@ -343,24 +343,30 @@ def expand_leg_weights(lambda4) -> np.ndarray:
 # agree with the pure functions.
 
 @numba.njit(cache=True)
-def _update_kernel(x, gait, lam4, src, dst, weights, dt, decay_r, decay_x, new):
+def _update_kernel(x, gait, lam4, edges, params):
+    """One tick, in place on the state x (80): phase rates from the state before the tick, then
+    forward Euler on φ and the exact decay of r and x toward the gait's values.
+
+    edges (2, E): rows source j, destination i of each coupling; params: the E coupling
+    weights, then dt, decay_r, decay_x (see `CpgNetwork`).
+    """
     n = 16
-    lam = np.ones(n)
-    for k in range(4, n):
-        lam[k] = lam4[(k - 4) % 4]
+    count = edges.shape[1]
+    dt, decay_r, decay_x = params[count], params[count + 1], params[count + 2]
     rate = np.empty(n)
     for i in range(n):
-        rate[i] = 2 * np.pi * (lam[i] * gait[4 * n + i] + (1 - lam[i]) * gait[5 * n + i])
-    for e in range(src.shape[0]):
-        j, i = src[e], dst[e]
-        rate[i] += weights[e] * np.sin((x[j] - gait[3 * n + j]) - (x[i] - gait[3 * n + i]))
+        lam = lam4[(i - 4) % 4] if i >= 4 else 1.0
+        rate[i] = 2 * np.pi * (lam * gait[4 * n + i] + (1 - lam) * gait[5 * n + i])
+    for e in range(count):
+        j, i = edges[0, e], edges[1, e]
+        rate[i] += params[e] * np.sin((x[j] - gait[3 * n + j]) - (x[i] - gait[3 * n + i]))
     two_pi = 2 * np.pi
-    for i in range(n):
-        new[i] = (x[i] + dt * rate[i]) % two_pi
-        new[n + i] = gait[i] + (x[n + i] - gait[i]) * decay_r
-        new[2 * n + i] = gait[n + i] + (x[2 * n + i] - gait[n + i]) * decay_r
-        new[3 * n + i] = gait[2 * n + i] + (x[3 * n + i] - gait[2 * n + i]) * decay_x
-        new[4 * n + i] = rate[i]
+    for i in range(n):  # every rate is computed before any phase moves: in place is exact
+        x[i] = (x[i] + dt * rate[i]) % two_pi
+        x[n + i] = gait[i] + (x[n + i] - gait[i]) * decay_r
+        x[2 * n + i] = gait[n + i] + (x[2 * n + i] - gait[n + i]) * decay_r
+        x[3 * n + i] = gait[2 * n + i] + (x[3 * n + i] - gait[2 * n + i]) * decay_x
+        x[4 * n + i] = rate[i]
 
 
 @numba.njit(cache=True)
@@ -444,6 +450,10 @@ class CpgNetwork(LeafSystem):
         self._feedback = self.DeclareVectorInputPort("feedback", FEEDBACK_SIZE)
         self._zero_feedback = np.zeros(FEEDBACK_SIZE)
         self._src, self._dst = self._src.astype(np.int64), self._dst.astype(np.int64)
+        # Packed for `_update_kernel` (fewer arguments: a cheaper compiled call per tick).
+        self._edges = np.vstack([self._src, self._dst])
+        self._params = np.concatenate([self._weights, [self._dt, self._decay_r,
+                                                       self._decay_x]])
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._Update)
         # The whole state (80: phases, r_st, r_sw, x, phase rates) as a C++ output, so that
         # `add_cpg` can feed the internal feedback without a Python call per tick.
@@ -459,13 +469,11 @@ class CpgNetwork(LeafSystem):
                                                             self._gait.ticket()})
 
     def _Update(self, context, discrete_state):
-        # phase_rate, then forward Euler on φ and the exact solution of ṙ = a (R − r) over one
-        # tick for r and x (see _update_kernel).
-        # The kernel writes straight into the next state (a view of Drake's storage).
-        _update_kernel(context.get_discrete_state(self._state).value(),
-                       self._gait.Eval(context), self._lambda.Eval(context), self._src,
-                       self._dst, self._weights, self._dt, self._decay_r, self._decay_x,
-                       discrete_state.get_mutable_vector(self._state).get_mutable_value())
+        # Drake hands the update its current state: the kernel advances it in place (a view
+        # of Drake's storage), so the tick makes one state access.
+        _update_kernel(discrete_state.get_mutable_vector(self._state).get_mutable_value(),
+                       self._gait.Eval(context), self._lambda.Eval(context), self._edges,
+                       self._params)
         return EventStatus.Succeeded()
 
     def SetSoftStart(self, context) -> None:
@@ -553,19 +561,28 @@ class GaitScheduler(Diagram):
         self.schedule = list(schedule)
         self._time_list = times
         builder = DiagramBuilder()
-        for port, values in (("gait", np.array([g.as_vector() for _, g in schedule])),
-                             ("phase_offset", np.array([g.stance_phase_offset
-                                                        for _, g in schedule]))):
-            if len(schedule) == 1:
-                source = ConstantVectorSource(values[0])
-            else:
-                # Right-continuous steps: at a switch time the new gait is in force. The last
-                # break only closes the final step.
-                breaks = times + [times[-1] + 1.0]
-                source = TrajectorySource(PiecewisePolynomial.ZeroOrderHold(
-                    breaks, np.vstack([values, values[-1:]]).T))
-            builder.AddNamedSystem(port, source)
-            builder.ExportOutput(source.get_output_port(), port)
+        gaits = np.array([g.as_vector() for _, g in schedule])
+        offsets = np.array([g.stance_phase_offset for _, g in schedule])
+        if len(schedule) == 1:
+            sources = {"gait": ConstantVectorSource(gaits[0]),
+                       "phase_offset": ConstantVectorSource(offsets[0])}
+            for port, source in sources.items():
+                builder.AddNamedSystem(port, source)
+                builder.ExportOutput(source.get_output_port(), port)
+        else:
+            # A right-continuous step trajectory of the one-hot entry in force (at a switch
+            # time the new gait is in force; the last break only closes the final step),
+            # expanded to the parameter vectors by C++ gains: evaluating N one-hot rows each
+            # tick costs far less than evaluating the 100 parameters as step polynomials.
+            count = len(schedule)
+            breaks = times + [times[-1] + 1.0]
+            one_hot = np.hstack([np.eye(count), np.eye(count)[:, -1:]])
+            selector = builder.AddNamedSystem("entry_in_force", TrajectorySource(
+                PiecewisePolynomial.ZeroOrderHold(breaks, one_hot)))
+            for port, values in (("gait", gaits), ("phase_offset", offsets)):
+                gain = builder.AddNamedSystem(port, MatrixGain(values.T))
+                builder.Connect(selector.get_output_port(), gain.get_input_port())
+                builder.ExportOutput(gain.get_output_port(), port)
         builder.BuildInto(self)
 
     def index(self, time: float) -> int:

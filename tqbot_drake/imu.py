@@ -19,9 +19,9 @@ import numba
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialAcceleration, SpatialVelocity
 from pydrake.systems.framework import EventStatus, LeafSystem
-from pydrake.systems.primitives import MatrixGain
-from pydrake.systems.sensors import Accelerometer, Gyroscope
+from pydrake.systems.primitives import MatrixGain, Multiplexer
 
 GRAVITY_W = np.array([0.0, 0.0, -9.81])  # [m/s²], MultibodyPlant's default gravity
 _BLOCK = 1024  # samples of noise drawn at once
@@ -37,19 +37,19 @@ class ImuSensor(LeafSystem):
 
         name: ImuSensor
         input_ports:
-        - true_attitude
-        - true_angular_velocity
-        - true_acceleration
+        - true_motion
         output_ports:
         - attitude
         - angular_velocity
         - acceleration
 
-    The inputs are the ideal quantities at the sensor, which `add_imu` takes from Drake's C++
-    ``Gyroscope`` and ``Accelerometer`` systems and the plant's state (cheap to evaluate):
-    ``true_attitude`` (4) q_WB [w, x, y, z], ``true_angular_velocity`` (3) ω_WB in B [rad/s],
-    ``true_acceleration`` (3) proper acceleration in B [m/s²]. Outputs are held between
-    samples: ``attitude`` (4), ``angular_velocity`` (3), ``acceleration`` (3).
+    The input is the ideal motion of the sensor's body, in the world frame: ``true_motion``
+    (10) = q_WB [w, x, y, z], ω_WB expressed in W [rad/s], a_WB (the acceleration of the
+    sensor point, the body origin) expressed in W [m/s²]. For a floating base `add_imu` selects
+    these straight from the plant's state and generalized-acceleration ports with C++ gains,
+    so a sample makes one Python call. The sensor turns them into body-frame readings,
+    ω_B = R_BW ω_W and f_B = R_BW (a_W − g_W), before noise and saturation. Outputs are held
+    between samples: ``attitude`` (4), ``angular_velocity`` (3), ``acceleration`` (3).
 
     Args:
         imu: the scenario's `Imu` block.
@@ -69,9 +69,7 @@ class ImuSensor(LeafSystem):
                                  self._accel_white, imu.gyro_range, imu.accel_range,
                                  imu.attitude_noise])
         self._block_index, self._block = None, None
-        self._true_attitude = self.DeclareVectorInputPort("true_attitude", 4)
-        self._true_angular_velocity = self.DeclareVectorInputPort("true_angular_velocity", 3)
-        self._true_acceleration = self.DeclareVectorInputPort("true_acceleration", 3)
+        self._true_motion = self.DeclareVectorInputPort("true_motion", 10)
         initial = np.zeros(17)
         initial[_QUAT] = [1, 0, 0, 0]
         initial[_ACCEL] = -GRAVITY_W
@@ -99,31 +97,45 @@ class ImuSensor(LeafSystem):
 
     def _Sample(self, context, discrete_state):
         x = discrete_state.get_mutable_vector(self._state).get_mutable_value()
-        _sample_kernel(x, self.noise(int(x[_TICK])), self._true_angular_velocity.Eval(context),
-                       self._true_acceleration.Eval(context), self._true_attitude.Eval(context),
+        _sample_kernel(x, self.noise(int(x[_TICK])), self._true_motion.Eval(context),
                        self._params)
         return EventStatus.Succeeded()
 
 
 @numba.njit(cache=True)
-def _sample_kernel(x, n, true_rate, true_acceleration, q, params):
-    """One sample, in place on the state x: bias random walks, white noise, saturation (the
-    sensor's physics, ±2000 °/s and ±8 g, not a clean-up of bad data), and the attitude error,
-    a small rotation δ applied as q ⊗ [1, δ/2] and renormalised (sign: w ≥ 0).
+def _sample_kernel(x, n, motion, params):
+    """One sample, in place on the state x: body-frame rate and proper acceleration from the
+    world-frame motion, bias random walks, white noise, saturation (the sensor's physics,
+    ±2000 °/s and ±8 g, not a clean-up of bad data), and the attitude error, a small rotation
+    δ applied as q ⊗ [1, δ/2] and renormalised (sign: w ≥ 0).
 
-    params = (gyro_walk, accel_walk, gyro_white, accel_white, gyro_range, accel_range,
-    attitude_noise).
+    motion = (q_WB, ω_W, a_W); params = (gyro_walk, accel_walk, gyro_white, accel_white,
+    gyro_range, accel_range, attitude_noise).
     """
     gyro_walk, accel_walk, gyro_white, accel_white, gyro_range, accel_range, attitude = params
+    aw, ax, ay, az = motion[0], motion[1], motion[2], motion[3]
+    norm = np.sqrt(aw * aw + ax * ax + ay * ay + az * az)
+    aw, ax, ay, az = aw / norm, ax / norm, ay / norm, az / norm
+    # R_WB of the unit quaternion; body-frame vectors are R_WBᵀ times world-frame ones.
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = (1 - 2 * (ay * ay + az * az), 2 * (ax * ay - aw * az),
+                                 2 * (ax * az + aw * ay))
+    R[1, 0], R[1, 1], R[1, 2] = (2 * (ax * ay + aw * az), 1 - 2 * (ax * ax + az * az),
+                                 2 * (ay * az - aw * ax))
+    R[2, 0], R[2, 1], R[2, 2] = (2 * (ax * az - aw * ay), 2 * (ay * az + aw * ax),
+                                 1 - 2 * (ax * ax + ay * ay))
+    g = (0.0, 0.0, -9.81)  # GRAVITY_W
     for i in range(3):
+        true_rate = R[0, i] * motion[4] + R[1, i] * motion[5] + R[2, i] * motion[6]
+        true_accel = (R[0, i] * (motion[7] - g[0]) + R[1, i] * (motion[8] - g[1])
+                      + R[2, i] * (motion[9] - g[2]))
         x[10 + i] += gyro_walk * n[6 + i]
         x[13 + i] += accel_walk * n[9 + i]
-        gyro = true_rate[i] + x[10 + i] + gyro_white * n[i]
-        accel = true_acceleration[i] + x[13 + i] + accel_white * n[3 + i]
+        gyro = true_rate + x[10 + i] + gyro_white * n[i]
+        accel = true_accel + x[13 + i] + accel_white * n[3 + i]
         x[4 + i] = min(max(gyro, -gyro_range), gyro_range)
         x[7 + i] = min(max(accel, -accel_range), accel_range)
     bx, by, bz = 0.5 * attitude * n[12], 0.5 * attitude * n[13], 0.5 * attitude * n[14]
-    aw, ax, ay, az = q[0], q[1], q[2], q[3]
     w = aw - ax * bx - ay * by - az * bz
     qx = aw * bx + ax + ay * bz - az * by
     qy = aw * by - ax * bz + ay + az * bx
@@ -133,19 +145,21 @@ def _sample_kernel(x, n, true_rate, true_acceleration, q, params):
     x[16] += 1.0
 
 
-class BodyAttitude(LeafSystem):
-    """The attitude q_WB [w, x, y, z] of one body, from the plant's body poses.
+class BodyMotion(LeafSystem):
+    """The world-frame motion (q_WB, ω_WB in W, a_WB in W; 10) of one body, from the plant's
+    body pose, spatial velocity and spatial acceleration lists: an `ImuSensor`'s
+    ``true_motion`` for a body that is not a floating base (the front and rear segments on the
+    spine bench), whose motion is not a slice of the state.
 
     .. pydrake_system::
 
-        name: BodyAttitude
+        name: BodyMotion
         input_ports:
         - body_poses
+        - body_spatial_velocities
+        - body_spatial_accelerations
         output_ports:
-        - attitude
-
-    For an IMU on a body that is not the floating base (the front and rear segments on the
-    spine bench); the floating base's attitude is read straight from the state instead.
+        - motion
     """
 
     def __init__(self, body_index):
@@ -153,20 +167,49 @@ class BodyAttitude(LeafSystem):
         self._body = int(body_index)
         self._poses = self.DeclareAbstractInputPort("body_poses",
                                                     AbstractValue.Make([RigidTransform()]))
-        self.DeclareVectorOutputPort("attitude", 4, self.CalcAttitude)
+        self._velocities = self.DeclareAbstractInputPort(
+            "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()]))
+        self._accelerations = self.DeclareAbstractInputPort(
+            "body_spatial_accelerations", AbstractValue.Make([SpatialAcceleration()]))
+        self.DeclareVectorOutputPort("motion", 10, self.CalcMotion)
 
-    def CalcAttitude(self, context, output):
-        output.SetFromVector(self._poses.Eval(context)[self._body].rotation().ToQuaternion()
-                             .wxyz())
+    def CalcMotion(self, context, output):
+        body = self._body
+        output.SetFromVector(np.concatenate([
+            self._poses.Eval(context)[body].rotation().ToQuaternion().wxyz(),
+            self._velocities.Eval(context)[body].rotational(),
+            self._accelerations.Eval(context)[body].translational()]))
+
+
+def floating_base_motion_selector(plant, body) -> np.ndarray:
+    """The (10, nx + nv) gain taking [instance state; instance generalized accelerations] of a
+    floating-base `body` to its (q_WB, ω_WB in W, a_WB in W).
+
+    Drake's quaternion floating joint has q = [q_WB (w, x, y, z), p_WB] and v = [ω_WB, v_WB],
+    both expressed in the world frame; its v̇ = [α_WB, a_WB] (world frame, body origin).
+    """
+    instance = body.model_instance()
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    q_of = list(plant.GetPositionsFromArray(instance, np.arange(nq, dtype=float)).astype(int))
+    v_of = list(plant.GetVelocitiesFromArray(instance, np.arange(nv, dtype=float)).astype(int))
+    nq_i, nv_i = len(q_of), len(v_of)
+    q0, v0 = body.floating_positions_start(), body.floating_velocities_start_in_v()
+    selector = np.zeros((10, nq_i + 2 * nv_i))
+    for row in range(4):
+        selector[row, q_of.index(q0 + row)] = 1.0
+    for row in range(3):
+        selector[4 + row, nq_i + v_of.index(v0 + row)] = 1.0  # ω_WB (state)
+        selector[7 + row, nq_i + nv_i + v_of.index(v0 + 3 + row)] = 1.0  # a_WB (v̇)
+    return selector
 
 
 def add_imu(builder, plant, body, imu, rate_hz: float, seed: int, name: str = "imu",
             source=None):
     """Adds an IMU at `body`'s frame origin, wired to the plant; returns the ImuSensor.
 
-    The ideal angular velocity and proper acceleration come from Drake's C++ ``Gyroscope`` and
-    ``Accelerometer``; the attitude from the plant state when `body` is a floating base (its
-    quaternion is q[0:4] of its model instance), else from `BodyAttitude`.
+    For a floating-base `body` the true motion is selected from the plant's state and
+    generalized-acceleration outputs of its model instance by a C++ gain
+    (`floating_base_motion_selector`); else a `BodyMotion` reads the body lists.
 
     Args:
         source: the System whose output ports ``plant.body_poses``,
@@ -174,36 +217,32 @@ def add_imu(builder, plant, body, imu, rate_hz: float, seed: int, name: str = "i
             (e.g. a station Diagram that exports them), instead of the plant's own ports, for
             a body that is not a floating base.
     """
-    if source is None:
-        poses = plant.get_body_poses_output_port()
-        velocities = plant.get_body_spatial_velocities_output_port()
-        accelerations = plant.get_body_spatial_accelerations_output_port()
-    else:
-        poses, velocities, accelerations = (source.GetOutputPort(f"plant.body_{what}") for what
-                                            in ("poses", "spatial_velocities",
-                                                "spatial_accelerations"))
-    X_BS = RigidTransform()
-    gyroscope = builder.AddNamedSystem(f"{name}_gyroscope", Gyroscope(body, X_BS))
-    accelerometer = builder.AddNamedSystem(f"{name}_accelerometer",
-                                           Accelerometer(body, X_BS, GRAVITY_W))
-    for sensor in (gyroscope, accelerometer):
-        builder.Connect(poses, sensor.GetInputPort("body_poses"))
-        builder.Connect(velocities, sensor.GetInputPort("body_spatial_velocities"))
-    builder.Connect(accelerations, accelerometer.GetInputPort("body_spatial_accelerations"))
     sensor = builder.AddNamedSystem(name, ImuSensor(imu, rate_hz, seed))
     if body.is_floating_base_body():
         if source is not None:
-            raise ValueError("add_imu: a floating-base body's attitude comes from the plant "
+            raise ValueError("add_imu: a floating-base body's motion comes from the plant's "
                              "state; add its IMU beside the plant (source=None)")
         instance = body.model_instance()
-        selector = np.zeros((4, plant.num_multibody_states(instance)))
-        selector[:, :4] = np.eye(4)
-        attitude = builder.AddNamedSystem(f"{name}_attitude", MatrixGain(selector))
-        builder.Connect(plant.get_state_output_port(instance), attitude.get_input_port())
+        state = plant.get_state_output_port(instance)
+        accelerations = plant.get_generalized_acceleration_output_port(instance)
+        mux = builder.AddNamedSystem(f"{name}_state_and_acceleration", Multiplexer(
+            [state.size(), accelerations.size()]))
+        builder.Connect(state, mux.get_input_port(0))
+        builder.Connect(accelerations, mux.get_input_port(1))
+        motion = builder.AddNamedSystem(f"{name}_true_motion", MatrixGain(
+            floating_base_motion_selector(plant, body)))
+        builder.Connect(mux.get_output_port(), motion.get_input_port())
     else:
-        attitude = builder.AddNamedSystem(f"{name}_attitude", BodyAttitude(body.index()))
-        builder.Connect(poses, attitude.get_input_port())
-    builder.Connect(attitude.get_output_port(), sensor.GetInputPort("true_attitude"))
-    builder.Connect(gyroscope.get_output_port(), sensor.GetInputPort("true_angular_velocity"))
-    builder.Connect(accelerometer.get_output_port(), sensor.GetInputPort("true_acceleration"))
+        if source is None:
+            ports = (plant.get_body_poses_output_port(),
+                     plant.get_body_spatial_velocities_output_port(),
+                     plant.get_body_spatial_accelerations_output_port())
+        else:
+            ports = tuple(source.GetOutputPort(f"plant.body_{what}") for what in
+                          ("poses", "spatial_velocities", "spatial_accelerations"))
+        motion = builder.AddNamedSystem(f"{name}_true_motion", BodyMotion(body.index()))
+        for port, input_port in zip(ports, ("body_poses", "body_spatial_velocities",
+                                            "body_spatial_accelerations")):
+            builder.Connect(port, motion.GetInputPort(input_port))
+    builder.Connect(motion.get_output_port(), sensor.GetInputPort("true_motion"))
     return sensor

@@ -411,23 +411,34 @@ class SpineCableStatics(LeafSystem):
         self._effort_limit = scenario.actuators.effort_limit
         v = self._variant
         self._stiffness_rpy = np.array([v.stiffness_roll, v.stiffness_pitch, v.stiffness_yaw])
-        self._W, self._tensions, self._lengths = np.empty((3, 4)), np.empty(4), np.empty(4)
         neutral = self.solve(np.zeros(3))
-        # State: posture (3), winch angles (4), tensions (4), winch rates (4), status (1).
+        # Everything a tick needs, packed for `_tick_kernel` (one compiled call per tick).
+        load = self._front_load or (0.0, np.zeros(3), np.zeros(3))
+        self._points = np.vstack([self._geometry.outlets, self._geometry.attachments])
+        self._params = np.concatenate([
+            [self._cables.stiffness, self._cables.pretension_ratio, self._winch_radius,
+             self._max_step, self._period, self._kp, self._kd, self._effort_limit,
+             float(self._cables.passive_compensation), float(self._front_load is not None),
+             load[0]], load[1], load[2], self._stiffness_rpy,
+            self._geometry.neutral_lengths()]).astype(float)
+        # State: posture (3), winch angles (4), tensions (4), winch rates (4), status (1); and
+        # the winch command it implies (20), a second group served by a C++ state output.
         initial = np.concatenate([np.zeros(3), neutral.winch_angles, neutral.tensions,
                                   np.zeros(4), [0.0]])
         self._state = self.DeclareDiscreteState(initial)
+        self._command = self.DeclareDiscreteState(np.concatenate([
+            neutral.winch_angles, np.zeros(4), np.full(4, self._kp), np.full(4, self._kd),
+            2.0 * self._winch_radius * neutral.tensions]))
         self._desired = self.DeclareVectorInputPort("desired_posture", 3)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
+        self.DeclareStateOutputPort("winch_command", self._command)
         ticket = {self.xd_ticket()}
-        self.DeclareVectorOutputPort("winch_command", 20, self.CalcWinchCommand,
-                                     prerequisites_of_calc=ticket)
         for name, part in (("posture", slice(0, 3)), ("winch_angles", slice(3, 7)),
                            ("tensions", slice(7, 11)), ("status", slice(15, 16))):
             self.DeclareVectorOutputPort(
                 name, part.stop - part.start,
                 lambda context, output, part=part: output.SetFromVector(
-                    context.get_discrete_state(0).get_value()[part]),
+                    context.get_discrete_state(self._state).get_value()[part]),
                 prerequisites_of_calc=ticket)
 
     def external_torque(self, posture) -> np.ndarray:
@@ -447,40 +458,59 @@ class SpineCableStatics(LeafSystem):
 
     def _update(self, context, discrete_state):
         desired = self._desired.Eval(context)
-        if not np.all(np.isfinite(desired)):
+        # Drake hands the update the current state: the kernel advances both groups in place.
+        if not _tick_kernel(discrete_state.get_mutable_vector(self._state).get_mutable_value(),
+                            discrete_state.get_mutable_vector(self._command).get_mutable_value(),
+                            desired, self._points, self._params):
             raise ValueError(f"SpineCableStatics: desired spine posture {desired} is not finite")
-        state = context.get_discrete_state(0).get_value()
-        current = state[0:3]
-        step = desired - current
-        distance = math.sqrt(step @ step)
-        target = desired if distance <= self._max_step else current + step * (
-            self._max_step / distance)
-        new = state.copy()
-        new[11:15] = 0.0  # winch rates: zero while holding
-        status, _ = _statics_kernel(target, self._geometry.outlets, self._geometry.attachments,
-                                    self._cables.stiffness, self._cables.pretension_ratio,
-                                    self.external_torque(target), self._W, self._tensions,
-                                    self._lengths)
-        if status != 0:
-            new[15] = 1.0
-        elif 2.0 * self._winch_radius * self._tensions.max() > self._effort_limit:
-            new[15] = 2.0
-        else:
-            angles = winch_angles(self._geometry, self._lengths, self._tensions,
-                                  self._cables.stiffness, self._winch_radius)
-            new[0:3] = target
-            new[11:15] = (angles - state[3:7]) / self._period
-            new[3:7] = angles
-            new[7:11] = self._tensions
-            new[15] = 0.0
-        discrete_state.get_mutable_vector(0).SetFromVector(new)
         return EventStatus.Succeeded()
 
-    def CalcWinchCommand(self, context, output: BasicVector):
-        state = context.get_discrete_state(0).get_value()
-        tau_ff = 2.0 * self._winch_radius * state[7:11]
-        output.SetFromVector(np.concatenate([state[3:7], state[11:15], np.full(4, self._kp),
-                                             np.full(4, self._kd), tau_ff]))
+
+@numba.njit(cache=True)
+def _tick_kernel(x, command, desired, points, params):
+    """One `SpineCableStatics` tick in place on its state x (16) and winch command (20).
+
+    Rate-limits the posture toward `desired`, solves the statics with the springs' and/or the
+    front segment's gravity load, and either takes the new posture (status 0) or holds the
+    last one (status 1: outside closure or N singular; 2: beyond the winch effort limit).
+    points: outlets (4 rows) then attachments (4); params: see `SpineCableStatics.__init__`.
+    Returns False, changing nothing, when `desired` is not finite.
+    """
+    for i in range(3):
+        if not np.isfinite(desired[i]):
+            return False
+    k, rho, r_w, max_step, period = params[0], params[1], params[2], params[3], params[4]
+    kp, kd, effort_limit = params[5], params[6], params[7]
+    springs, gravity = params[8] != 0.0, params[9] != 0.0
+    step = desired - x[0:3]
+    distance = np.sqrt(step[0] * step[0] + step[1] * step[1] + step[2] * step[2])
+    target = desired.copy() if distance <= max_step else x[0:3] + step * (max_step / distance)
+    load = np.zeros(3)
+    if springs:
+        load += _spring_torque(target, params[17:20])
+    if gravity:
+        load += _gravity_torque(target, params[10], params[11:14], params[14:17])
+    W, tensions, lengths = np.empty((3, 4)), np.empty(4), np.empty(4)
+    status, _ = _statics_kernel(target, points[:4], points[4:], k, rho, load, W, tensions,
+                                lengths)
+    x[11:15] = 0.0  # winch rates: zero while holding
+    if status != 0:
+        x[15] = 1.0
+    elif 2.0 * r_w * tensions.max() > effort_limit:
+        x[15] = 2.0
+    else:
+        angles = (params[20:24] - (lengths - tensions / k)) / r_w  # `winch_angles`
+        x[0:3] = target
+        x[11:15] = (angles - x[3:7]) / period
+        x[3:7] = angles
+        x[7:11] = tensions
+        x[15] = 0.0
+    command[0:4] = x[3:7]
+    command[4:8] = x[11:15]
+    command[8:12] = kp
+    command[12:16] = kd
+    command[16:20] = 2.0 * r_w * x[7:11]  # τ_ff balancing both wire ends
+    return True
 
 
 __all__ = ["SpineGeometry", "SpineStaticsError", "SpineStatics", "SpineCableStatics",
