@@ -1,6 +1,5 @@
 import numpy as np
 import pytest
-
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.multibody.math import SpatialVelocity

@@ -227,15 +227,21 @@ class CableForces(LeafSystem):
             names = names[1:]
         sizes = {"generalized_forces": nv, "tensions": n, "lengths": n, "slack": n}
         for name in names:
-            if kinematics == "joints":  # tensions, lengths, slack: rows of the diagnostics
-                row = names.index(name)
-                calc_output = (lambda context, output, row=row: output.SetFromVector(
-                    self._cache.Eval(context)["diagnostics"][row]))
-            else:
-                calc_output = (lambda context, output, name=name: output.SetFromVector(
-                    self._cache.Eval(context)[name]))
-            self.DeclareVectorOutputPort(name, sizes[name], calc_output,
+            self.DeclareVectorOutputPort(name, sizes[name], self._diagnostic_calc(name, names),
                                          prerequisites_of_calc=ticket)
+
+    def _diagnostic_calc(self, name, names):
+        """The calc of a cached output: in "joints" mode a row of the diagnostics (tensions,
+        lengths, slack), else the entry of that name."""
+        if self._kinematics == "joints":
+            row = names.index(name)
+
+            def calc(context, output):
+                output.SetFromVector(self._cache.Eval(context)["diagnostics"][row])
+        else:
+            def calc(context, output):
+                output.SetFromVector(self._cache.Eval(context)[name])
+        return calc
 
     def _setup_chains(self, plant, chains, bodies_a):
         """Packs each cable's revolute chain (root → tip) into arrays for `_chain_kernel`."""

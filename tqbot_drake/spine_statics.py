@@ -34,11 +34,10 @@ the middle); `rear_posture` gives the rear segment's posture that the same wire 
 """
 
 import dataclasses
-import math
 
 import numba
 import numpy as np
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+from pydrake.systems.framework import EventStatus, LeafSystem
 
 NUM_WIRES = 4
 WIRE_NAMES = ("wire_1", "wire_2", "wire_3", "wire_4")  # top-left, top-right, bottom-left, -right
