@@ -8,28 +8,33 @@ from tqbot_drake.imu import GRAVITY_W, ImuSensor
 from tqbot_drake.scenario import load_scenario
 
 
-def sample(sensor, context, n):
-    """Runs n samples of the sensor alone; returns the outputs of each."""
+def sample(sensor, context, n, velocity=None):
+    """Runs n samples of the sensor alone; returns the outputs of each. With `velocity` (a
+    function of the sample index giving v_W), the true motion's velocity moves between
+    samples."""
     out = []
-    for _ in range(n):
+    for k in range(n):
+        if velocity is not None:
+            motion = sensor.GetInputPort("true_motion").Eval(context).copy()
+            motion[7:] = velocity(k)
+            sensor.GetInputPort("true_motion").FixValue(context, motion)
         context.SetDiscreteState(sensor.EvalUniquePeriodicDiscreteUpdate(context))
         out.append(np.concatenate([sensor.GetOutputPort(name).Eval(context) for name in
                                    ("attitude", "angular_velocity", "acceleration")]))
     return np.array(out)
 
 
-def make(scenario, attitude, omega, accel, seed=0):
-    """The sensor alone, its true motion fixed: attitude q_WB, ω_W, and the proper
-    acceleration it should read when level (a_W = accel + g_W)."""
-    sensor = ImuSensor(scenario.imu, 300.0, seed)
+def make(scenario, attitude, omega, seed=0, rate=300.0):
+    """The sensor alone at `rate`, its true motion fixed: attitude q_WB, ω_W, at rest."""
+    sensor = ImuSensor(scenario.imu, rate, seed)
     context = sensor.CreateDefaultContext()
     sensor.GetInputPort("true_motion").FixValue(
-        context, np.concatenate([attitude, omega, np.asarray(accel) + GRAVITY_W]))
+        context, np.concatenate([attitude, omega, np.zeros(3)]))
     return sensor, context
 
 
 def test_at_rest_reads_identity_and_plus_g_within_noise(scenario):
-    sensor, context = make(scenario, [1, 0, 0, 0], [0, 0, 0], -GRAVITY_W)
+    sensor, context = make(scenario, [1, 0, 0, 0], [0, 0, 0])
     out = sample(sensor, context, 600)
     imu = scenario.imu
     # Attitude: identity within 4 σ of the 0.1° attitude noise.
@@ -43,17 +48,19 @@ def test_at_rest_reads_identity_and_plus_g_within_noise(scenario):
 
 
 def test_saturation_at_2000_deg_s_and_8_g(scenario):
-    sensor, context = make(scenario, [1, 0, 0, 0], [100.0, -100.0, 1.0], [200.0, 0, -200.0])
-    out = sample(sensor, context, 3)
+    sensor, context = make(scenario, [1, 0, 0, 0], [100.0, -100.0, 1.0])
+    # a_W = (200, 0, −190.19) m/s² (f = a − g = (200, 0, −180.38)) from the velocity change.
+    accel = np.array([200.0, 0.0, -190.19])
+    out = sample(sensor, context, 3, velocity=lambda k: accel * k / 300.0)
     assert np.allclose(out[:, 4:6], [np.radians(2000), -np.radians(2000)])
-    assert np.allclose(out[:, [7, 9]], [8 * 9.80665, -8 * 9.80665])
+    assert np.allclose(out[1:, [7, 9]], [8 * 9.80665, -8 * 9.80665])
     assert np.all(np.abs(out[:, 6] - 1.0) < 0.05)
 
 
 def test_same_seed_same_readings_other_seed_other_readings(scenario):
-    a = sample(*make(scenario, [1, 0, 0, 0], [0, 0, 0], -GRAVITY_W, seed=3), 20)
-    b = sample(*make(scenario, [1, 0, 0, 0], [0, 0, 0], -GRAVITY_W, seed=3), 20)
-    c = sample(*make(scenario, [1, 0, 0, 0], [0, 0, 0], -GRAVITY_W, seed=4), 20)
+    a = sample(*make(scenario, [1, 0, 0, 0], [0, 0, 0], seed=3), 20)
+    b = sample(*make(scenario, [1, 0, 0, 0], [0, 0, 0], seed=3), 20)
+    c = sample(*make(scenario, [1, 0, 0, 0], [0, 0, 0], seed=4), 20)
     np.testing.assert_array_equal(a, b)
     assert not np.allclose(a, c)
 
@@ -64,60 +71,67 @@ NOISE_FREE = """imu: {gyro_noise_density: 0, gyro_bias_random_walk: 0,
 
 
 def test_noise_free_imu_is_exact_in_the_body_frame():
+    """Rate and proper acceleration (from the velocity change) rotated into the body frame; the
+    first sample, with no previous velocity, reads gravity alone."""
     scenario = load_scenario(data=NOISE_FREE)
     q = np.array([np.cos(0.2), 0.1, np.sin(0.2), -0.3])
     q /= np.linalg.norm(q)
     omega_W, a_W = np.array([0.1, 0.2, 0.3]), np.array([1.0, 2.0, 3.0])
-    sensor = ImuSensor(scenario.imu, 300.0, 0)
-    context = sensor.CreateDefaultContext()
-    sensor.GetInputPort("true_motion").FixValue(context, np.concatenate([q, omega_W, a_W]))
-    out = sample(sensor, context, 2)
+    sensor, context = make(scenario, q, omega_W)
+    out = sample(sensor, context, 3, velocity=lambda k: np.array([4.0, 0, 0]) + a_W * k / 300)
     R_WB = RotationMatrix(Quaternion(q)).matrix()
-    np.testing.assert_allclose(out[-1], [*q, *(R_WB.T @ omega_W), *(R_WB.T @ (a_W - GRAVITY_W))],
-                               atol=1e-14)
+    np.testing.assert_allclose(out[0, 7:], R_WB.T @ -GRAVITY_W, atol=1e-12)
+    for row in out[1:]:
+        np.testing.assert_allclose(row, [*q, *(R_WB.T @ omega_W), *(R_WB.T @ (a_W - GRAVITY_W))],
+                                   atol=1e-12)
 
 
-def test_station_imu_matches_drakes_gyroscope_and_accelerometer():
-    """The fast path (state and v̇ selected by C++ gains, rotated in the sensor) reads what
-    Drake's own Gyroscope and Accelerometer read on the tumbling, accelerating robot."""
+def test_station_imu_reads_a_pushed_tumbling_body_exactly():
+    """A free body in gravity under a constant world force F spins torque-free about a
+    principal axis (ω_W constant) while its origin, the centre of mass, accelerates at g + F/m. The 300 Hz IMU on
+    the 1 ms plant reads ω_B = R_BW ω_W and f_B = R_BW F/m at every sample, although the
+    samples see 3 or 4 plant steps apart: the step-time bookkeeping could fail this."""
     from pydrake.math import RigidTransform
+    from pydrake.multibody.math import SpatialForce
+    from pydrake.multibody.plant import (AddMultibodyPlant, ExternallyAppliedSpatialForce,
+                                         MultibodyPlantConfig)
+    from pydrake.multibody.tree import SpatialInertia
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.sensors import Accelerometer, Gyroscope
+    from pydrake.systems.primitives import ConstantValueSource
+    from pydrake.common.value import AbstractValue
 
     from tqbot_drake.imu import add_imu
-    from tqbot_drake.station import add_plant
 
     scenario = load_scenario(data=NOISE_FREE)
     builder = DiagramBuilder()
-    plant, _, instance = add_plant(builder, scenario)
-    body = plant.GetBodyByName("middle", instance)
-    imu = add_imu(builder, plant, body, scenario.imu, 1000.0, 0)
-    gyro = builder.AddSystem(Gyroscope(body, RigidTransform()))
-    accel = builder.AddSystem(Accelerometer(body, RigidTransform(), GRAVITY_W))
-    for sensor in (gyro, accel):
-        builder.Connect(plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses"))
-        builder.Connect(plant.get_body_spatial_velocities_output_port(),
-                        sensor.GetInputPort("body_spatial_velocities"))
-    builder.Connect(plant.get_body_spatial_accelerations_output_port(),
-                    accel.GetInputPort("body_spatial_accelerations"))
+    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=1e-3), builder)
+    mass = 2.0
+    body = plant.AddRigidBody("box", SpatialInertia.SolidBoxWithMass(mass, 0.3, 0.2, 0.1))
+    plant.Finalize()
+    force = ExternallyAppliedSpatialForce()
+    force.body_index = body.index()
+    force.p_BoBq_B = np.zeros(3)
+    F_W = np.array([3.0, -1.0, 25.0])
+    force.F_Bq_W = SpatialForce(np.zeros(3), F_W)
+    push = builder.AddSystem(ConstantValueSource(AbstractValue.Make([force])))
+    builder.Connect(push.get_output_port(), plant.get_applied_spatial_force_input_port())
+    imu = add_imu(builder, plant, body, scenario.imu, 300.0, 0)
     diagram = builder.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     plant_context = plant.GetMyContextFromRoot(context)
-    plant.SetFreeBodyPose(plant_context, body, RigidTransform(
-        RotationMatrix(RollPitchYaw(0.3, -0.2, 0.5)), [0, 0, 0.25]))
+    R0 = RotationMatrix(RollPitchYaw(0.3, -0.2, 0.5))
+    plant.SetFreeBodyPose(plant_context, body, RigidTransform(R0, [0, 0, 2.0]))
+    omega_W = R0.matrix() @ [0.0, 0.0, 2.0]  # about a principal axis: stays constant
     plant.SetFreeBodySpatialVelocity(plant_context, body,
-                                     SpatialVelocity([1.0, -2.0, 0.5], [0.3, 0.0, 1.0]))
-    simulator.AdvanceTo(0.2)  # tumbled onto the ground
-    # A sample taken now, next to Drake's sensors evaluated now (same context).
+                                     SpatialVelocity(omega_W, [0.3, 0.0, 1.0]))
     imu_context = imu.GetMyContextFromRoot(context)
-    reading = imu.EvalUniquePeriodicDiscreteUpdate(imu_context).get_vector().value()
-    expected_gyro = gyro.get_output_port().Eval(gyro.GetMyContextFromRoot(context))
-    expected_accel = accel.get_output_port().Eval(accel.GetMyContextFromRoot(context))
-    np.testing.assert_allclose(reading[4:7], expected_gyro, atol=1e-12)
-    np.testing.assert_allclose(reading[7:10], expected_accel, atol=1e-9)
-    pose = plant.EvalBodyPoseInWorld(plant_context, body)
-    np.testing.assert_allclose(reading[:4], pose.rotation().ToQuaternion().wxyz(), atol=1e-12)
-    # Tumbling and pushed by the ground: the comparison could fail.
-    assert np.linalg.norm(expected_gyro) > 1.0 and np.linalg.norm(expected_accel) > 2.0
+    for k in range(1, 12):  # samples at k/300 s, then compare with the state they saw
+        simulator.AdvanceTo(k / 300.0 + 1e-6)
+        reading = imu.get_output_port(2).Eval(imu_context)
+        rate = imu.get_output_port(1).Eval(imu_context)
+        attitude = imu.get_output_port(0).Eval(imu_context)
+        R_WB = RotationMatrix(Quaternion(attitude)).matrix()
+        np.testing.assert_allclose(rate, R_WB.T @ omega_W, atol=1e-9)
+        np.testing.assert_allclose(reading, R_WB.T @ (F_W / mass), atol=1e-9)

@@ -5,8 +5,12 @@ Measurement model (noise and bias figures are assumptions of the scenario's ``im
 * attitude q_WB (w, x, y, z) of the body, perturbed by a small random rotation of per-axis
   standard deviation ``attitude_noise``;
 * angular velocity ω_B (in the body frame) + bias + white noise, saturated at ±gyro_range;
-* proper acceleration f_B = R_BW (a_WB − g_W) (in the body frame; +g upward at rest) + bias +
-  white noise, saturated at ±accel_range.
+* proper acceleration f_B = R_BW (ā_WB − g_W) (in the body frame; +g upward at rest) + bias +
+  white noise, saturated at ±accel_range, where ā_WB is the mean acceleration since the
+  previous sample: the change of the body origin's velocity between the two states the samples
+  saw, over the time between them (a delta-velocity IMU, which is what a real IMU's
+  anti-aliasing filter approximates; exact for a constant acceleration). Only the plant's
+  state is read, so a sample between two plant steps triggers no contact solve.
 
 White noise of density σ has per-sample standard deviation σ·√rate; biases follow a random walk
 of density σ_b (per-sample step σ_b/√rate) from an initial draw.
@@ -19,15 +23,16 @@ import numba
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
-from pydrake.multibody.math import SpatialAcceleration, SpatialVelocity
+from pydrake.multibody.math import SpatialVelocity
 from pydrake.systems.framework import EventStatus, LeafSystem
-from pydrake.systems.primitives import MatrixGain, Multiplexer
+from pydrake.systems.primitives import MatrixGain
 
 GRAVITY_W = np.array([0.0, 0.0, -9.81])  # [m/s²], MultibodyPlant's default gravity
 _BLOCK = 1024  # samples of noise drawn at once
 # Discrete state layout.
 _QUAT, _GYRO, _ACCEL, _GYRO_BIAS, _ACCEL_BIAS, _TICK = (slice(0, 4), slice(4, 7), slice(7, 10),
                                                       slice(10, 13), slice(13, 16), 16)
+_PREVIOUS_V, _PREVIOUS_T, _HAS_PREVIOUS = slice(17, 20), 20, 21  # the last sample's v_W, time
 
 
 class ImuSensor(LeafSystem):
@@ -44,20 +49,28 @@ class ImuSensor(LeafSystem):
         - acceleration
 
     The input is the ideal motion of the sensor's body, in the world frame: ``true_motion``
-    (10) = q_WB [w, x, y, z], ω_WB expressed in W [rad/s], a_WB (the acceleration of the
-    sensor point, the body origin) expressed in W [m/s²]. For a floating base `add_imu` selects
-    these straight from the plant's state and generalized-acceleration ports with C++ gains,
-    so a sample makes one Python call. The sensor turns them into body-frame readings,
-    ω_B = R_BW ω_W and f_B = R_BW (a_W − g_W), before noise and saturation. Outputs are held
-    between samples: ``attitude`` (4), ``angular_velocity`` (3), ``acceleration`` (3).
+    (10) = q_WB [w, x, y, z], ω_WB expressed in W [rad/s], v_WB (the velocity of the sensor
+    point, the body origin) expressed in W [m/s]. For a floating base `add_imu` selects these
+    straight from the plant's state with a C++ gain, so a sample makes one Python call and
+    reads nothing the plant must solve for. The sensor turns them into body-frame readings,
+    ω_B = R_BW ω_W and f_B = R_BW (ā_W − g_W), ā_W = Δv_W/Δt between consecutive samples,
+    before noise and saturation. Outputs are held between samples: ``attitude`` (4),
+    ``angular_velocity`` (3), ``acceleration`` (3).
+
+    When the motion comes from a discrete plant of step h (``source_time_step``), a sample at
+    time t sees the state of the plant's last step, at ⌊t/h⌋·h, and Δt is measured between
+    those step times (a 300 Hz sensor on a 1 ms plant sees 3 or 4 steps between samples);
+    otherwise Δt is the sample period. The first sample reads ā_W = 0.
 
     Args:
         imu: the scenario's `Imu` block.
         rate_hz: sampling rate.
         seed: the scenario's random seed.
+        source_time_step: the discrete step [s] of the system the motion comes from (None: the
+            motion is current at every sample time).
     """
 
-    def __init__(self, imu, rate_hz: float, seed: int):
+    def __init__(self, imu, rate_hz: float, seed: int, source_time_step: float | None = None):
         super().__init__()
         self._imu = imu
         self._seed = int(seed)
@@ -67,10 +80,11 @@ class ImuSensor(LeafSystem):
         self._accel_walk = imu.accel_bias_random_walk / np.sqrt(rate_hz)
         self._params = np.array([self._gyro_walk, self._accel_walk, self._gyro_white,
                                  self._accel_white, imu.gyro_range, imu.accel_range,
-                                 imu.attitude_noise])
+                                 imu.attitude_noise, 1.0 / rate_hz,
+                                 source_time_step or 0.0])
         self._block_index, self._block = None, None
         self._true_motion = self.DeclareVectorInputPort("true_motion", 10)
-        initial = np.zeros(17)
+        initial = np.zeros(22)
         initial[_QUAT] = [1, 0, 0, 0]
         initial[_ACCEL] = -GRAVITY_W
         bias = np.random.default_rng([self._seed, 0x1A9]).standard_normal(6)
@@ -98,21 +112,33 @@ class ImuSensor(LeafSystem):
     def _Sample(self, context, discrete_state):
         x = discrete_state.get_mutable_vector(self._state).get_mutable_value()
         _sample_kernel(x, self.noise(int(x[_TICK])), self._true_motion.Eval(context),
-                       self._params)
+                       context.get_time(), self._params)
         return EventStatus.Succeeded()
 
 
 @numba.njit(cache=True)
-def _sample_kernel(x, n, motion, params):
+def _sample_kernel(x, n, motion, time, params):
     """One sample, in place on the state x: body-frame rate and proper acceleration from the
-    world-frame motion, bias random walks, white noise, saturation (the sensor's physics,
-    ±2000 °/s and ±8 g, not a clean-up of bad data), and the attitude error, a small rotation
-    δ applied as q ⊗ [1, δ/2] and renormalised (sign: w ≥ 0).
+    world-frame motion (the acceleration from the velocity change since the last sample), bias
+    random walks, white noise, saturation (the sensor's physics, ±2000 °/s and ±8 g, not a
+    clean-up of bad data), and the attitude error, a small rotation δ applied as q ⊗ [1, δ/2]
+    and renormalised (sign: w ≥ 0).
 
-    motion = (q_WB, ω_W, a_W); params = (gyro_walk, accel_walk, gyro_white, accel_white,
-    gyro_range, accel_range, attitude_noise).
+    motion = (q_WB, ω_W, v_W); params = (gyro_walk, accel_walk, gyro_white, accel_white,
+    gyro_range, accel_range, attitude_noise, sample period, source time step or 0).
     """
-    gyro_walk, accel_walk, gyro_white, accel_white, gyro_range, accel_range, attitude = params
+    gyro_walk, accel_walk, gyro_white, accel_white, gyro_range, accel_range, attitude = (
+        params[0], params[1], params[2], params[3], params[4], params[5], params[6])
+    period, source_step = params[7], params[8]
+    # The time of the state this sample sees (the source's last step), and ā_W since the last.
+    seen = np.floor(time / source_step + 1e-9) * source_step if source_step > 0.0 else time
+    a_W = np.zeros(3)
+    if x[21] != 0.0:
+        elapsed = seen - x[20] if source_step > 0.0 else period
+        if elapsed > 0.0:
+            for i in range(3):
+                a_W[i] = (motion[7 + i] - x[17 + i]) / elapsed
+    x[17], x[18], x[19], x[20], x[21] = motion[7], motion[8], motion[9], seen, 1.0
     aw, ax, ay, az = motion[0], motion[1], motion[2], motion[3]
     norm = np.sqrt(aw * aw + ax * ax + ay * ay + az * az)
     aw, ax, ay, az = aw / norm, ax / norm, ay / norm, az / norm
@@ -127,8 +153,8 @@ def _sample_kernel(x, n, motion, params):
     g = (0.0, 0.0, -9.81)  # GRAVITY_W
     for i in range(3):
         true_rate = R[0, i] * motion[4] + R[1, i] * motion[5] + R[2, i] * motion[6]
-        true_accel = (R[0, i] * (motion[7] - g[0]) + R[1, i] * (motion[8] - g[1])
-                      + R[2, i] * (motion[9] - g[2]))
+        true_accel = (R[0, i] * (a_W[0] - g[0]) + R[1, i] * (a_W[1] - g[1])
+                      + R[2, i] * (a_W[2] - g[2]))
         x[10 + i] += gyro_walk * n[6 + i]
         x[13 + i] += accel_walk * n[9 + i]
         gyro = true_rate + x[10 + i] + gyro_white * n[i]
@@ -146,10 +172,10 @@ def _sample_kernel(x, n, motion, params):
 
 
 class BodyMotion(LeafSystem):
-    """The world-frame motion (q_WB, ω_WB in W, a_WB in W; 10) of one body, from the plant's
-    body pose, spatial velocity and spatial acceleration lists: an `ImuSensor`'s
-    ``true_motion`` for a body that is not a floating base (the front and rear segments on the
-    spine bench), whose motion is not a slice of the state.
+    """The world-frame motion (q_WB, ω_WB in W, v_WB in W; 10) of one body, from the plant's
+    body pose and spatial velocity lists: an `ImuSensor`'s ``true_motion`` for a body that is
+    not a floating base (the front and rear segments on the spine bench), whose motion is not
+    a slice of the state.
 
     .. pydrake_system::
 
@@ -157,7 +183,6 @@ class BodyMotion(LeafSystem):
         input_ports:
         - body_poses
         - body_spatial_velocities
-        - body_spatial_accelerations
         output_ports:
         - motion
     """
@@ -169,37 +194,34 @@ class BodyMotion(LeafSystem):
                                                     AbstractValue.Make([RigidTransform()]))
         self._velocities = self.DeclareAbstractInputPort(
             "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()]))
-        self._accelerations = self.DeclareAbstractInputPort(
-            "body_spatial_accelerations", AbstractValue.Make([SpatialAcceleration()]))
         self.DeclareVectorOutputPort("motion", 10, self.CalcMotion)
 
     def CalcMotion(self, context, output):
         body = self._body
+        velocity = self._velocities.Eval(context)[body]
         output.SetFromVector(np.concatenate([
             self._poses.Eval(context)[body].rotation().ToQuaternion().wxyz(),
-            self._velocities.Eval(context)[body].rotational(),
-            self._accelerations.Eval(context)[body].translational()]))
+            velocity.rotational(), velocity.translational()]))
 
 
 def floating_base_motion_selector(plant, body) -> np.ndarray:
-    """The (10, nx + nv) gain taking [instance state; instance generalized accelerations] of a
-    floating-base `body` to its (q_WB, ω_WB in W, a_WB in W).
+    """The (10, nx) gain taking the state [q; v] of a floating-base `body`'s model instance to
+    its (q_WB, ω_WB in W, v_WB in W).
 
     Drake's quaternion floating joint has q = [q_WB (w, x, y, z), p_WB] and v = [ω_WB, v_WB],
-    both expressed in the world frame; its v̇ = [α_WB, a_WB] (world frame, body origin).
+    both expressed in the world frame.
     """
     instance = body.model_instance()
     nq, nv = plant.num_positions(), plant.num_velocities()
     q_of = list(plant.GetPositionsFromArray(instance, np.arange(nq, dtype=float)).astype(int))
     v_of = list(plant.GetVelocitiesFromArray(instance, np.arange(nv, dtype=float)).astype(int))
-    nq_i, nv_i = len(q_of), len(v_of)
+    nq_i = len(q_of)
     q0, v0 = body.floating_positions_start(), body.floating_velocities_start_in_v()
-    selector = np.zeros((10, nq_i + 2 * nv_i))
+    selector = np.zeros((10, nq_i + len(v_of)))
     for row in range(4):
         selector[row, q_of.index(q0 + row)] = 1.0
-    for row in range(3):
-        selector[4 + row, nq_i + v_of.index(v0 + row)] = 1.0  # ω_WB (state)
-        selector[7 + row, nq_i + nv_i + v_of.index(v0 + 3 + row)] = 1.0  # a_WB (v̇)
+    for row in range(6):
+        selector[4 + row, nq_i + v_of.index(v0 + row)] = 1.0  # ω_WB, then v_WB
     return selector
 
 
@@ -207,42 +229,34 @@ def add_imu(builder, plant, body, imu, rate_hz: float, seed: int, name: str = "i
             source=None):
     """Adds an IMU at `body`'s frame origin, wired to the plant; returns the ImuSensor.
 
-    For a floating-base `body` the true motion is selected from the plant's state and
-    generalized-acceleration outputs of its model instance by a C++ gain
-    (`floating_base_motion_selector`); else a `BodyMotion` reads the body lists.
+    For a floating-base `body` the true motion is selected from the plant's state output of
+    its model instance by a C++ gain (`floating_base_motion_selector`); else a `BodyMotion`
+    reads the body lists. Either way the sensor knows the plant's step (``source_time_step``).
 
     Args:
-        source: the System whose output ports ``plant.body_poses``,
-            ``plant.body_spatial_velocities`` and ``plant.body_spatial_accelerations`` to use
-            (e.g. a station Diagram that exports them), instead of the plant's own ports, for
-            a body that is not a floating base.
+        source: the System whose output ports ``plant.body_poses`` and
+            ``plant.body_spatial_velocities`` to use (e.g. a station Diagram that exports
+            them), instead of the plant's own ports, for a body that is not a floating base.
     """
-    sensor = builder.AddNamedSystem(name, ImuSensor(imu, rate_hz, seed))
+    step = plant.time_step() or None  # 0 for a continuous plant
+    sensor = builder.AddNamedSystem(name, ImuSensor(imu, rate_hz, seed, step))
     if body.is_floating_base_body():
         if source is not None:
             raise ValueError("add_imu: a floating-base body's motion comes from the plant's "
                              "state; add its IMU beside the plant (source=None)")
-        instance = body.model_instance()
-        state = plant.get_state_output_port(instance)
-        accelerations = plant.get_generalized_acceleration_output_port(instance)
-        mux = builder.AddNamedSystem(f"{name}_state_and_acceleration", Multiplexer(
-            [state.size(), accelerations.size()]))
-        builder.Connect(state, mux.get_input_port(0))
-        builder.Connect(accelerations, mux.get_input_port(1))
         motion = builder.AddNamedSystem(f"{name}_true_motion", MatrixGain(
             floating_base_motion_selector(plant, body)))
-        builder.Connect(mux.get_output_port(), motion.get_input_port())
+        builder.Connect(plant.get_state_output_port(body.model_instance()),
+                        motion.get_input_port())
     else:
         if source is None:
             ports = (plant.get_body_poses_output_port(),
-                     plant.get_body_spatial_velocities_output_port(),
-                     plant.get_body_spatial_accelerations_output_port())
+                     plant.get_body_spatial_velocities_output_port())
         else:
             ports = tuple(source.GetOutputPort(f"plant.body_{what}") for what in
-                          ("poses", "spatial_velocities", "spatial_accelerations"))
+                          ("poses", "spatial_velocities"))
         motion = builder.AddNamedSystem(f"{name}_true_motion", BodyMotion(body.index()))
-        for port, input_port in zip(ports, ("body_poses", "body_spatial_velocities",
-                                            "body_spatial_accelerations")):
+        for port, input_port in zip(ports, ("body_poses", "body_spatial_velocities")):
             builder.Connect(port, motion.GetInputPort(input_port))
     builder.Connect(motion.get_output_port(), sensor.GetInputPort("true_motion"))
     return sensor
