@@ -276,8 +276,15 @@ class Scenario:
     seed: int = 0  # the one random seed (IMU noise, randomised runs)
     rates: Rates = _sub(Rates)
     # Drake's plant settings. Its time_step must equal rates.plant_time_step (checked).
+    # Output ports are computed on demand (use_sampled_output_ports false): a sampled plant
+    # computes and stores contact results, reaction forces and accelerations at every step
+    # whether read or not, which cost 14 % of the walking diagram's time (measured: trot at
+    # 1 ms, 2.88x -> 3.36x real time with the IMU reading only the state). On demand, an output
+    # read at a step time shares that step's solve; nothing here reads contact results or
+    # accelerations between steps (the IMU reads the state only).
     plant: MultibodyPlantConfig = _sub(lambda: MultibodyPlantConfig(
-        time_step=1e-3, discrete_contact_approximation="lagged", contact_model="point"))
+        time_step=1e-3, discrete_contact_approximation="lagged", contact_model="point",
+        use_sampled_output_ports=False))
     robot: Robot = _sub(Robot)
     actuators: Actuators = _sub(Actuators)
     imu: Imu = _sub(Imu)
