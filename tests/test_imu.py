@@ -88,18 +88,23 @@ def test_noise_free_imu_is_exact_in_the_body_frame():
 
 def test_station_imu_reads_a_pushed_tumbling_body_exactly():
     """A free body in gravity under a constant world force F spins torque-free about a
-    principal axis (ω_W constant) while its origin, the centre of mass, accelerates at g + F/m. The 300 Hz IMU on
-    the 1 ms plant reads ω_B = R_BW ω_W and f_B = R_BW F/m at every sample, although the
-    samples see 3 or 4 plant steps apart: the step-time bookkeeping could fail this."""
+    principal axis (ω_W constant) while its origin, the centre of mass, accelerates at
+    g + F/m. The 300 Hz IMU on the 1 ms plant reads ω_B = R_BW ω_W and f_B = R_BW F/m at
+    every sample, although the samples see 3 or 4 plant steps apart: the step-time
+    bookkeeping could fail this (it does, by 4 %, if the sensor is not told the plant's
+    step)."""
+    from pydrake.common.value import AbstractValue
     from pydrake.math import RigidTransform
     from pydrake.multibody.math import SpatialForce
-    from pydrake.multibody.plant import (AddMultibodyPlant, ExternallyAppliedSpatialForce,
-                                         MultibodyPlantConfig)
+    from pydrake.multibody.plant import (
+        AddMultibodyPlant,
+        ExternallyAppliedSpatialForce,
+        MultibodyPlantConfig,
+    )
     from pydrake.multibody.tree import SpatialInertia
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantValueSource
-    from pydrake.common.value import AbstractValue
 
     from tqbot_drake.imu import add_imu
 

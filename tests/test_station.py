@@ -1,4 +1,5 @@
 import json
+import os
 import subprocess
 import sys
 
@@ -84,3 +85,24 @@ def test_bench_json_carries_every_key(capsys):
     for key in ("cable_step_us", "cable_cost_ratio", "cable_calc_us", "cpg_update_us",
                 "cpg_alone_23s_wall_s"):
         assert key in results
+
+
+@pytest.mark.parametrize("choice", ["mimalloc", "system"])
+def test_tqbot_runs_on_the_chosen_allocator(choice):
+    """`tqbot` re-executes itself on mimalloc (the pinned wheel's library) unless told
+    TQBOT_ALLOCATOR=system; the bench reports which one its figures ran on."""
+    from tqbot_drake.allocator import mimalloc_library
+    assert mimalloc_library() is not None  # a dependency: its absence is an install fault
+    env = {k: v for k, v in os.environ.items() if not k.startswith("TQBOT_ALLOCATOR")}
+    env["TQBOT_ALLOCATOR"] = choice
+    out = subprocess.run([sys.executable, "-m", "tqbot_drake.cli", "bench", "--json",
+                          "--duration", "0.02", "--repeats", "1"], capture_output=True,
+                         text=True, check=True, env=env, timeout=300).stdout
+    assert json.loads(out.strip().splitlines()[-1])["allocator"] == choice
+
+
+def test_an_unknown_allocator_is_refused():
+    env = dict(os.environ, TQBOT_ALLOCATOR="tcmalloc")
+    out = subprocess.run([sys.executable, "-m", "tqbot_drake.cli", "--help"],
+                         capture_output=True, text=True, env=env)
+    assert out.returncode != 0 and "TQBOT_ALLOCATOR='tcmalloc'" in out.stderr

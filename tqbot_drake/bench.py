@@ -53,7 +53,7 @@ def _standing_bare(scenario):
 
 
 def _standing_station(scenario):
-    diagram, station, _ = build_standing_diagram(scenario)
+    diagram, station, _ = build_standing_diagram(scenario, log=False)  # no stand-job logger
     return diagram, lambda context: set_standing_state(station, context, scenario)
 
 
@@ -177,6 +177,8 @@ def run_benchmarks(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
         if label == "1ms":
             results.update(_cable_keys(wall, cases, duration, step))
     results.update(bench_cpg(scenario, repeats))
+    from tqbot_drake.allocator import active
+    results["allocator"] = active()  # every figure above ran on it (tqbot_drake.allocator)
     return results
 
 

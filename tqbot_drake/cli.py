@@ -1,14 +1,21 @@
 """The `tqbot` command line."""
 
-import argparse
-import json
-import shutil
-import subprocess
-import sys
-from pathlib import Path
+import os
 
-from tqbot_drake.atomic import write_text_atomic
-from tqbot_drake.scenario import ScenarioError, load_scenario
+# Before numpy loads its BLAS: the simulation's linear algebra is 3×3 to 28×28, where BLAS
+# threads only spin and take the second core from the simulation (walking at 1 ms: about 4 %
+# faster single-threaded, measured). A value the user set is kept.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import shutil  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from tqbot_drake.atomic import write_text_atomic  # noqa: E402
+from tqbot_drake.scenario import ScenarioError, load_scenario  # noqa: E402
 
 DIAGRAMS_DIR = Path(__file__).resolve().parent.parent / "diagrams"
 
@@ -326,6 +333,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    """The `tqbot` command. Run as a program (argv None), it first re-executes itself on
+    mimalloc (`tqbot_drake.allocator`); called with an argv list, it runs in this process."""
+    if argv is None:
+        from tqbot_drake.allocator import reexec_with_mimalloc
+        try:
+            reexec_with_mimalloc(sys.argv[1:])
+        except ValueError as e:
+            print(f"tqbot: {e}", file=sys.stderr)
+            return 2
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

@@ -37,8 +37,11 @@ class StandResult:
                     max_tilt_rad=self.max_tilt_rad, realtime_factor=self.realtime_factor)
 
 
-def build_standing_diagram(scenario, meshcat=None):
-    """Station + constant standing command. Returns (diagram, station, state_logger)."""
+def build_standing_diagram(scenario, meshcat=None, log: bool = True):
+    """Station + constant standing command. Returns (diagram, station, state_logger).
+
+    With ``log`` false there is no state logger (None is returned for it): the station and its
+    command alone, as `tqbot bench` times them against the bare plant."""
     builder = DiagramBuilder()
     station = builder.AddNamedSystem("station", make_station(scenario, meshcat))
     plant = get_plant(station)
@@ -51,9 +54,11 @@ def build_standing_diagram(scenario, meshcat=None):
         straight = builder.AddNamedSystem("straight_spine", ConstantVectorSource(
             np.zeros(station.GetInputPort("spine.joint_command").size())))
         builder.Connect(straight.get_output_port(), station.GetInputPort("spine.joint_command"))
-    logger = builder.AddNamedSystem("state_log", VectorLogSink(
-        station.GetOutputPort("tqbot.state").size(), 1.0 / scenario.rates.control_rate_hz))
-    builder.Connect(station.GetOutputPort("tqbot.state"), logger.get_input_port())
+    logger = None
+    if log:
+        logger = builder.AddNamedSystem("state_log", VectorLogSink(
+            station.GetOutputPort("tqbot.state").size(), 1.0 / scenario.rates.control_rate_hz))
+        builder.Connect(station.GetOutputPort("tqbot.state"), logger.get_input_port())
     diagram = builder.Build()
     diagram.set_name("tqbot_standing")
     return diagram, station, logger
