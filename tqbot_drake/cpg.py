@@ -459,7 +459,10 @@ class CpgNetwork(LeafSystem):
         # `add_cpg` can feed the internal feedback without a Python call per tick.
         self.DeclareStateOutputPort("state", self._state)
         state_only = {self.xd_ticket()}
-        self.DeclareVectorOutputPort("setpoints", NUM_OUTPUTS, self.CalcSetpoints)
+        self.DeclareVectorOutputPort("setpoints", NUM_OUTPUTS, self.CalcSetpoints,
+                                     prerequisites_of_calc={self.xd_ticket(),
+                                                            self._lambda.ticket(),
+                                                            self._feedback.ticket()})
         self.DeclareVectorOutputPort("phases", NUM_OSCILLATORS, self.CalcPhases,
                                      prerequisites_of_calc=state_only)
         self.DeclareVectorOutputPort("hip_phase_rates", 4, self.CalcHipRates,
@@ -526,7 +529,8 @@ class InternalFeedback(LeafSystem):
         self._phases = self.DeclareVectorInputPort("phases", NUM_OSCILLATORS)
         self._rates = self.DeclareVectorInputPort("hip_phase_rates", 4)
         self._mu = self.DeclareVectorInputPort("phase_offset", 4)
-        self.DeclareVectorOutputPort("stance_weight", 4, self.CalcStanceWeight)
+        self.DeclareVectorOutputPort("stance_weight", 4, self.CalcStanceWeight,
+                                     prerequisites_of_calc={self.all_input_ports_ticket()})
 
     def CalcStanceWeight(self, context, output: BasicVector):
         _stance_weight_kernel(self._phases.Eval(context), self._rates.Eval(context),

@@ -20,7 +20,11 @@ The spine depends on the scenario's ``robot.spine.model``:
 
 Simulation-only outputs carry the ``plant.`` prefix: ``plant.body_poses``,
 ``plant.body_spatial_velocities``, ``plant.body_spatial_accelerations``,
-``plant.contact_results``.
+``plant.contact_results``. The plant computes its outputs on demand (the scenario's
+``plant.use_sampled_output_ports`` is false): accelerations and contact results read at a time
+t are those of the step that starts at t, and reading them between two plant steps costs a
+contact solve of its own — read them at multiples of the plant step (the walking diagram's
+50 Hz loggers do) or from the state.
 """
 
 import contextlib
