@@ -121,8 +121,10 @@ def bench_cables(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
 
     ``cable_cost_ratio`` = wall(cables) / wall(joints), both at the scenario's plant step (1 ms);
     ``cable_step_us`` = the wall-time difference per plant step, i.e. what the `CableForces`
-    system (8 wire ends) adds to one step inside the diagram, framework overhead included (a
-    difference of two timings: expect ±10 µs between runs); ``cable_calc_us`` = one evaluation
+    system (8 wire ends) adds to one step inside the diagram, framework overhead included, net
+    of the six servo constraints the joint spine solves instead (a difference of two timings:
+    expect ±10 µs between runs; near zero or below when the wires cost what the servos do);
+    ``cable_calc_us`` = one evaluation
     of the cable forces alone (Python call, state read, compiled kernel, output write).
     """
     wall, cases = _timed_cases(scenario, duration, repeats, ("station", "station_joints"))
