@@ -42,10 +42,11 @@ def active() -> str:
     return "mimalloc" if "libmimalloc" in maps else "system"
 
 
-def reexec_with_mimalloc(argv: list[str]) -> None:
-    """Replaces this process by ``python -m tqbot_drake.cli argv`` on mimalloc, unless it
-    already runs on it, ``TQBOT_ALLOCATOR`` is ``system``, or the library is missing (then it
-    returns and the caller goes on with glibc's allocator)."""
+def reexec_with_mimalloc() -> None:
+    """Replaces this process by the same command line (``sys.orig_argv``: interpreter, its
+    flags, the script or ``-m`` module, the arguments) on mimalloc, unless it already runs on
+    it, ``TQBOT_ALLOCATOR`` is ``system``, or the library is missing (then it returns and the
+    caller goes on with glibc's allocator)."""
     choice = os.environ.get(ENV, "mimalloc")
     if choice not in ("mimalloc", "system"):
         raise ValueError(f"{ENV}={choice!r}: use 'mimalloc' or 'system'")
@@ -58,7 +59,7 @@ def reexec_with_mimalloc(argv: list[str]) -> None:
     env["LD_PRELOAD"] = ":".join(filter(None, [str(library), env.get("LD_PRELOAD")]))
     env[_REEXECUTED] = "1"
     try:
-        os.execve(sys.executable, [sys.executable, "-m", "tqbot_drake.cli", *argv], env)
+        os.execve(sys.executable, [sys.executable, *sys.orig_argv[1:]], env)
     except OSError:
         return  # cannot re-execute here: carry on as we are
 

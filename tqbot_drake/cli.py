@@ -338,7 +338,7 @@ def main(argv=None) -> int:
     if argv is None:
         from tqbot_drake.allocator import reexec_with_mimalloc
         try:
-            reexec_with_mimalloc(sys.argv[1:])
+            reexec_with_mimalloc()
         except ValueError as e:
             print(f"tqbot: {e}", file=sys.stderr)
             return 2
