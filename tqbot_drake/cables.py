@@ -251,34 +251,32 @@ class CableForces(LeafSystem):
                 unique.append(chain)
         depth = max(len(joints) for _, _, joints in unique)
         count = len(unique)
-        self._X_PF = np.tile(np.eye(4), (count, depth, 1, 1))
-        self._X_MC = np.tile(np.eye(4), (count, depth, 1, 1))
-        self._axis = np.zeros((count, depth, 3))
-        self._chain_q = np.zeros((count, depth), dtype=np.int64)
-        self._chain_v = np.full((count, depth), -1, dtype=np.int64)
-        self._chain_length = np.array([len(joints) for _, _, joints in unique], dtype=np.int64)
+        X_PF = np.tile(np.eye(4), (count, depth, 1, 1))
+        X_MC = np.tile(np.eye(4), (count, depth, 1, 1))
+        axis = np.zeros((count, depth, 3))
+        chain_q = np.zeros((count, depth), dtype=np.int64)
+        chain_v = np.full((count, depth), -1, dtype=np.int64)
+        chain_length = [len(joints) for _, _, joints in unique]
         nq = plant.num_positions()
         for c, (_, _, joints) in enumerate(unique):
             for j, joint in enumerate(joints):
-                self._X_PF[c, j] = joint.frame_on_parent().GetFixedPoseInBodyFrame().GetAsMatrix4()
-                self._X_MC[c, j] = (joint.frame_on_child().GetFixedPoseInBodyFrame().inverse()
-                                    .GetAsMatrix4())
-                self._axis[c, j] = joint.revolute_axis()
-                self._chain_q[c, j] = joint.position_start()
-                self._chain_v[c, j] = nq + joint.velocity_start()
-        self._cable_chain = np.array([unique.index(chain) for chain in chains], dtype=np.int64)
+                X_PF[c, j] = joint.frame_on_parent().GetFixedPoseInBodyFrame().GetAsMatrix4()
+                X_MC[c, j] = (joint.frame_on_child().GetFixedPoseInBodyFrame().inverse()
+                              .GetAsMatrix4())
+                axis[c, j] = joint.revolute_axis()
+                chain_q[c, j] = joint.position_start()
+                chain_v[c, j] = nq + joint.velocity_start()
+        cable_chain = [unique.index(chain) for chain in chains]
         # Is the outlet P (body A) the chain's tip (else its root)?
-        self._p_on_tip = np.array([int(chain[1].index()) == int(a.index())
-                                   for chain, a in zip(chains, bodies_a)])
-        self._joint_v = self._chain_v - nq  # velocity index of each chain joint (nv-space)
-        n = len(chains)
+        p_on_tip = [int(chain[1].index()) == int(a.index()) for chain, a in zip(chains, bodies_a)]
+        joint_v = chain_v - nq  # velocity index of each chain joint (nv-space)
         self._ints = np.concatenate([
-            [count, depth, n], self._chain_length, self._chain_q.ravel(), self._chain_v.ravel(),
-            self._joint_v.ravel(), self._cable_chain, self._p_on_tip.astype(np.int64),
-            self._q_index, self._v_index, self._winch_v]).astype(np.int64)
+            [count, depth, len(chains)], chain_length, chain_q.ravel(), chain_v.ravel(),
+            joint_v.ravel(), cable_chain, p_on_tip, self._q_index, self._v_index,
+            self._winch_v]).astype(np.int64)
         self._floats = np.concatenate([
-            self._X_PF.ravel(), self._X_MC.ravel(), self._axis.ravel(), self._point_local.ravel(),
-            self._L0, self._r_w, self._k, self._c]).astype(float)
+            X_PF.ravel(), X_MC.ravel(), axis.ravel(), self._point_local.ravel(), self._L0,
+            self._r_w, self._k, self._c]).astype(float)
 
     def _CalcGeneralizedForces(self, context, output):
         _chain_kernel(self._state.Eval(context), self._floats, self._ints, self._scratch,
@@ -428,16 +426,6 @@ def _rotation_about(axis, angle):
     R[1, 0], R[1, 1], R[1, 2] = y * x * t + z * s, c + y * y * t, y * z * t - x * s
     R[2, 0], R[2, 1], R[2, 2] = z * x * t - y * s, z * y * t + x * s, c + z * z * t
     return R
-
-
-@numba.njit(cache=True)
-def _apply(T, v, translate):
-    """T[:3, :3]·v (+ T[:3, 3] when translate) for a 4×4 transform."""
-    out = np.empty(3)
-    for i in range(3):
-        out[i] = T[i, 0] * v[0] + T[i, 1] * v[1] + T[i, 2] * v[2] + (T[i, 3] if translate
-                                                                    else 0.0)
-    return out
 
 
 @numba.njit(cache=True)

@@ -32,7 +32,7 @@ _BLOCK = 1024  # samples of noise drawn at once
 # Discrete state layout.
 _QUAT, _GYRO, _ACCEL, _GYRO_BIAS, _ACCEL_BIAS, _TICK = (slice(0, 4), slice(4, 7), slice(7, 10),
                                                       slice(10, 13), slice(13, 16), 16)
-_PREVIOUS_V, _PREVIOUS_T, _HAS_PREVIOUS = slice(17, 20), 20, 21  # the last sample's v_W, time
+# Then 17–19: the last sample's v_W, 20: the time of the state it saw, 21: 1 once it exists.
 
 
 class ImuSensor(LeafSystem):
@@ -150,7 +150,7 @@ def _sample_kernel(x, n, motion, time, params):
                                  2 * (ay * az - aw * ax))
     R[2, 0], R[2, 1], R[2, 2] = (2 * (ax * az - aw * ay), 2 * (ay * az + aw * ax),
                                  1 - 2 * (ax * ax + ay * ay))
-    g = (0.0, 0.0, -9.81)  # GRAVITY_W
+    g = GRAVITY_W
     for i in range(3):
         true_rate = R[0, i] * motion[4] + R[1, i] * motion[5] + R[2, i] * motion[6]
         true_accel = (R[0, i] * (a_W[0] - g[0]) + R[1, i] * (a_W[1] - g[1])

@@ -342,7 +342,14 @@ def _statics_kernel(posture, outlets, attachments, stiffness, rho, load, W, tens
 def winch_angles(geometry: SpineGeometry, lengths, tensions, stiffness: float,
                  winch_radius: float) -> np.ndarray:
     """ψ_i = (L0_i − ℓ0_i)/r_w with rest length ℓ0_i = ‖l_i‖ − T_i/k [rad]."""
-    return (geometry.neutral_lengths() - (lengths - tensions / stiffness)) / winch_radius
+    return _winch_angles(geometry.neutral_lengths(), np.asarray(lengths, dtype=float),
+                         np.asarray(tensions, dtype=float), float(stiffness),
+                         float(winch_radius))
+
+
+@numba.njit(cache=True)
+def _winch_angles(neutral_lengths, lengths, tensions, stiffness, winch_radius):
+    return (neutral_lengths - (lengths - tensions / stiffness)) / winch_radius
 
 
 def closure_margin_grid(geometry: SpineGeometry, postures) -> np.ndarray:
@@ -397,36 +404,30 @@ class SpineCableStatics(LeafSystem):
         spine = scenario.robot.spine
         self._geometry = SpineGeometry.from_scenario(scenario)
         self._cables = spine.cables
-        self._variant = spine.variant()
         self._winch_radius = spine.winch_radius
-        # (mass, p_Com, gravity) as the compiled gravity term takes them, or None.
-        self._front_load = None if front_load is None else (
-            float(front_load[0]), np.asarray(front_load[1], dtype=float),
-            np.array([0.0, 0.0, -9.81]))
         self._period = 1.0 / scenario.rates.control_rate_hz
-        self._max_step = spine.cables.max_rotation_rate * self._period
-        self._kp = scenario.actuators.winch_kp
-        self._kd = scenario.actuators.winch_kd
-        self._effort_limit = scenario.actuators.effort_limit
-        v = self._variant
-        self._stiffness_rpy = np.array([v.stiffness_roll, v.stiffness_pitch, v.stiffness_yaw])
-        neutral = self.solve(np.zeros(3))
-        # Everything a tick needs, packed for `_tick_kernel` (one compiled call per tick).
-        load = self._front_load or (0.0, np.zeros(3), np.zeros(3))
+        kp, kd = scenario.actuators.winch_kp, scenario.actuators.winch_kd
+        v = spine.variant()
+        # Everything a tick needs, packed for `_tick_kernel` (one compiled call per tick); the
+        # front load is (mass, p_Com, gravity in the middle frame), zero when not given.
+        mass, p_com, gravity = ((0.0, np.zeros(3), np.zeros(3)) if front_load is None else
+                                (float(front_load[0]), front_load[1], [0.0, 0.0, -9.81]))
         self._points = np.vstack([self._geometry.outlets, self._geometry.attachments])
         self._params = np.concatenate([
             [self._cables.stiffness, self._cables.pretension_ratio, self._winch_radius,
-             self._max_step, self._period, self._kp, self._kd, self._effort_limit,
-             float(self._cables.passive_compensation), float(self._front_load is not None),
-             load[0]], load[1], load[2], self._stiffness_rpy,
+             spine.cables.max_rotation_rate * self._period, self._period, kp, kd,
+             scenario.actuators.effort_limit, float(self._cables.passive_compensation),
+             float(front_load is not None), mass], p_com, gravity,
+            [v.stiffness_roll, v.stiffness_pitch, v.stiffness_yaw],
             self._geometry.neutral_lengths()]).astype(float)
+        neutral = self.solve(np.zeros(3))
         # State: posture (3), winch angles (4), tensions (4), winch rates (4), status (1); and
         # the winch command it implies (20), a second group served by a C++ state output.
         initial = np.concatenate([np.zeros(3), neutral.winch_angles, neutral.tensions,
                                   np.zeros(4), [0.0]])
         self._state = self.DeclareDiscreteState(initial)
         self._command = self.DeclareDiscreteState(np.concatenate([
-            neutral.winch_angles, np.zeros(4), np.full(4, self._kp), np.full(4, self._kd),
+            neutral.winch_angles, np.zeros(4), np.full(4, kp), np.full(4, kd),
             2.0 * self._winch_radius * neutral.tensions]))
         self._desired = self.DeclareVectorInputPort("desired_posture", 3)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
@@ -442,12 +443,7 @@ class SpineCableStatics(LeafSystem):
 
     def external_torque(self, posture) -> np.ndarray:
         """The load t_ext the wires balance at `posture` (springs and/or gravity) [N·m]."""
-        posture = np.asarray(posture, dtype=float)
-        torque = (_spring_torque(posture, self._stiffness_rpy)
-                  if self._cables.passive_compensation else np.zeros(3))
-        if self._front_load is not None:
-            torque += _gravity_torque(posture, *self._front_load)
-        return torque
+        return _external_load(np.asarray(posture, dtype=float), self._params)
 
     def solve(self, posture) -> SpineStatics:
         """The statics this system applies at `posture` (raises SpineStaticsError)."""
@@ -466,6 +462,18 @@ class SpineCableStatics(LeafSystem):
 
 
 @numba.njit(cache=True)
+def _external_load(posture, params):
+    """The torque the wires balance at `posture`: the passive springs' (when params[8] is set)
+    plus the front segment's weight (when params[9] is set); params as `_tick_kernel`'s."""
+    load = np.zeros(3)
+    if params[8] != 0.0:
+        load += _spring_torque(posture, params[17:20])
+    if params[9] != 0.0:
+        load += _gravity_torque(posture, params[10], params[11:14], params[14:17])
+    return load
+
+
+@numba.njit(cache=True)
 def _tick_kernel(x, command, desired, points, params):
     """One `SpineCableStatics` tick in place on its state x (16) and winch command (20).
 
@@ -480,15 +488,10 @@ def _tick_kernel(x, command, desired, points, params):
             return False
     k, rho, r_w, max_step, period = params[0], params[1], params[2], params[3], params[4]
     kp, kd, effort_limit = params[5], params[6], params[7]
-    springs, gravity = params[8] != 0.0, params[9] != 0.0
     step = desired - x[0:3]
     distance = np.sqrt(step[0] * step[0] + step[1] * step[1] + step[2] * step[2])
     target = desired.copy() if distance <= max_step else x[0:3] + step * (max_step / distance)
-    load = np.zeros(3)
-    if springs:
-        load += _spring_torque(target, params[17:20])
-    if gravity:
-        load += _gravity_torque(target, params[10], params[11:14], params[14:17])
+    load = _external_load(target, params)
     W, tensions, lengths = np.empty((3, 4)), np.empty(4), np.empty(4)
     status, _ = _statics_kernel(target, points[:4], points[4:], k, rho, load, W, tensions,
                                 lengths)
@@ -498,7 +501,7 @@ def _tick_kernel(x, command, desired, points, params):
     elif 2.0 * r_w * tensions.max() > effort_limit:
         x[15] = 2.0
     else:
-        angles = (params[20:24] - (lengths - tensions / k)) / r_w  # `winch_angles`
+        angles = _winch_angles(params[20:24], lengths, tensions, k, r_w)
         x[0:3] = target
         x[11:15] = (angles - x[3:7]) / period
         x[3:7] = angles
