@@ -3,9 +3,10 @@
 Drake's discrete solver allocates and frees small buffers at every plant step; with glibc's
 allocator that is a quarter of the bare plant's time (perf, on this machine: ``_int_malloc``,
 ``_int_free``, ``malloc``, ``malloc_consolidate``). Microsoft's mimalloc, from the pinned
-``cmeel-mimalloc`` wheel (no system package, no root), makes every simulation faster — the
-bare plant by about a quarter, the walking diagram by a fifth (see the README's benchmark
-table). Physics and results are unchanged: only where freed memory goes differs.
+``cmeel-mimalloc`` wheel (no system package, no root), makes every simulation faster — in
+the README's benchmark table the bare plant's real-time factor rises from 7.3 to 9.3 and the
+walking diagram's from 3.5 to 4.1. Physics and results are unchanged (the 20 s trot ends at
+the same point): only where freed memory goes differs.
 
 An allocator must be in place before the process allocates anything, so `tqbot` re-executes
 itself once with mimalloc preloaded (``LD_PRELOAD``). Its worker processes (the sweep's) are

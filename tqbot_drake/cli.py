@@ -3,8 +3,8 @@
 import os
 
 # Before numpy loads its BLAS: the simulation's linear algebra is 3×3 to 28×28, where BLAS
-# threads only spin and take the second core from the simulation (walking at 1 ms: about 4 %
-# faster single-threaded, measured). A value the user set is kept.
+# threads only spin and take the second core from the simulation (walking at 1 ms, three
+# paired runs: 2 to 9 % faster single-threaded). A value the user set is kept.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402

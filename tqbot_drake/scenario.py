@@ -278,8 +278,8 @@ class Scenario:
     # Drake's plant settings. Its time_step must equal rates.plant_time_step (checked).
     # Output ports are computed on demand (use_sampled_output_ports false): a sampled plant
     # computes and stores contact results, reaction forces and accelerations at every step
-    # whether read or not, which cost 14 % of the walking diagram's time (measured: trot at
-    # 1 ms, 2.88x -> 3.36x real time with the IMU reading only the state). On demand, an output
+    # whether read or not, which cost 14 % of the walking diagram's time (measured in one A/B
+    # run: trot at 1 ms, 2.88x -> 3.36x real time, the IMU taken out of both). On demand, an output
     # read at a step time shares that step's solve; nothing here reads contact results or
     # accelerations between steps (the IMU reads the state only).
     plant: MultibodyPlantConfig = _sub(lambda: MultibodyPlantConfig(

@@ -9,7 +9,7 @@ amplitude:
 # knee swing 0.4 rad (the trot's knee lift), not the thesis's 0.5: at 0.5 the robot creeps back
 # and to the side and turns, 0.35 m from its start after 20 s (yaw +49°); at 0.4 it stays within
 # 0.23 m over 20 s (0.29 m over 40 s; yaw −2° at 20 s). Measured on the default robot (cable
-# spine, configuration 2); with hip swing 0 to 0.15 and knee 0.35 to 0.45 it stays within
-# 0.1 to 0.22 m, while knee 0.6 or knee lags shifted by ±π/8 fall or drift 0.4 to 0.75 m.
+# spine, configuration 2); with hip swing 0 to 0.15 and knee 0.35 to 0.45 it ends 0.10 to
+# 0.22 m from its start after 20 s, while knee 0.6 or knee lags shifted by ±π/8 fall or drift 0.4 to 0.75 m.
 phase_lags_pi: [0, 0, 0,  0, 0, 0, 0,  1, 0, 0, 1,  0, 1, 1, 0]
 stance_phase_offset_pi: 0.5
