@@ -259,6 +259,38 @@ class Ground:
 
 
 @dataclass
+class Terrain:
+    """The ground the robot walks on: ``flat`` (the `Ground` box) or ``rough`` (SPEC §5)."""
+
+    kind: str = _check("choice", "flat", choices=("flat", "rough"))
+    # Rough ground: a square tile of blocks centred on the start, heights uniform in
+    # ±height_range (thesis: 12 m tiles of 48 × 48 blocks of 0.25 m, ±5 cm).
+    tile_size: float = _check("positive", 12.0)  # [m] (thesis)
+    blocks_per_side: int = _check("positive", 48)  # (thesis)
+    height_range: float = _check("positive", 0.05)  # [m] ± (thesis)
+    seed: int = 0  # tile k of the pool has seed seed + k
+    # Tiles side by side along x (centred on the origin); a learning env starts each episode
+    # on one of them, so a reset needs no geometry change (tqbot_drake.terrain).
+    pool_size: int = _check("positive", 1)
+
+
+@dataclass
+class DomainRandomization:
+    """Per-episode randomisation for the learning environments; off by default (assumed
+    ranges, typical of legged-robot sim-to-real work)."""
+
+    enabled: bool = False
+    friction_min: float = _check("positive", 0.6)  # feet's Coulomb friction, uniform in range
+    friction_max: float = _check("positive", 1.25)
+    payload_max: float = _check("nonnegative", 2.0)  # [kg] added to the middle segment, U(0, max)
+    motor_strength_min: float = _check("positive", 0.9)  # leg PD gains scaled by U(min, max)
+    motor_strength_max: float = _check("positive", 1.1)
+    # Command latency in whole control periods, U{0..max}; it changes the diagram, so each env
+    # draws it once when it is built (not per episode).
+    latency_ticks_max: int = _check("nonnegative", 2)
+
+
+@dataclass
 class Stand:
     """The standing job."""
 
@@ -289,6 +321,8 @@ class Scenario:
     actuators: Actuators = _sub(Actuators)
     imu: Imu = _sub(Imu)
     ground: Ground = _sub(Ground)
+    terrain: Terrain = _sub(Terrain)
+    randomization: DomainRandomization = _sub(DomainRandomization)
     stand: Stand = _sub(Stand)
 
 
@@ -349,6 +383,17 @@ def validate_scenario(scenario: Scenario) -> Scenario:
         raise ScenarioError("actuators.envelope_corner_speed must be below actuators.speed_limit")
     if scenario.ground.dynamic_friction > scenario.ground.static_friction:
         raise ScenarioError("ground.dynamic_friction must not exceed ground.static_friction")
+    terrain = scenario.terrain
+    if terrain.kind == "rough" and terrain.pool_size * terrain.tile_size >= scenario.ground.size:
+        raise ScenarioError(f"terrain.pool_size × terrain.tile_size = "
+                            f"{terrain.pool_size * terrain.tile_size} m must be smaller than "
+                            f"ground.size = {scenario.ground.size} m")
+    r = scenario.randomization
+    for low, high in (("friction_min", "friction_max"),
+                      ("motor_strength_min", "motor_strength_max")):
+        if getattr(r, low) > getattr(r, high):
+            raise ScenarioError(f"randomization.{low} = {getattr(r, low)} exceeds "
+                                f"randomization.{high} = {getattr(r, high)}")
     return scenario
 
 

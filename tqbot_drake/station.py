@@ -6,8 +6,13 @@ over its interface, so a controller wired to them runs unchanged against a hardw
 * ``tqbot.command`` (input, 80): the 16-actuator command of `tqbot_drake.actuators`;
 * ``tqbot.state`` (output, 57): the robot's MultibodyPlant state [q; v] (q: middle-segment
   quaternion w, x, y, z and position, then the joints in `station_joint_order`);
+* ``tqbot.measured_joint_state`` (output, 48): what the 16 motors report, [q, dq, τ] in actuator
+  order (`add_measured_joint_state`) — what controllers and policies read;
 * ``imu.attitude`` (4), ``imu.angular_velocity`` (3), ``imu.acceleration`` (3): the middle
   segment's IMU.
+
+The ground is the scenario's ``terrain``: flat, or a tile of rough blocks (`find_rough_terrain`
+gives its `RoughTerrain`, whose heights a Context can change without a rebuild).
 
 The spine depends on the scenario's ``robot.spine.model``:
 
@@ -30,7 +35,7 @@ contact solve of its own — read them at multiples of the plant step (the walki
 import contextlib
 
 import numpy as np
-from pydrake.geometry import Box, Meshcat, MeshcatParams
+from pydrake.geometry import Box, Meshcat, MeshcatParams, Role
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import PdControllerGains
@@ -57,6 +62,7 @@ from tqbot_drake.model import (
     add_tqbot,
 )
 from tqbot_drake.spine_statics import SpineGeometry, solve_spine_statics
+from tqbot_drake.terrain import RoughTerrain, add_rough_terrain, block_heights, tile_seeds
 
 PLANT_NAME = "plant"
 COMMAND_HOLD = "command_hold"
@@ -67,21 +73,30 @@ def make_meshcat() -> Meshcat:
     return Meshcat(MeshcatParams(host="localhost", show_stats_plot=False))
 
 
-def add_ground(plant, scenario) -> None:
-    """Flat ground, top face at z = 0, with the scenario's friction.
+def add_ground(plant, scenario, visual: bool = True):
+    """The scenario's ground with its friction; returns the `RoughTerrain` or None (flat).
 
-    A large box rather than a HalfSpace: Drake warns that half-spaces cannot touch deformables.
+    Flat: a large box, top face at z = 0 (a box rather than a HalfSpace: Drake warns that
+    half-spaces cannot touch deformables). Rough (``terrain.kind``): the tile of blocks of
+    `tqbot_drake.terrain`, heights from ``terrain.seed``, on a flat box lowered to the blocks'
+    lowest possible top. `visual` false skips the blocks' illustration geometry (nothing draws
+    them; learning envs).
     """
     friction = CoulombFriction(scenario.ground.static_friction, scenario.ground.dynamic_friction)
     size = scenario.ground.size
-    X_WG = RigidTransform([0.0, 0.0, -0.5])
+    rough = scenario.terrain.kind == "rough"
+    top = -scenario.terrain.height_range if rough else 0.0
+    X_WG = RigidTransform([0.0, 0.0, top - 0.5])
     plant.RegisterCollisionGeometry(plant.world_body(), X_WG, Box(size, size, 1.0), "ground",
                                     friction)
     plant.RegisterVisualGeometry(plant.world_body(), X_WG, Box(size, size, 1.0), "ground_visual",
                                  [0.85, 0.85, 0.8, 1.0])
+    if not rough:
+        return None
+    return add_rough_terrain(plant, scenario.terrain, friction, visual)
 
 
-def add_plant(builder, scenario, gantry_height: float | None = None):
+def add_plant(builder, scenario, gantry_height: float | None = None, visual: bool = True):
     """The plant and scene graph with ground and TQbot, finalized. Returns (plant, sg, model).
 
     With `gantry_height` [m] the middle segment is welded to the world at that height, level
@@ -93,7 +108,7 @@ def add_plant(builder, scenario, gantry_height: float | None = None):
     """
     plant, scene_graph = AddMultibodyPlant(scenario.plant, builder)
     plant.set_name(PLANT_NAME)
-    add_ground(plant, scenario)
+    add_ground(plant, scenario, visual)
     instance = add_tqbot(plant, scenario, scene_graph)
     if gantry_height is not None:
         plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("middle", instance),
@@ -164,7 +179,7 @@ def standing_command(scenario, total_mass: float) -> np.ndarray:
 
 
 def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuilder | None = None,
-                 gantry_height: float | None = None):
+                 gantry_height: float | None = None, visual: bool = True):
     """The simulated TQbot station.
 
     Args:
@@ -173,13 +188,15 @@ def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuild
         builder: build into this builder and return None instead of a Diagram (for callers
             that add their own systems around the plant without a nested diagram).
         gantry_height: weld the middle segment to the world at this height [m] (spine bench).
+        visual: false skips rough blocks' illustration geometry (nothing will draw them).
 
     Returns:
         The station Diagram named ``tqbot_station`` with the ports in the module docstring.
     """
     own_builder = builder is None
     builder = DiagramBuilder() if own_builder else builder
-    plant, scene_graph, instance = add_plant(builder, scenario, gantry_height)
+    plant, scene_graph, instance = add_plant(builder, scenario, gantry_height,
+                                             visual or meshcat is not None)
     period = 1.0 / scenario.rates.control_rate_hz
     kp, kd = default_gains(scenario)
     builtin = scenario.actuators.driver == "builtin_pd"
@@ -244,6 +261,10 @@ def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuild
             enable_alpha_sliders=False), builder=builder, meshcat=meshcat)
     builder.ExportInput(validator.get_input_port(), "tqbot.command")
     builder.ExportOutput(plant.get_state_output_port(instance), "tqbot.state")
+    builder.ExportOutput(add_measured_joint_state(
+        builder, plant, instance, hold.get_output_port(),
+        None if builtin else driver.GetOutputPort("torque"), scenario),
+        "tqbot.measured_joint_state")
     for name in ("attitude", "angular_velocity", "acceleration"):
         builder.ExportOutput(imu.GetOutputPort(name), f"imu.{name}")
     builder.ExportOutput(plant.get_body_poses_output_port(), "plant.body_poses")
@@ -257,6 +278,79 @@ def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuild
     diagram = builder.Build()
     diagram.set_name("tqbot_station")
     return diagram
+
+
+MEASURED_JOINT_STATE_SIZE = 3 * NUM_ACTUATORS
+
+
+def add_measured_joint_state(builder, plant, instance, hold_output, a1_torque=None,
+                             scenario=None):
+    """What the 16 motors report: [q (16), dq (16), τ (16)] in actuator order, output side.
+
+    τ is the motor's own torque estimate, the PD law it runs on the held command at the current
+    joint state: with the ``a1`` driver the `A1Actuator`'s torque; with ``builtin_pd``
+    sat(kp (q_d − q) + kd (dq_d − dq) + τ_ff) at the scenario's gains and effort limit (the
+    plant's implicit PD applies the same law at the step's end velocities, so the two differ
+    by one step's change). All C++ (gains, a saturation): reading it costs no Python call and,
+    unlike the plant's net-actuation port, no contact solve of its own (measured: that port
+    and the contact results each cost ~0.35 ms per read between solves).
+
+    The controller and policies read this port, as they would the real robot's motor replies,
+    never the plant's full state.
+    """
+    from pydrake.systems.primitives import Saturation
+    q_index, v_index = actuated_state_indices(plant, instance)
+    n_state = plant.num_multibody_states(instance)
+    n = NUM_ACTUATORS
+    rows = np.arange(n)
+    if a1_torque is None:
+        kp, kd = default_gains(scenario)
+        # [held command (80); state] → kp q_d + kd dq_d + τ_ff − kp q − kd dq.
+        pd = np.zeros((n, COMMAND_SIZE + n_state))
+        pd[rows, rows] = kp
+        pd[rows, n + rows] = kd
+        pd[rows, 4 * n + rows] = 1.0
+        pd[rows, COMMAND_SIZE + q_index] = -kp
+        pd[rows, COMMAND_SIZE + v_index] = -kd
+        mux = builder.AddNamedSystem("motor_torque_mux", Multiplexer([COMMAND_SIZE, n_state]))
+        builder.Connect(hold_output, mux.get_input_port(0))
+        builder.Connect(plant.get_state_output_port(instance), mux.get_input_port(1))
+        law = builder.AddNamedSystem("motor_pd_law", MatrixGain(pd))
+        builder.Connect(mux.get_output_port(), law.get_input_port())
+        limit = np.full(n, scenario.actuators.effort_limit)
+        saturation = builder.AddNamedSystem("motor_torque_limit", Saturation(-limit, limit))
+        builder.Connect(law.get_output_port(), saturation.get_input_port())
+        a1_torque = saturation.get_output_port()
+    mux = builder.AddNamedSystem("measured_joint_state_mux", Multiplexer([n_state, n]))
+    builder.Connect(plant.get_state_output_port(instance), mux.get_input_port(0))
+    builder.Connect(a1_torque, mux.get_input_port(1))
+    select = np.zeros((MEASURED_JOINT_STATE_SIZE, n_state + n))
+    select[rows, q_index] = 1.0
+    select[n + rows, v_index] = 1.0
+    select[2 * n + rows, n_state + rows] = 1.0
+    gain = builder.AddNamedSystem("measured_joint_state", MatrixGain(select))
+    builder.Connect(mux.get_output_port(), gain.get_input_port())
+    return gain.get_output_port()
+
+
+def find_rough_terrain(station, scenario) -> RoughTerrain | None:
+    """The station's `RoughTerrain` (None on flat ground), found by the blocks' names."""
+    if scenario.terrain.kind != "rough":
+        return None
+    plant = get_plant(station)
+    inspector = station.GetSubsystemByName("scene_graph").model_inspector()
+    terrain = scenario.terrain
+    n = terrain.blocks_per_side
+    ids = [[None] * (n * n) for _ in range(terrain.pool_size)]
+    for geometry_id in inspector.GetGeometries(inspector.world_frame_id(), Role.kProximity):
+        name = inspector.GetName(geometry_id).rsplit("::", 1)[-1]
+        if name.startswith("block_"):
+            tile, i, j = (int(k) for k in name.split("_")[1:4])
+            ids[tile][i * n + j] = geometry_id
+    if any(g is None for tile in ids for g in tile):
+        raise RuntimeError("the station's rough terrain is incomplete (blocks missing)")
+    return RoughTerrain(terrain, plant.get_source_id(), ids,
+                        [block_heights(terrain, seed) for seed in tile_seeds(terrain)])
 
 
 @contextlib.contextmanager
@@ -293,6 +387,24 @@ def set_held_command(station, root_context, command) -> None:
     state.SetFromVector(np.tile(command, state.size() // command.size))
 
 
+START_CLEARANCE = 0.005  # [m] on rough ground, the feet start this far above the highest block
+
+
+def start_lift(scenario, heights=None) -> float:
+    """[m] How far the standing pose starts above z = 0: on rough ground the highest block top
+    within 0.75 m of the tile's centre (the robot's footprint, any heading) plus
+    `START_CLEARANCE`, so no foot starts inside a block; it drops onto them. `heights` ((n, n))
+    defaults to those of tile 0."""
+    terrain = scenario.terrain
+    if terrain.kind != "rough":
+        return 0.0
+    heights = block_heights(terrain, terrain.seed) if heights is None else heights
+    n = terrain.blocks_per_side
+    c = (np.arange(n) - (n - 1) / 2) * terrain.tile_size / n
+    near = np.abs(c) <= 0.75
+    return float(np.max(heights[np.ix_(near, near)]) + START_CLEARANCE)
+
+
 def set_standing_state(station, root_context, scenario) -> None:
     """Puts the robot in its IK standing pose, feet on the ground, at rest, holding the pose.
 
@@ -314,7 +426,7 @@ def set_standing_state(station, root_context, scenario) -> None:
         # Start with the wires already wound to their pretension: no transient at t = 0.
         for name, psi in zip(WINCH_JOINTS, neutral_winch_command(scenario)[0]):
             plant.GetJointByName(name, instance).set_angle(context, psi)
-    height = scenario.stand.leg_height + scenario.robot.leg.foot_radius
+    height = scenario.stand.leg_height + scenario.robot.leg.foot_radius + start_lift(scenario)
     plant.SetFreeBodyPose(context, plant.GetBodyByName("middle", instance),
                           RigidTransform([0.0, 0.0, height]))
     plant.SetVelocities(context, instance, np.zeros(plant.num_velocities(instance)))
@@ -323,5 +435,7 @@ def set_standing_state(station, root_context, scenario) -> None:
         set_held_command(station, root_context, standing_command(scenario, mass))
 
 
-__all__ = ["make_station", "make_meshcat", "meshcat_recording", "get_plant", "set_standing_state",
+__all__ = ["make_station", "make_meshcat", "find_rough_terrain", "start_lift",
+           "add_measured_joint_state", "MEASURED_JOINT_STATE_SIZE", "START_CLEARANCE",
+           "meshcat_recording", "get_plant", "set_standing_state",
            "set_held_command", "standing_command", "neutral_winch_command", "NUM_ACTUATORS"]

@@ -12,7 +12,7 @@ import time
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import VectorLogSink
+from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
 from tqbot_drake import metrics
 from tqbot_drake.controller import make_controller, roll_pitch_yaw
@@ -73,13 +73,37 @@ def gait_schedule(gait, yaw_offset: float | None = None):
     return [(0.0, gait)]
 
 
-def make_walking_diagram(scenario, schedule, meshcat=None, topology: str = "divergent_2",
-                         initial_phases=None):
-    """Controller + station + loggers. Returns (diagram, parts) with parts a dict holding
-    ``station``, ``controller``, ``state_log``, ``setpoint_log``, ``stance_log`` and
-    ``contact_monitor``."""
+def make_walking_diagram(scenario, schedule=None, meshcat=None, topology: str = "divergent_2",
+                         initial_phases=None, policy=None, command: float | None = None,
+                         loggers: bool = True, visual: bool = True):
+    """Controller + station (+ policy) + loggers. Returns (diagram, parts).
+
+    Args:
+        scenario: the `Scenario` (its ``terrain`` gives the ground).
+        schedule: [(start, Gait), ...]; None takes the policy's task gait.
+        meshcat: draw the run there.
+        topology, initial_phases: the CPG's (see `make_controller`).
+        policy: a checkpoint path (file or folder) or a `PolicySystem`: its ``feedback`` drives
+            the controller's ``feedback`` port in the closed loop. A `PolicySystem` without an
+            actor (training) exports its ``action`` input as ``policy.action``.
+        command: [m/s] the spine policy's commanded forward speed (a constant source); None
+            exports its ``command`` input as ``policy.command``.
+        loggers: add the 50 Hz state, set-point and stance loggers and the body-contact monitor
+            (the learning envs, which measure for themselves, leave them out).
+        visual: false skips rough blocks' illustration geometry.
+
+    ``parts`` holds ``station``, ``controller``, ``policy`` (or None) and with loggers
+    ``state_log``, ``setpoint_log``, ``stance_log`` and ``contact_monitor``.
+    """
+    if policy is not None and not hasattr(policy, "task"):
+        from tqbot_drake.rl.policy import load_policy_system
+        policy = load_policy_system(policy, scenario)
+    if schedule is None:
+        if policy is None:
+            raise ValueError("make_walking_diagram needs a gait schedule or a policy")
+        schedule = policy.task.gait_schedule()
     builder = DiagramBuilder()
-    station = builder.AddNamedSystem("station", make_station(scenario, meshcat))
+    station = builder.AddNamedSystem("station", make_station(scenario, meshcat, visual=visual))
     controller = builder.AddNamedSystem("controller", make_controller(
         scenario, schedule, topology, initial_phases))
     builder.Connect(controller.GetOutputPort("tqbot.command"),
@@ -89,8 +113,14 @@ def make_walking_diagram(scenario, schedule, meshcat=None, topology: str = "dive
                         station.GetInputPort("spine.joint_command"))
     for name in ("imu.attitude", "imu.angular_velocity"):
         builder.Connect(station.GetOutputPort(name), controller.GetInputPort(name))
+    parts = dict(station=station, controller=controller, policy=None)
+    if policy is not None:
+        parts["policy"] = _add_policy(builder, policy, station, controller, command)
+    if not loggers:
+        diagram = builder.Build()
+        diagram.set_name("tqbot_walking")
+        return diagram, parts
     period = 1.0 / LOG_RATE_HZ
-    parts = dict(station=station, controller=controller)
     for key, system, port in (("state_log", station, "tqbot.state"),
                               ("setpoint_log", controller, "setpoints"),
                               ("stance_log", controller, "stance_weight")):
@@ -105,6 +135,30 @@ def make_walking_diagram(scenario, schedule, meshcat=None, topology: str = "dive
     diagram = builder.Build()
     diagram.set_name("tqbot_walking")
     return diagram, parts
+
+
+def _add_policy(builder, policy, station, controller, command):
+    """Wires a `PolicySystem` between the station's measurements and the controller."""
+    policy = builder.AddSystem(policy)
+    builder.Connect(station.GetOutputPort("tqbot.measured_joint_state"),
+                    policy.GetInputPort("measured_joint_state"))
+    for name in ("imu.attitude", "imu.angular_velocity"):
+        builder.Connect(station.GetOutputPort(name), policy.GetInputPort(name))
+    builder.Connect(controller.GetOutputPort("phases"), policy.GetInputPort("phases"))
+    builder.Connect(policy.GetOutputPort("feedback"), controller.GetInputPort("feedback"))
+    if policy.HasInputPort("command"):
+        if command is None:
+            builder.ExportInput(policy.GetInputPort("command"), "policy.command")
+        else:
+            if not np.isfinite(command):
+                raise ValueError(f"policy command {command!r} m/s is not finite")
+            source = builder.AddNamedSystem("policy_command", ConstantVectorSource([command]))
+            builder.Connect(source.get_output_port(), policy.GetInputPort("command"))
+    elif command is not None:
+        raise ValueError(f"the {policy.task.name} policy takes no speed command")
+    if policy.HasInputPort("action"):
+        builder.ExportInput(policy.GetInputPort("action"), "policy.action")
+    return policy
 
 
 @dataclasses.dataclass
@@ -141,8 +195,9 @@ class WalkResult:
 def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
              yaw_offset: float | None = None, spine_model: str | None = None,
              configuration: int | None = None, stop_on_fall: bool = True,
-             schedule=None, initial_phases=None) -> WalkResult:
-    """Simulates a gait on flat ground from the standing pose.
+             schedule=None, initial_phases=None, policy=None,
+             command: float | None = None) -> WalkResult:
+    """Simulates a gait from the standing pose, on the scenario's terrain.
 
     Args:
         scenario: the `Scenario` (copied; the overrides below apply to the copy).
@@ -155,15 +210,26 @@ def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
         stop_on_fall: end the simulation at the first second with a fall detected.
         schedule: a full gait schedule instead of `gait` and `yaw_offset`.
         initial_phases: (16,) CPG start phases (default: the gait's lags).
+        policy: a checkpoint (file or folder) or `PolicySystem` in the loop; the gait is then
+            the policy task's (`gait` and `yaw_offset` are not used).
+        command: [m/s] a spine policy's speed command (default: the middle of its range).
     """
     scenario = copy.deepcopy(scenario)
+    if policy is not None:
+        if not hasattr(policy, "task"):
+            from tqbot_drake.rl.policy import load_policy_system
+            policy = load_policy_system(policy, scenario)
+        if policy.task.command_range is not None and command is None:
+            command = float(np.mean(policy.task.command_range))
+        schedule = schedule or policy.task.gait_schedule()
     if spine_model is not None:
         scenario.robot.spine.model = spine_model
     if configuration is not None:
         scenario.robot.spine.configuration = configuration
     schedule = schedule or gait_schedule(gait, yaw_offset)
     diagram, parts = make_walking_diagram(scenario, schedule, meshcat,
-                                          initial_phases=initial_phases)
+                                          initial_phases=initial_phases, policy=policy,
+                                          command=command)
     station = parts["station"]
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()

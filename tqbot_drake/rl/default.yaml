@@ -1,0 +1,84 @@
+# The learning configuration: environments (actions, commands, rewards) and PPO (rsl-rl-lib).
+# `tqbot train --config FILE` layers a YAML file over this one (give only what changes); the
+# resolved configuration is saved beside the checkpoints as config.yaml.
+env:
+  policy_rate_hz: 50.0          # (thesis)
+  episode_s: 20.0               # (thesis)
+  # Rough ground (feedback tasks): each episode starts at a uniform place within ± start_range
+  # of the env's tile centre (x and y) and a heading uniform in ± heading_range; every
+  # terrain_redraw_episodes episodes the whole tile is redrawn (about 2 s: tqbot_drake.terrain).
+  start_range: 3.0              # [m]
+  heading_range: 3.14159        # [rad]
+  terrain_redraw_episodes: 4
+  # a ∈ [-1, 1] (the action space) → feedback F = scale · a, per feedback family [rad].
+  # Offsets and amplitudes up to 0.15 rad are the size of the gait's own amplitudes (hip 0.175,
+  # knee 0.4 rad); the phase shift reaches ±π/4 (assumed).
+  action_scale: {offset: 0.15, amplitude: 0.15, phase: 0.785}
+  # The spine task drives roll, pitch, yaw (oscillators 1-3) only: offsets and amplitudes up to
+  # 0.15 rad (8.6°, inside the spine's ±20° closure workspace), phase shifts up to ±π/2.
+  spine_action_scale: {offset: 0.15, amplitude: 0.15, phase: 1.571}
+  # Spine task: commanded forward speed [m/s], uniform per episode. SPEC's ranges (0.35-1.5
+  # m/s) are 3-10x what the CPG gaits reach on our model. Measured, 20 s on flat ground, mean
+  # forward speed with the spine still / with the library's spine motion: walk 0.120 / 0.121,
+  # trot 0.038 / 0.096 (0.28 at the roll-yaw sweep's best cell), pace 0.218 / (none), bound
+  # 0.195 / (none). Range: from half the still-spine speed to 1.5x the best measured one (for
+  # the trot, the sweep's best): what spine motion could plausibly add or take away.
+  commands:
+    walk: [0.06, 0.18]
+    trot: [0.02, 0.28]
+    pace: [0.11, 0.33]
+    bound: [0.10, 0.29]
+  tracking_sigma_sq: 0.01       # [m²/s²] exp(-(c - v)²/σ²); thesis 0.25 at ~5x our speeds
+  feet_air_time_target: 0.3     # [s] legged_gym's air-time reward pays air time beyond this
+  # Reward = dt · Σ weight · term (each term a function in tqbot_drake/rl/rewards.py, logged per
+  # episode). Penalties have negative weights. Forms: the standard legged-locomotion ones
+  # (SPEC §5; the thesis prints several with garbled signs).
+  rewards:
+    feedback:
+      forward_velocity: 1.0
+      yaw_rate: -0.5
+      roll_pitch_rate: -0.05
+      vertical_velocity: -0.005
+      joint_acceleration: -2.5e-7
+      feet_air_time: 0.5
+      action_rate: -0.005
+      body_collision: -1.0
+    spine:
+      velocity_tracking: 1.0
+      yaw_rate: -0.5
+      roll_pitch_rate: -0.05
+      vertical_velocity: -0.005
+      joint_acceleration: -2.5e-7
+      feet_air_time: 0.5
+      action_rate: -0.005
+      body_collision: -1.0
+ppo:                            # rsl-rl-lib's OnPolicyRunner configuration (SPEC §5 Table 4.4)
+  num_steps_per_env: 24         # (thesis)
+  save_interval: 10             # keep model_<it>.pt every this many iterations (model_latest.pt
+                                # is written atomically after every iteration)
+  obs_groups: {actor: [policy], critic: [policy, privileged]}
+  actor:
+    class_name: MLPModel
+    hidden_dims: [512, 256, 128]    # (thesis)
+    activation: elu                 # (thesis)
+    obs_normalization: true
+    distribution_cfg: {class_name: GaussianDistribution, init_std: 1.0, std_type: scalar}
+  critic:
+    class_name: MLPModel
+    hidden_dims: [512, 256, 128]
+    activation: elu
+    obs_normalization: true
+  algorithm:
+    class_name: PPO
+    num_learning_epochs: 5          # (thesis)
+    num_mini_batches: 4             # (thesis)
+    clip_param: 0.2                 # (thesis)
+    gamma: 0.99                     # (thesis)
+    lam: 0.95                       # (thesis)
+    value_loss_coef: 1.0
+    entropy_coef: 0.01              # (thesis)
+    learning_rate: 0.001
+    max_grad_norm: 1.0
+    use_clipped_value_loss: true
+    schedule: adaptive              # (thesis)
+    desired_kl: 0.01                # (thesis)

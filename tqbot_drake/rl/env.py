@@ -1,0 +1,373 @@
+"""The gymnasium environments: TQbot walking with a learned feedback (SPEC §5).
+
+One `TqbotEnv` holds one walking diagram — station, controller, and a `PolicySystem` whose
+``action`` input the env fixes each step — and one `Simulator`, both built once. A reset puts
+the diagram's state back to its defaults (parameters and geometry untouched), draws the episode
+(start place and heading on the rough tile, command, randomisation) from the env's seeded
+generator, and re-initialises the simulator; nothing is rebuilt. On rough ground the tile's
+blocks are redrawn in the Context (`RoughTerrain.set_heights`, about 2 s) at a seeded reset and
+every ``env.terrain_redraw_episodes`` episodes, with heights keyed by (``terrain_seed``, a draw
+from the env's generator): training and evaluation envs given different ``terrain_seed`` never
+share a tile.
+
+A step is one policy period (1/50 s): the action is fixed on the policy's input, the simulator
+advances one period (the policy system latches the action at the period's start, exactly as
+the deployed `FeedbackPolicy` does), then rewards and termination are measured from the
+plant's state. Terminated = a fall by the walking metrics' rule (middle-segment tilt beyond
+`metrics.FALL_TILT`, or a trunk segment touching the ground); truncated = the episode's time
+limit. The two are kept apart (PPO bootstraps the value on truncation only).
+
+Observations are a dict of two groups (rsl-rl's observation groups):
+
+* ``policy`` — what the robot measures (`tqbot_drake.rl.policy.actor_observation`), the actor's
+  only input. The thesis also fed the base's linear velocity to the actor; TQbot has no sensor
+  for it (an IMU integrates acceleration into drift within seconds), so here it is privileged;
+* ``privileged`` — the critic's extras, from the simulation's truth: the base velocity in the
+  heading frame (3), its height above the ground under it (1), foot contact (4), each foot's
+  clearance above the ground under it (4), true roll and pitch (2).
+
+Same seed, same episode, bit for bit: the simulation is deterministic and every random draw
+comes from the env's generator (gymnasium's ``np_random``) or a fixed seed.
+"""
+
+import copy
+
+import gymnasium as gym
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.tree import PdControllerGains
+from pydrake.systems.analysis import Simulator
+
+from tqbot_drake import metrics
+from tqbot_drake.leg_kinematics import standing_leg_angles
+from tqbot_drake.model import ACTUATED_JOINTS, LEG_NAMES, MODEL_NAME
+from tqbot_drake.rl import rewards
+from tqbot_drake.rl.policy import PolicySystem, actor_observation_size, check_action
+from tqbot_drake.rl.tasks import load_config, make_task
+from tqbot_drake.scenario import load_scenario
+from tqbot_drake.station import (
+    START_CLEARANCE,
+    find_rough_terrain,
+    get_plant,
+    neutral_winch_command,
+)
+from tqbot_drake.terrain import block_heights
+from tqbot_drake.walking import make_walking_diagram, prepare_walk
+
+PRIVILEGED_SIZE = 14
+TRUNK = ("front", "middle", "rear")
+
+
+def reference_positions(scenario) -> np.ndarray:
+    """(16,) the motors' positions in the standing pose (legs by IK; winches at the cable
+    spine's pretension, or 0 with the joint spine): the actor sees positions relative to it."""
+    winch = (neutral_winch_command(scenario)[0] if scenario.robot.spine.model == "cables"
+             else np.zeros(4))
+    return np.concatenate([standing_leg_angles(scenario).reshape(12), winch])
+
+
+class SimulationDiverged(RuntimeError):
+    """The simulation produced a non-finite state or Drake refused to continue."""
+
+
+class TqbotEnv(gym.Env):
+    """A learning task on the walking diagram (module docstring).
+
+    Args:
+        task: a name of `tqbot_drake.rl.tasks.TASK_NAMES`.
+        scenario: the robot and simulation (default scenario when None; copied).
+        config: the learning configuration (`load_config()` when None).
+        terrain: "flat" or "rough" (default: the task's: rough for feedback, flat for spine).
+        terrain_seed: first key of every rough tile this env draws; give each env of a vector
+            its own, and evaluation envs seeds never used in training.
+        build_seed: draws what is fixed when the env is built (the randomised command latency).
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, task: str = "feedback-offset", scenario=None, config=None,
+                 terrain: str | None = None, terrain_seed: int = 0, build_seed: int = 0):
+        super().__init__()
+        self.config = config or load_config()
+        self.task = make_task(task, self.config)
+        env_cfg = self.config["env"]
+        scenario = copy.deepcopy(scenario or load_scenario())
+        scenario.terrain.kind = terrain or self.task.terrain
+        self.terrain_seed = int(terrain_seed)
+        if scenario.terrain.kind == "rough":
+            scenario.terrain.pool_size = 1
+            scenario.terrain.seed = self.terrain_seed
+        self.randomization = scenario.randomization
+        if self.randomization.enabled:
+            if scenario.actuators.driver != "builtin_pd":
+                raise ValueError("randomization (motor strength) needs actuators.driver = "
+                                 f"builtin_pd, not {scenario.actuators.driver!r}")
+            rng = np.random.default_rng([int(build_seed), 0x1A7E])
+            scenario.actuators.latency_ticks = int(rng.integers(
+                0, self.randomization.latency_ticks_max + 1))
+        self.scenario = scenario
+        self.dt = 1.0 / float(env_cfg["policy_rate_hz"])
+        self.max_steps = int(round(float(env_cfg["episode_s"]) / self.dt))
+        self._reward_weights = dict(self.config["env"]["rewards"][self.task.kind])
+        self._sigma_sq = float(env_cfg["tracking_sigma_sq"])
+        self._air_target = float(env_cfg["feet_air_time_target"])
+        self._heading_range = float(env_cfg["heading_range"])
+        self._start_range = float(env_cfg["start_range"])
+        self._redraw_every = int(env_cfg["terrain_redraw_episodes"])
+        self._episodes_on_tile = 0
+        self.tile_key = (self.terrain_seed,)  # what the blocks in the Context were drawn from
+
+        self.policy_system = PolicySystem(self.task, self.config, reference_positions(scenario))
+        self.diagram, self.parts = make_walking_diagram(
+            scenario, self.task.gait_schedule(), policy=self.policy_system, loggers=False,
+            visual=False)
+        self.simulator = Simulator(self.diagram)
+        self.context = self.simulator.get_mutable_context()
+        station = self.parts["station"]
+        self.plant = get_plant(station)
+        self.plant_context = self.plant.GetMyMutableContextFromRoot(self.context)
+        self.policy_context = self.policy_system.GetMyContextFromRoot(self.context)
+        self.terrain = find_rough_terrain(station, scenario)
+        self._scene_graph = station.GetSubsystemByName("scene_graph")
+        # Every state of the diagram is discrete (plant, CPG, holds, IMU, policy latch).
+        if self.context.num_abstract_states() or self.context.num_continuous_states():
+            raise RuntimeError("TqbotEnv's reset restores discrete state only; the walking "
+                               "diagram grew another kind of state")
+        self._default_discrete = self.context.get_discrete_state().Clone()
+        self._action_port = self.diagram.GetInputPort("policy.action")
+        self._command_port = (self.diagram.GetInputPort("policy.command")
+                              if self.task.num_commands else None)
+        self._observation_port = self.policy_system.GetOutputPort("observation")
+        self._query_port = self.plant.get_geometry_query_input_port()
+        instance = self.plant.GetModelInstanceByName(MODEL_NAME)
+        self._instance = instance
+        self._middle = self.plant.GetBodyByName("middle", instance)
+        self._feet = [self.plant.GetBodyByName(f"{leg}_foot", instance) for leg in LEG_NAMES]
+        self._geometry_role = {g: k for k, b in enumerate(self._feet)
+                               for g in self.plant.GetCollisionGeometriesForBody(b)}
+        for index in self.plant.GetBodyIndices(instance):
+            body = self.plant.get_body(index)
+            for g in self.plant.GetCollisionGeometriesForBody(body):
+                self._geometry_role.setdefault(g, "trunk" if body.name() in TRUNK else "robot")
+        self._foot_radius = scenario.robot.leg.foot_radius
+        self._leg_v = self._leg_velocity_indices()
+        self._nominal_mass = self._middle.default_mass()
+        self._leg_actuators = [self.plant.GetJointActuatorByName(f"{j}_motor", instance)
+                               for j in ACTUATED_JOINTS[:12]]
+        self._leg_gains = [a.get_controller_gains() for a in self._leg_actuators] \
+            if scenario.actuators.driver == "builtin_pd" else []
+        self._foot_geometries = [self.plant.GetCollisionGeometriesForBody(b) for b in self._feet]
+        self._stand_height = scenario.stand.leg_height + scenario.robot.leg.foot_radius
+
+        n_a = self.task.num_actions
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (n_a,), dtype=np.float32)
+        self.observation_space = gym.spaces.Dict({
+            "policy": gym.spaces.Box(-np.inf, np.inf, (actor_observation_size(self.task),),
+                                     dtype=np.float32),
+            "privileged": gym.spaces.Box(-np.inf, np.inf, (PRIVILEGED_SIZE,), dtype=np.float32),
+        })
+        self._episode = None
+
+    # --- episode -------------------------------------------------------------------------------
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        rng = self.np_random
+        context = self.context
+        context.SetTime(0.0)
+        context.SetDiscreteState(self._default_discrete)
+        if self.terrain is not None and (seed is not None
+                                         or self._episodes_on_tile >= self._redraw_every):
+            key = (self.terrain_seed, int(rng.integers(2 ** 62)))
+            if key != self.tile_key:
+                self.terrain.set_heights(self._scene_graph, context, 0,
+                                         block_heights(self.scenario.terrain, key))
+                self.tile_key = key
+            self._episodes_on_tile = 0
+        self._episodes_on_tile += 1
+        offset = rng.uniform(-self._start_range, self._start_range, 2)
+        heading = float(rng.uniform(-self._heading_range, self._heading_range))
+        command = (float(rng.uniform(*self.task.command_range)) if self.task.num_commands
+                   else 0.0)
+        if options and "command" in options:
+            command = float(options["command"])
+            if not np.isfinite(command):
+                raise ValueError(f"env reset: command {command!r} is not finite")
+        prepare_walk(self.parts, context, self.scenario)
+        start, lift = np.zeros(2), 0.0
+        if self.terrain is not None:
+            start = self.terrain.tile_centre(0) + offset
+            lift = self.terrain.max_height_near(start, 0.75) + START_CLEARANCE
+        X_WB = RigidTransform(RotationMatrix.MakeZRotation(heading),
+                              [start[0], start[1], self._stand_height + lift])
+        self.plant.SetFreeBodyPose(self.plant_context, self._middle, X_WB)
+        randomised = self._randomise(rng)
+        self._action_port.FixValue(context, np.zeros(self.task.num_actions))
+        if self._command_port is not None:
+            self._command_port.FixValue(context, [command])
+        self.simulator.Initialize()
+        self._cos, self._sin = np.cos(heading), np.sin(heading)
+        self._episode = dict(
+            steps=0, tile=list(self.tile_key), heading=heading, command=command,
+            start=start.copy(),
+            previous_action=np.zeros(self.task.num_actions),
+            previous_leg_velocity=np.zeros(12), air_time=np.zeros(4),
+            terms={k: 0.0 for k in self._reward_weights}, reward=0.0, distance=0.0,
+            last_xy=start.copy(), roll=[], pitch=[], **randomised)
+        observation, _ = self._observe()
+        return observation, self._info()
+
+    def _randomise(self, rng) -> dict:
+        r = self.randomization
+        if not r.enabled:
+            return {}
+        from pydrake.geometry import ProximityProperties, RoleAssign
+        from pydrake.multibody.plant import CoulombFriction
+        friction = float(rng.uniform(r.friction_min, r.friction_max))
+        payload = float(rng.uniform(0.0, r.payload_max))
+        strength = float(rng.uniform(r.motor_strength_min, r.motor_strength_max))
+        sg_context = self._scene_graph.GetMyMutableContextFromRoot(self.context)
+        inspector = self._scene_graph.model_inspector()
+        for geometries in self._foot_geometries:
+            for geometry_id in geometries:
+                props = ProximityProperties(inspector.GetProximityProperties(geometry_id))
+                props.UpdateProperty("material", "coulomb_friction",
+                                     CoulombFriction(friction, friction))
+                self._scene_graph.AssignRole(sg_context, self.plant.get_source_id(),
+                                             geometry_id, props, RoleAssign.kReplace)
+        self._middle.SetMass(self.plant_context, self._nominal_mass + payload)
+        for actuator, gains in zip(self._leg_actuators, self._leg_gains):
+            actuator.set_controller_gains(self.plant_context, PdControllerGains(
+                p=gains.p() * strength, d=gains.d() * strength))
+        return dict(friction=friction, payload_kg=payload, motor_strength=strength,
+                    latency_ticks=self.scenario.actuators.latency_ticks)
+
+    def step(self, action):
+        if self._episode is None:
+            raise RuntimeError("TqbotEnv.step before reset")
+        episode = self._episode
+        action = np.clip(check_action(action, self.task.num_actions), -1.0, 1.0)
+        self._action_port.FixValue(self.context, action)
+        episode["steps"] += 1
+        t = episode["steps"] * self.dt
+        try:
+            self.simulator.AdvanceTo(t)
+        except RuntimeError as e:
+            raise SimulationDiverged(
+                f"{self.task.name}: the simulation failed at t = {t:.3f} s "
+                f"(tile {episode['tile']}, heading {episode['heading']:.3f}): {e}") from e
+        observation, measured = self._observe()
+        if not np.all(np.isfinite(observation["policy"])):
+            raise SimulationDiverged(f"{self.task.name}: non-finite state at t = {t:.3f} s")
+        data = rewards.StepData(
+            base_velocity=measured["velocity"], base_angular_velocity=measured["omega_B"],
+            joint_velocity=measured["leg_velocity"],
+            previous_joint_velocity=episode["previous_leg_velocity"], action=action,
+            previous_action=episode["previous_action"], first_contact=measured["first_contact"],
+            air_time=measured["air_time"], body_contact=measured["body_contact"],
+            command=episode["command"], dt=self.dt, tracking_sigma_sq=self._sigma_sq,
+            air_time_target=self._air_target)
+        reward = 0.0
+        for name, weight in self._reward_weights.items():
+            value = self.dt * weight * rewards.TERMS[name](data)
+            episode["terms"][name] += value
+            reward += value
+        episode["reward"] += reward
+        episode["previous_action"] = action
+        episode["previous_leg_velocity"] = measured["leg_velocity"]
+        terminated = measured["fell"] is not None
+        truncated = not terminated and episode["steps"] >= self.max_steps
+        info = self._info()
+        if terminated or truncated:
+            info["episode"] = self.episode_summary(measured["fell"])
+        return observation, float(reward), terminated, truncated, info
+
+    # --- measurement ---------------------------------------------------------------------------
+
+    def _observe(self):
+        """(observation dict, measurements for rewards) at the current time."""
+        episode = self._episode
+        plant, pc = self.plant, self.plant_context
+        X = plant.EvalBodyPoseInWorld(pc, self._middle)
+        V = plant.EvalBodySpatialVelocityInWorld(pc, self._middle)
+        R = X.rotation()
+        v_W = V.translational()
+        c, s = self._cos, self._sin
+        velocity = np.array([c * v_W[0] + s * v_W[1], -s * v_W[0] + c * v_W[1], v_W[2]])
+        omega_B = R.inverse().multiply(V.rotational())
+        rpy = _roll_pitch(R.matrix())
+        p = X.translation()
+        ground = self._ground_height(np.array([p[:2]]))[0]
+        feet = np.array([plant.EvalBodyPoseInWorld(pc, b).translation() for b in self._feet])
+        clearance = feet[:, 2] - self._foot_radius - self._ground_height(feet[:, :2])
+        contact = np.zeros(4, dtype=bool)
+        body_contact = False
+        # Point contact's own pairs from the geometry query (what the plant's contact results
+        # list, without their force solve: ~0.35 ms a read otherwise, measured).
+        query = self._query_port.Eval(pc)
+        for pair in query.ComputePointPairPenetration():
+            a, b = self._geometry_role.get(pair.id_A), self._geometry_role.get(pair.id_B)
+            if (a is None) == (b is None):
+                continue  # ground–ground cannot happen; robot–robot is not ground contact
+            role = b if a is None else a
+            if role == "trunk":
+                body_contact = True
+            elif role != "robot":
+                contact[role] = True
+        air = episode["air_time"]
+        first_contact = contact & (air > 0)
+        air_time = air.copy()
+        episode["air_time"] = np.where(contact, 0.0, air + self.dt)
+        if episode["steps"] > 0:
+            episode["distance"] += float(np.linalg.norm(p[:2] - episode["last_xy"]))
+        episode["last_xy"] = p[:2].copy()
+        episode["roll"].append(rpy[0])
+        episode["pitch"].append(rpy[1])
+        fell = metrics.detect_fall(np.array([rpy[0]]), np.array([rpy[1]]), [body_contact])
+        policy = self._observation_port.Eval(self.policy_context)
+        privileged = np.concatenate([velocity, [p[2] - ground], contact.astype(float),
+                                     clearance, rpy])
+        v = plant.GetVelocities(pc, self._instance)
+        measured = dict(velocity=velocity, omega_B=omega_B, leg_velocity=v[self._leg_v],
+                        first_contact=first_contact, air_time=air_time,
+                        body_contact=body_contact, fell=fell, position=p)
+        return dict(policy=policy.astype(np.float32),
+                    privileged=privileged.astype(np.float32)), measured
+
+    def _ground_height(self, xy) -> np.ndarray:
+        if self.terrain is None:
+            return np.zeros(len(xy))
+        return self.terrain.height_at(xy)
+
+    def _leg_velocity_indices(self) -> np.ndarray:
+        v_global = list(self.plant.GetVelocitiesFromArray(
+            self._instance, np.arange(self.plant.num_velocities())))
+        return np.array([v_global.index(self.plant.GetJointByName(
+            j, self._instance).velocity_start()) for j in ACTUATED_JOINTS[:12]])
+
+    def _info(self) -> dict:
+        e = self._episode
+        return dict(time_s=e["steps"] * self.dt, command=e["command"], tile=e["tile"])
+
+    def episode_summary(self, fall_reason=None) -> dict:
+        """The finished (or running) episode: reward terms, distance, forward displacement in the
+        start heading, stability value, fall."""
+        e = self._episode
+        p = e["last_xy"] - e["start"]
+        forward = float(self._cos * p[0] + self._sin * p[1])
+        roll, pitch = np.array(e["roll"]), np.array(e["pitch"])
+        stability = (metrics.stability_value(roll, pitch) if len(roll) >= 2 else float("nan"))
+        return dict(steps=e["steps"], duration_s=e["steps"] * self.dt, reward=e["reward"],
+                    terms=dict(e["terms"]), distance_m=e["distance"], forward_m=forward,
+                    mean_speed_mps=forward / max(e["steps"] * self.dt, 1e-9),
+                    stability_value=stability, fell=fall_reason is not None,
+                    fall_reason=fall_reason, command=e["command"], tile=e["tile"],
+                    heading=e["heading"])
+
+
+def _roll_pitch(R) -> np.ndarray:
+    """(roll, pitch) of R = R_z R_y R_x."""
+    return np.array([np.arctan2(R[2, 1], R[2, 2]), np.arcsin(np.clip(-R[2, 0], -1.0, 1.0))])
+
+
+__all__ = ["TqbotEnv", "reference_positions", "SimulationDiverged", "PRIVILEGED_SIZE"]

@@ -1,0 +1,83 @@
+"""Reward terms (SPEC §5): one small function each, weighted in the configuration.
+
+Each term takes a `StepData` (what the environment measured over one policy step, world
+quantities in the episode's heading frame) and returns a float; the environment adds
+``dt · weight · term`` per step and logs each term's episode sum. Penalties are positive
+quantities with negative weights. Forms are the standard legged-locomotion ones (legged_gym),
+which SPEC §5 names; the thesis prints several with garbled signs and symbols.
+"""
+
+import dataclasses
+
+import numpy as np
+
+
+@dataclasses.dataclass
+class StepData:
+    """One policy step's measurements (privileged: the simulation's truth)."""
+
+    base_velocity: np.ndarray  # (3,) middle segment's velocity in the heading frame [m/s]
+    base_angular_velocity: np.ndarray  # (3,) in the middle segment's frame [rad/s]
+    joint_velocity: np.ndarray  # (12,) leg joints now [rad/s]
+    previous_joint_velocity: np.ndarray  # (12,) one policy step earlier [rad/s]
+    action: np.ndarray  # this step's action
+    previous_action: np.ndarray
+    first_contact: np.ndarray  # (4,) bool: the foot touched down during this step
+    air_time: np.ndarray  # (4,) [s] the swing that just ended (valid where first_contact)
+    body_contact: bool  # a trunk segment touches the ground
+    command: float  # commanded forward speed [m/s] (spine task)
+    dt: float  # [s] policy period
+    tracking_sigma_sq: float
+    air_time_target: float
+
+
+def forward_velocity(d: StepData) -> float:
+    """v_x: speed along the episode's start heading [m/s]."""
+    return float(d.base_velocity[0])
+
+
+def velocity_tracking(d: StepData) -> float:
+    """exp(−(c − v_x)²/σ²) (SPEC §5, σ² from the configuration)."""
+    return float(np.exp(-(d.command - d.base_velocity[0]) ** 2 / d.tracking_sigma_sq))
+
+
+def yaw_rate(d: StepData) -> float:
+    """ω_z² [rad²/s²]: turning away from the heading."""
+    return float(d.base_angular_velocity[2] ** 2)
+
+
+def roll_pitch_rate(d: StepData) -> float:
+    """ω_x² + ω_y²: rocking of the middle segment."""
+    return float(d.base_angular_velocity[0] ** 2 + d.base_angular_velocity[1] ** 2)
+
+
+def vertical_velocity(d: StepData) -> float:
+    """v_z²: bouncing."""
+    return float(d.base_velocity[2] ** 2)
+
+
+def joint_acceleration(d: StepData) -> float:
+    """Σ q̈² over the leg joints, q̈ by finite difference over the policy step."""
+    return float(np.sum(((d.joint_velocity - d.previous_joint_velocity) / d.dt) ** 2))
+
+
+def feet_air_time(d: StepData) -> float:
+    """Σ over feet touching down this step of (air time − target) [s] (legged_gym)."""
+    return float(np.sum((d.air_time - d.air_time_target) * d.first_contact))
+
+
+def action_rate(d: StepData) -> float:
+    """Σ (a − a_prev)²."""
+    return float(np.sum((d.action - d.previous_action) ** 2))
+
+
+def body_collision(d: StepData) -> float:
+    """1 while a trunk segment touches the ground."""
+    return 1.0 if d.body_contact else 0.0
+
+
+TERMS = {f.__name__: f for f in (forward_velocity, velocity_tracking, yaw_rate, roll_pitch_rate,
+                                 vertical_velocity, joint_acceleration, feet_air_time,
+                                 action_rate, body_collision)}
+
+__all__ = ["StepData", "TERMS", *TERMS]

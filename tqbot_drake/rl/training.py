@@ -1,0 +1,553 @@
+"""Training with rsl-rl-lib's PPO on many cores (worker processes) or many machines (Ray).
+
+The PPO is rsl-rl-lib's (`OnPolicyRunner`, `PPO`, `RolloutStorage`, `MLPModel`): nothing here
+computes a PPO loss. What lives here is how experience reaches it:
+
+* ``local`` backend: `LocalVecEnv`, an rsl-rl `VecEnv` over worker processes, each holding
+  several `TqbotEnv` (an `EnvGroup`; the equivalent of gymnasium's AsyncVectorEnv, but with many
+  envs per process, so ``--envs 16 --workers 2`` runs 8 envs on each core). The learner samples
+  actions; a step is one round trip per worker;
+* ``ray`` backend: `RayCollector`, Ray actors each building their own `EnvGroup` (Drake objects
+  do not pickle) and a copy of the actor and critic. Per iteration the learner sends the weights
+  once and each actor returns a whole rollout fragment (observations, actions, log-probs,
+  distribution parameters, values, rewards, dones, time-outs) that is fed to rsl-rl's storage
+  in step order through `PPO.process_env_step`, exactly as `OnPolicyRunner.learn` would.
+
+`train` runs one iteration at a time and after each writes ``model_latest.pt`` atomically (a
+temporary file renamed over it), keeping ``model_<it>.pt`` every ``save_interval``: a killed
+training resumes (``resume=True``) from the last finished iteration, with the optimizer's
+state, the learning rate and the iteration count. Episodes in flight when it stopped are lost
+(they are not part of any finished iteration).
+"""
+
+import contextlib
+import copy
+import io
+import json
+import multiprocessing as mp
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from tqbot_drake.atomic import write_text_atomic
+
+CHECKPOINT = "model_latest.pt"
+
+
+def make_models_cfg(config: dict) -> dict:
+    """The `OnPolicyRunner` configuration (a deep copy: rsl-rl pops keys from it)."""
+    cfg = copy.deepcopy(config["ppo"])
+    cfg.setdefault("check_for_nan", True)
+    cfg["logger"] = "tensorboard"
+    return cfg
+
+
+# --- environments in one process ---------------------------------------------------------------
+
+class EnvGroup:
+    """Several `TqbotEnv` stepped in turn in one process; finished episodes reset at once (the
+    returned observation is the new episode's, rsl-rl's convention)."""
+
+    def __init__(self, task, config, scenario_yaml, seeds, terrain=None):
+        import torch
+        torch.set_num_threads(1)
+        from tqbot_drake.rl.env import TqbotEnv
+        from tqbot_drake.scenario import load_scenario
+        scenario = load_scenario(data=scenario_yaml) if scenario_yaml else load_scenario()
+        self.envs = [TqbotEnv(task, scenario, config, terrain=terrain, terrain_seed=seed,
+                              build_seed=seed) for seed in seeds]
+        self.seeds = list(seeds)
+        self._observations = None
+        self._models = None
+
+    def reset(self):
+        observations = [env.reset(seed=seed)[0] for env, seed in zip(self.envs, self.seeds)]
+        self._observations = _stack(observations)
+        return self._observations
+
+    def observations(self):
+        return self._observations
+
+    def step(self, actions):
+        out, rewards, dones, time_outs, episodes = [], [], [], [], []
+        for env, action in zip(self.envs, actions):
+            observation, reward, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                episodes.append(info["episode"])
+                observation, _ = env.reset()
+            out.append(observation)
+            rewards.append(reward)
+            dones.append(terminated or truncated)
+            time_outs.append(truncated)
+        self._observations = _stack(out)
+        return (self._observations, np.array(rewards, np.float32), np.array(dones, bool),
+                np.array(time_outs, bool), episodes)
+
+    def rollout(self, weights, steps: int):
+        """`steps` steps with the learner's actor and critic (Ray backend): a fragment."""
+        import torch
+        from tensordict import TensorDict
+        actor, critic = self._ensure_models(weights)
+        fragment = {k: [] for k in ("obs_policy", "obs_privileged", "actions", "log_prob",
+                                    "params", "values", "rewards", "dones", "time_outs")}
+        episodes = []
+        with torch.inference_mode():
+            for _ in range(steps):
+                obs = self._observations
+                td = TensorDict({k: torch.from_numpy(v) for k, v in obs.items()},
+                                batch_size=[len(self.envs)])
+                actions = actor(td, stochastic_output=True)
+                fragment["obs_policy"].append(obs["policy"])
+                fragment["obs_privileged"].append(obs["privileged"])
+                fragment["actions"].append(actions.numpy())
+                fragment["log_prob"].append(actor.get_output_log_prob(actions).numpy())
+                fragment["params"].append([p.numpy().copy()
+                                           for p in actor.output_distribution_params])
+                fragment["values"].append(critic(td).numpy())
+                _, rewards, dones, time_outs, done_episodes = self.step(actions.numpy())
+                fragment["rewards"].append(rewards)
+                fragment["dones"].append(dones)
+                fragment["time_outs"].append(time_outs)
+                episodes.append(done_episodes)
+        fragment = {k: (np.stack(v) if k != "params" else
+                        [np.stack([p[i] for p in v]) for i in range(len(v[0]))])
+                    for k, v in fragment.items()}
+        fragment["episodes"] = episodes
+        fragment["last_obs"] = self._observations
+        return fragment
+
+    def _ensure_models(self, weights):
+        from rsl_rl.models import MLPModel
+        from tensordict import TensorDict
+        import torch
+        if self._models is None:
+            cfg, num_actions = weights["cfg"], weights["num_actions"]
+            obs = TensorDict({k: torch.from_numpy(v) for k, v in self._observations.items()},
+                             batch_size=[len(self.envs)])
+            models = []
+            for name, size in (("actor", num_actions), ("critic", 1)):
+                kwargs = {k: v for k, v in cfg[name].items() if k != "class_name"}
+                models.append(MLPModel(obs, cfg["obs_groups"], name, size, **kwargs))
+            self._models = models
+        actor, critic = self._models
+        actor.load_state_dict(weights["actor"])
+        critic.load_state_dict(weights["critic"])
+        actor.eval()
+        critic.eval()
+        return actor, critic
+
+
+def _stack(observations):
+    return {k: np.stack([o[k] for o in observations]) for k in observations[0]}
+
+
+def _worker(conn, args):
+    """A worker process: an `EnvGroup` answering (command, payload) messages."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    try:
+        group = EnvGroup(*args)
+        conn.send(("ready", None))
+        while True:
+            command, payload = conn.recv()
+            if command == "close":
+                break
+            result = getattr(group, command)(*payload)
+            conn.send(("ok", result))
+    except KeyboardInterrupt:
+        pass
+    except Exception as e:  # noqa: BLE001 — reported to the learner, which raises it
+        import traceback
+        conn.send(("error", f"{type(e).__name__}: {e}\n{traceback.format_exc()}"))
+    finally:
+        conn.close()
+
+
+def split_envs(num_envs: int, workers: int) -> list[list[int]]:
+    """Env indices per worker, as even as possible."""
+    if num_envs < 1 or workers < 1:
+        raise ValueError(f"need at least one env and one worker (got {num_envs}, {workers})")
+    workers = min(workers, num_envs)
+    return [list(range(num_envs))[w::workers] for w in range(workers)]
+
+
+def env_seeds(seed: int, indices) -> list[int]:
+    """Each env's terrain and build seed in a training run with `seed`."""
+    return [1000 * int(seed) + i for i in indices]
+
+
+# --- the rsl-rl VecEnv over worker processes ---------------------------------------------------
+
+def _vec_env_base():
+    from rsl_rl.env import VecEnv
+    return VecEnv
+
+
+class LocalVecEnv(_vec_env_base()):
+    """rsl-rl's `VecEnv` over `EnvGroup` worker processes (module docstring)."""
+
+    def __init__(self, task, config, num_envs: int, workers: int, seed: int = 0,
+                 scenario_yaml: str | None = None, terrain: str | None = None):
+        import torch
+        from tqbot_drake.rl.tasks import make_task
+        self.task = make_task(task, config)
+        self.num_envs = num_envs
+        self.num_actions = self.task.num_actions
+        self.max_episode_length = int(round(config["env"]["episode_s"]
+                                            * config["env"]["policy_rate_hz"]))
+        self.episode_length_buf = torch.zeros(num_envs, dtype=torch.long)
+        self.device = "cpu"
+        self.cfg = config["env"]
+        self._slices = split_envs(num_envs, workers)
+        context = mp.get_context("spawn")
+        self._pipes, self._processes = [], []
+        for indices in self._slices:
+            parent, child = context.Pipe()
+            process = context.Process(target=_worker, daemon=True, args=(
+                child, (task, config, scenario_yaml, env_seeds(seed, indices), terrain)))
+            process.start()
+            child.close()
+            self._pipes.append(parent)
+            self._processes.append(process)
+        for pipe in self._pipes:
+            self._receive(pipe)
+        self._obs = self._gather("reset", [()] * len(self._pipes))
+
+    def _receive(self, pipe):
+        try:
+            status, payload = pipe.recv()
+        except EOFError:
+            self.close()
+            raise RuntimeError("a training worker process died (killed, or out of memory)")
+        if status == "error":
+            self.close()
+            raise RuntimeError(f"a training worker failed: {payload}")
+        return payload
+
+    def _gather(self, command, payloads):
+        for pipe, payload in zip(self._pipes, payloads):
+            pipe.send((command, payload))
+        results = [self._receive(pipe) for pipe in self._pipes]
+        if command == "reset" or command == "observations":
+            return self._merge_obs(results)
+        return results
+
+    def _merge_obs(self, parts):
+        merged = {}
+        for key in parts[0]:
+            array = np.zeros((self.num_envs,) + parts[0][key].shape[1:], np.float32)
+            for indices, part in zip(self._slices, parts):
+                array[indices] = part[key]
+            merged[key] = array
+        return merged
+
+    def _tensordict(self, obs):
+        import torch
+        from tensordict import TensorDict
+        return TensorDict({k: torch.from_numpy(v) for k, v in obs.items()},
+                          batch_size=[self.num_envs])
+
+    def get_observations(self):
+        return self._tensordict(self._obs)
+
+    def step(self, actions):
+        import torch
+        actions = actions.detach().cpu().numpy()
+        results = self._gather("step", [(actions[indices],) for indices in self._slices])
+        self._obs = self._merge_obs([r[0] for r in results])
+        rewards = np.zeros(self.num_envs, np.float32)
+        dones = np.zeros(self.num_envs, bool)
+        time_outs = np.zeros(self.num_envs, bool)
+        episodes = []
+        for indices, (_, r, d, t, e) in zip(self._slices, results):
+            rewards[indices], dones[indices], time_outs[indices] = r, d, t
+            episodes += e
+        self.episode_length_buf += 1
+        self.episode_length_buf[torch.from_numpy(dones)] = 0
+        extras = {"time_outs": torch.from_numpy(time_outs.astype(np.float32))}
+        if episodes:
+            extras["episode"] = episode_log(episodes)
+        return (self._tensordict(self._obs), torch.from_numpy(rewards),
+                torch.from_numpy(dones.astype(np.float32)), extras)
+
+    def close(self):
+        for pipe in self._pipes:
+            with contextlib.suppress(BrokenPipeError, OSError):
+                pipe.send(("close", ()))
+        for process in self._processes:
+            process.join(timeout=5)
+            if process.is_alive():
+                process.kill()
+        self._pipes, self._processes = [], []
+
+
+def episode_log(episodes) -> dict:
+    """rsl-rl's ``extras["episode"]``: per finished episode, each reward term and metric."""
+    import torch
+    log = {}
+    for name in episodes[0]["terms"]:
+        log[f"Reward/{name}"] = torch.tensor([e["terms"][name] for e in episodes])
+    for key in ("distance_m", "forward_m", "duration_s"):
+        log[f"Metrics/{key}"] = torch.tensor([float(e[key]) for e in episodes])
+    log["Metrics/fell"] = torch.tensor([float(e["fell"]) for e in episodes])
+    return log
+
+
+# --- the Ray backend ---------------------------------------------------------------------------
+
+class RayCollector:
+    """Ray actors, each an `EnvGroup` of its own, returning whole rollout fragments."""
+
+    def __init__(self, task, config, num_envs: int, workers: int, seed: int = 0,
+                 scenario_yaml: str | None = None, terrain: str | None = None,
+                 address: str | None = None):
+        import ray
+        self._ray = ray
+        if not ray.is_initialized():
+            if address:
+                ray.init(address=address)
+            else:
+                ray.init(num_cpus=max(1, min(workers, os.cpu_count() or 1)),
+                         include_dashboard=False, log_to_driver=False)
+        remote = ray.remote(num_cpus=1)(EnvGroup)
+        self._slices = split_envs(num_envs, workers)
+        self.actors = [remote.remote(task, config, scenario_yaml, env_seeds(seed, indices),
+                                     terrain) for indices in self._slices]
+        self.num_envs = num_envs
+        parts = ray.get([a.reset.remote() for a in self.actors])
+        self._obs = LocalVecEnv._merge_obs(self, parts)
+
+    def observations(self):
+        return self._obs
+
+    def collect(self, alg, logger, cfg, steps: int, num_actions: int):
+        """One iteration's rollout into `alg`'s storage; returns the last observations."""
+        import torch
+        from tensordict import TensorDict
+        weights = self._ray.put(dict(actor=alg._raw_actor.state_dict(),
+                                     critic=alg._raw_critic.state_dict(),
+                                     cfg=make_models_cfg({"ppo": cfg}), num_actions=num_actions))
+        fragments = self._ray.get([a.rollout.remote(weights, steps) for a in self.actors])
+        n = self.num_envs
+
+        def merged(key, t):
+            first = fragments[0][key][t]
+            out = np.zeros((n,) + first.shape[1:], first.dtype)
+            for indices, f in zip(self._slices, fragments):
+                out[indices] = f[key][t]
+            return torch.from_numpy(out)
+
+        def obs_at(t):
+            return TensorDict({"policy": merged("obs_policy", t),
+                               "privileged": merged("obs_privileged", t)}, batch_size=[n])
+
+        num_params = len(fragments[0]["params"])
+        for t in range(steps):
+            transition = alg.transition
+            transition.hidden_states = (None, None)
+            transition.observations = obs_at(t)
+            transition.actions = merged("actions", t)
+            transition.values = merged("values", t)
+            transition.actions_log_prob = merged("log_prob", t)
+            params = []
+            for i in range(num_params):
+                first = fragments[0]["params"][i][t]
+                out = np.zeros((n,) + first.shape[1:], first.dtype) if first.ndim == 2 else first
+                if first.ndim == 2:
+                    for indices, f in zip(self._slices, fragments):
+                        out[indices] = f["params"][i][t]
+                params.append(torch.from_numpy(np.ascontiguousarray(out)))
+            transition.distribution_params = tuple(params)
+            next_obs = obs_at(t + 1) if t + 1 < steps else None
+            rewards = merged("rewards", t)
+            dones = merged("dones", t).float()
+            extras = {"time_outs": merged("time_outs", t).float()}
+            episodes = [e for f in fragments for e in f["episodes"][t]]
+            if episodes:
+                extras["episode"] = episode_log(episodes)
+            alg.process_env_step(next_obs, rewards, dones, extras)
+            logger.process_env_step(rewards, dones, extras, None)
+        last = {k: np.zeros((n,) + fragments[0]["last_obs"][k].shape[1:], np.float32)
+                for k in fragments[0]["last_obs"]}
+        for indices, f in zip(self._slices, fragments):
+            for k in last:
+                last[k][indices] = f["last_obs"][k]
+        self._obs = last
+        return TensorDict({k: torch.from_numpy(v) for k, v in last.items()}, batch_size=[n])
+
+    def close(self):
+        for actor in self.actors:
+            self._ray.kill(actor)
+        self.actors = []
+
+
+class _ShapeEnv(_vec_env_base()):
+    """What `OnPolicyRunner` reads at construction, for the Ray backend's runner."""
+
+    def __init__(self, obs, task, config, num_envs):
+        import torch
+        from tensordict import TensorDict
+        self._obs = TensorDict({k: torch.from_numpy(v) for k, v in obs.items()},
+                               batch_size=[num_envs])
+        self.num_envs, self.num_actions = num_envs, task.num_actions
+        self.max_episode_length = int(round(config["env"]["episode_s"]
+                                            * config["env"]["policy_rate_hz"]))
+        self.episode_length_buf = torch.zeros(num_envs, dtype=torch.long)
+        self.device, self.cfg = "cpu", config["env"]
+
+    def get_observations(self):
+        return self._obs
+
+    def step(self, actions):  # pragma: no cover — the Ray backend never steps through here
+        raise RuntimeError("the Ray backend collects fragments; it does not step a VecEnv")
+
+
+# --- the training loop -------------------------------------------------------------------------
+
+def save_checkpoint(runner, path: Path, infos: dict) -> None:
+    """`OnPolicyRunner.save` to a temporary file, renamed over `path` (atomic)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    runner.save(str(tmp), infos=infos)
+    os.replace(tmp, path)
+
+
+def train(task: str, out: str | Path, *, envs: int = 2, workers: int = 1, iterations: int = 10,
+          config: dict | None = None, config_path: str | None = None, resume: bool = False,
+          backend: str = "local", address: str | None = None, seed: int = 0,
+          scenario_yaml: str | None = None, progress: bool = True, max_wall_s: float | None = None):
+    """Trains `task` for `iterations` more PPO iterations; returns the summary dict.
+
+    With `resume` the run in `out` continues from ``model_latest.pt`` with the configuration
+    saved there (a different `config` or `config_path` is refused).
+    """
+    import torch
+    from rsl_rl.runners import OnPolicyRunner
+
+    from tqbot_drake.rl.tasks import ConfigError, check_config, load_config, make_task
+    torch.set_num_threads(1)
+    out = Path(out)
+    saved = out / "config.yaml"
+    if resume:
+        if not (out / CHECKPOINT).exists():
+            raise FileNotFoundError(f"--resume: no {CHECKPOINT} in {out}")
+        run = yaml.safe_load(saved.read_text())
+        if run["task"] != task:
+            raise ConfigError(f"--resume: {out} trains {run['task']}, not {task}")
+        if config is not None or config_path is not None:
+            raise ConfigError("--resume continues with the run's saved config.yaml; "
+                              "do not pass --config")
+        config, seed = run["config"], run["seed"]
+        envs, scenario_yaml = run["envs"], run["scenario"]
+        check_config(config)
+    else:
+        if (out / CHECKPOINT).exists():
+            raise FileExistsError(f"{out} already holds a training run; use --resume or "
+                                  "another --out")
+        config = config or load_config(config_path)
+        out.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(saved, yaml.safe_dump(dict(
+            task=task, seed=seed, envs=envs, scenario=scenario_yaml, config=config),
+            sort_keys=False))
+    task_spec = make_task(task, config)
+    if iterations < 0:
+        raise ValueError(f"iterations must not be negative, got {iterations}")
+    torch.manual_seed(seed)
+    cfg = make_models_cfg(config)
+    if backend == "local":
+        env = LocalVecEnv(task, config, envs, workers, seed, scenario_yaml)
+        collector = None
+    elif backend == "ray":
+        collector = RayCollector(task, config, envs, workers, seed, scenario_yaml,
+                                 address=address)
+        env = _ShapeEnv(collector.observations(), task_spec, config, envs)
+    else:
+        raise ValueError(f"unknown backend {backend!r} (local or ray)")
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):
+            runner = OnPolicyRunner(env, cfg, log_dir=str(out), device="cpu")
+        if resume:
+            runner.load(str(out / CHECKPOINT))
+            runner.current_learning_iteration += 1
+        infos = dict(task=task, config=config, num_actions=task_spec.num_actions,
+                     observation_sizes={k: int(v.shape[-1])
+                                        for k, v in env.get_observations().items()},
+                     seed=seed)
+        summary = _learn(runner, env, collector, cfg, iterations, out, infos, progress,
+                         task_spec.num_actions, max_wall_s)
+    finally:
+        env.close() if collector is None else collector.close()
+    write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def _learn(runner, env, collector, cfg, iterations, out, infos, progress, num_actions,
+           max_wall_s):
+    import torch
+    from tqdm import tqdm
+    alg, logger = runner.alg, runner.logger
+    steps = cfg["num_steps_per_env"]
+    alg.train_mode()
+    logger.init_logging_writer()
+    history_path = out / "history.json"
+    history = json.loads(history_path.read_text()) if history_path.exists() else []
+    start_it = runner.current_learning_iteration
+    obs = env.get_observations()
+    started = time.perf_counter()
+    bar = tqdm(range(start_it, start_it + iterations), desc=infos["task"], unit="it",
+               disable=not progress)
+    for it in bar:
+        t0 = time.perf_counter()
+        if collector is None:
+            with torch.inference_mode():
+                for _ in range(steps):
+                    actions = alg.act(obs)
+                    obs, rewards, dones, extras = env.step(actions)
+                    alg.process_env_step(obs, rewards, dones, extras)
+                    logger.process_env_step(rewards, dones, extras, None)
+        else:
+            with torch.inference_mode():
+                obs = collector.collect(alg, logger, cfg, steps, num_actions)
+        with torch.inference_mode():
+            alg.compute_returns(obs)
+        collect = time.perf_counter() - t0
+        losses = alg.update()
+        learn = time.perf_counter() - t0 - collect
+        runner.current_learning_iteration = it
+        mean_reward = (float(np.mean(logger.rewbuffer)) if len(logger.rewbuffer) else None)
+        with contextlib.redirect_stdout(io.StringIO()):
+            logger.log(it=it, start_it=start_it, total_it=start_it + iterations,
+                       collect_time=collect, learn_time=learn, loss_dict=losses,
+                       learning_rate=alg.learning_rate,
+                       action_std=alg.get_policy().output_std, rnd_weight=None)
+        previous = history[-1] if history else dict(env_steps=0, wall_s=0.0)
+        record = dict(iteration=it, env_steps=previous["env_steps"] + steps * env.num_envs,
+                      wall_s=previous["wall_s"] + collect + learn, mean_reward=mean_reward,
+                      mean_episode_length=(float(np.mean(logger.lenbuffer))
+                                           if len(logger.lenbuffer) else None),
+                      steps_per_s=steps * env.num_envs / (collect + learn),
+                      learning_rate=float(alg.learning_rate),
+                      losses={k: float(v) for k, v in losses.items()})
+        history.append(record)
+        save_checkpoint(runner, out / CHECKPOINT, infos | dict(history_tail=record))
+        if it % cfg["save_interval"] == 0:
+            save_checkpoint(runner, out / f"model_{it}.pt", infos)
+        write_text_atomic(history_path, json.dumps(history) + "\n")
+        bar.set_postfix(reward=f"{mean_reward:.3f}" if mean_reward is not None else "-",
+                        steps_s=f"{record['steps_per_s']:.0f}")
+        if max_wall_s is not None and time.perf_counter() - started > max_wall_s:
+            break
+    logger.stop_logging_writer()
+    last = history[-1] if history else {}
+    return dict(task=infos["task"], iterations=len(history),
+                last_iteration=runner.current_learning_iteration,
+                env_steps=last.get("env_steps", 0),
+                wall_time_s=last.get("wall_s", 0.0),
+                session_wall_s=time.perf_counter() - started,
+                final_mean_reward=last.get("mean_reward"), checkpoint=str(out / CHECKPOINT))
+
+
+__all__ = ["train", "LocalVecEnv", "RayCollector", "EnvGroup", "save_checkpoint",
+           "make_models_cfg", "split_envs", "episode_log", "CHECKPOINT"]
