@@ -206,9 +206,13 @@ def cmd_walk(args) -> int:
     html = Path(args.html) if args.html else (out / f"walk_{args.gait}.html" if main_job
                                               else None)
     plot_dir = Path(args.plot) if args.plot else (out if main_job else None)
+    if args.terrain:
+        scenario.terrain.kind = args.terrain
+    if args.seed is not None:
+        scenario.terrain.seed = args.seed
     meshcat = make_meshcat() if html else None
     result = run_walk(scenario, args.gait, args.duration, meshcat, spine_model=args.spine,
-                      configuration=args.config)
+                      configuration=args.config, policy=args.policy, command=args.speed_command)
     summary = result.summary()
     if html:
         _write_html(meshcat, html)
@@ -224,6 +228,41 @@ def cmd_walk(args) -> int:
             print(f"{key:>20}: {value}")
         if main_job:
             print(f"replay, plot and metrics in {out}")
+    return 0
+
+
+def cmd_train(args) -> int:
+    from tqbot_drake.rl.training import train
+    scenario_yaml = Path(args.scenario).read_text() if args.scenario else None
+    out = Path(args.out or f"out/train/{args.task}")
+    summary = train(args.task, out, envs=args.envs, workers=args.workers,
+                    iterations=args.iterations, config_path=args.config, resume=args.resume,
+                    backend=args.backend, address=args.address, seed=args.seed,
+                    scenario_yaml=scenario_yaml, progress=not args.json,
+                    max_wall_s=args.max_wall)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        for key, value in summary.items():
+            print(f"{key:>18}: {value}")
+    return 0
+
+
+def cmd_evaluate(args) -> int:
+    from tqbot_drake.rl.evaluate import evaluate
+    scenario = _scenario(args)
+    result = evaluate(args.policy, args.episodes, args.terrain, args.seed, scenario,
+                      args.out, args.duration)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for arm in ("policy", "baseline"):
+            a = result[arm]
+            print(f"{arm:>9}: distance {a['mean_distance_m']:.3f} ± {a['std_distance_m']:.3f} m, "
+                  f"forward {a['mean_forward_m']:.3f} m, S {a['mean_stability_value']:.3f}, "
+                  f"falls {a['falls']}/{a['episodes']}, reward {a['mean_reward']:.3f}")
+        if args.out:
+            print(f"evaluation.json and plots in {args.out}")
     return 0
 
 
@@ -295,6 +334,38 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", help="directory for the plots")
     p.add_argument("--out", default="out/walk", help="the main job's output directory")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--terrain", choices=("flat", "rough"), default=None,
+                   help="the ground (rough: a 12 m tile of ±5 cm blocks, SPEC §5)")
+    p.add_argument("--seed", type=int, default=None, help="the rough terrain's seed")
+    p.add_argument("--policy", help="a trained policy (checkpoint file or folder) in the loop; "
+                   "the gait is then the policy's")
+    p.add_argument("--command", type=float, default=None, dest="speed_command",
+                   help="[m/s] a spine policy's forward-speed command (default: mid-range)")
+    from tqbot_drake.rl.tasks import TASK_NAMES
+    p = add("train", cmd_train, "train a learned-feedback policy with PPO (rsl-rl-lib)")
+    p.add_argument("--task", required=True, choices=TASK_NAMES)
+    p.add_argument("--envs", type=int, default=8, help="parallel environments")
+    p.add_argument("--workers", type=int, default=2, help="worker processes (or Ray actors)")
+    p.add_argument("--iterations", type=int, default=100, help="PPO iterations to run")
+    p.add_argument("--config", help="learning configuration YAML layered over the defaults")
+    p.add_argument("--out", help="run directory (default out/train/TASK)")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out")
+    p.add_argument("--backend", choices=("local", "ray"), default="local")
+    p.add_argument("--address", help="Ray cluster address (ray backend; default: a local Ray)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--max-wall", type=float, default=None,
+                   help="[s] stop after the iteration that passes this wall time")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p = add("evaluate", cmd_evaluate, "evaluate a trained policy against the same gait "
+            "without it on the same terrains")
+    p.add_argument("--policy", required=True, help="checkpoint file or folder")
+    p.add_argument("--episodes", type=int, default=5)
+    p.add_argument("--terrain", choices=("flat", "rough"), default=None,
+                   help="default: the task's (rough for feedback, flat for spine)")
+    p.add_argument("--seed", type=int, default=0, help="evaluation terrain/episode seed")
+    p.add_argument("--duration", type=float, default=None, help="[s] per episode (default 20)")
+    p.add_argument("--out", help="directory for evaluation.json and the plots")
+    p.add_argument("--json", action="store_true")
     p = add("sweep-roll-yaw", cmd_sweep_roll_yaw,
             "experiment 1: trot distance and stability over spine roll/yaw amplitude and phase")
     p.add_argument("--amplitudes", type=float, nargs="*", default=[2.5, 5.0],
@@ -347,6 +418,11 @@ def main(argv=None) -> int:
         return args.func(args)
     except ScenarioError as e:
         print(f"tqbot: scenario error: {e}", file=sys.stderr)
+        return 2
+    except (ValueError, FileNotFoundError, FileExistsError) as e:
+        if args.command not in ("train", "evaluate", "walk"):
+            raise
+        print(f"tqbot: error: {e}", file=sys.stderr)
         return 2
 
 

@@ -81,12 +81,16 @@ class TqbotEnv(gym.Env):
         terrain_seed: first key of every rough tile this env draws; give each env of a vector
             its own, and evaluation envs seeds never used in training.
         build_seed: draws what is fixed when the env is built (the randomised command latency).
+        actor: a callable observation → action run inside the `PolicySystem` (the deployed
+            LeafSystem, e.g. a `TorchActor`): `step` then takes ``None`` and the action the
+            system chose is in ``info["action"]``. Evaluation uses this.
     """
 
     metadata = {"render_modes": []}
 
     def __init__(self, task: str = "feedback-offset", scenario=None, config=None,
-                 terrain: str | None = None, terrain_seed: int = 0, build_seed: int = 0):
+                 terrain: str | None = None, terrain_seed: int = 0, build_seed: int = 0,
+                 actor=None):
         super().__init__()
         self.config = config or load_config()
         self.task = make_task(task, self.config)
@@ -117,7 +121,9 @@ class TqbotEnv(gym.Env):
         self._episodes_on_tile = 0
         self.tile_key = (self.terrain_seed,)  # what the blocks in the Context were drawn from
 
-        self.policy_system = PolicySystem(self.task, self.config, reference_positions(scenario))
+        self.policy_system = PolicySystem(self.task, self.config, reference_positions(scenario),
+                                          actor)
+        self._actor_inside = actor is not None
         self.diagram, self.parts = make_walking_diagram(
             scenario, self.task.gait_schedule(), policy=self.policy_system, loggers=False,
             visual=False)
@@ -134,10 +140,13 @@ class TqbotEnv(gym.Env):
             raise RuntimeError("TqbotEnv's reset restores discrete state only; the walking "
                                "diagram grew another kind of state")
         self._default_discrete = self.context.get_discrete_state().Clone()
-        self._action_port = self.diagram.GetInputPort("policy.action")
+        self._action_port = (None if self._actor_inside
+                             else self.diagram.GetInputPort("policy.action"))
+        self._action_state = self.policy_system.GetOutputPort("action")
         self._command_port = (self.diagram.GetInputPort("policy.command")
                               if self.task.num_commands else None)
         self._observation_port = self.policy_system.GetOutputPort("observation")
+        self._measured_port = self.policy_system.GetInputPort("measured_joint_state")
         self._query_port = self.plant.get_geometry_query_input_port()
         instance = self.plant.GetModelInstanceByName(MODEL_NAME)
         self._instance = instance
@@ -202,7 +211,8 @@ class TqbotEnv(gym.Env):
                               [start[0], start[1], self._stand_height + lift])
         self.plant.SetFreeBodyPose(self.plant_context, self._middle, X_WB)
         randomised = self._randomise(rng)
-        self._action_port.FixValue(context, np.zeros(self.task.num_actions))
+        if self._action_port is not None:
+            self._action_port.FixValue(context, np.zeros(self.task.num_actions))
         if self._command_port is not None:
             self._command_port.FixValue(context, [command])
         self.simulator.Initialize()
@@ -246,8 +256,12 @@ class TqbotEnv(gym.Env):
         if self._episode is None:
             raise RuntimeError("TqbotEnv.step before reset")
         episode = self._episode
-        action = np.clip(check_action(action, self.task.num_actions), -1.0, 1.0)
-        self._action_port.FixValue(self.context, action)
+        if self._actor_inside:
+            if action is not None:
+                raise ValueError("this env's PolicySystem runs its own actor: step(None)")
+        else:
+            action = np.clip(check_action(action, self.task.num_actions), -1.0, 1.0)
+            self._action_port.FixValue(self.context, action)
         episode["steps"] += 1
         t = episode["steps"] * self.dt
         try:
@@ -256,6 +270,8 @@ class TqbotEnv(gym.Env):
             raise SimulationDiverged(
                 f"{self.task.name}: the simulation failed at t = {t:.3f} s "
                 f"(tile {episode['tile']}, heading {episode['heading']:.3f}): {e}") from e
+        if self._actor_inside:  # what the system latched at this period's start
+            action = self._action_state.Eval(self.policy_context).copy()
         observation, measured = self._observe()
         if not np.all(np.isfinite(observation["policy"])):
             raise SimulationDiverged(f"{self.task.name}: non-finite state at t = {t:.3f} s")
@@ -278,6 +294,8 @@ class TqbotEnv(gym.Env):
         terminated = measured["fell"] is not None
         truncated = not terminated and episode["steps"] >= self.max_steps
         info = self._info()
+        info["action"] = action
+        info["joint_positions"] = measured["joint_positions"]
         if terminated or truncated:
             info["episode"] = self.episode_summary(measured["fell"])
         return observation, float(reward), terminated, truncated, info
@@ -330,7 +348,8 @@ class TqbotEnv(gym.Env):
         v = plant.GetVelocities(pc, self._instance)
         measured = dict(velocity=velocity, omega_B=omega_B, leg_velocity=v[self._leg_v],
                         first_contact=first_contact, air_time=air_time,
-                        body_contact=body_contact, fell=fell, position=p)
+                        body_contact=body_contact, fell=fell, position=p,
+                        joint_positions=self._measured_port.Eval(self.policy_context)[:16])
         return dict(policy=policy.astype(np.float32),
                     privileged=privileged.astype(np.float32)), measured
 

@@ -120,9 +120,9 @@ class EnvGroup:
         return fragment
 
     def _ensure_models(self, weights):
+        import torch
         from rsl_rl.models import MLPModel
         from tensordict import TensorDict
-        import torch
         if self._models is None:
             cfg, num_actions = weights["cfg"], weights["num_actions"]
             obs = TensorDict({k: torch.from_numpy(v) for k, v in self._observations.items()},
@@ -191,6 +191,7 @@ class LocalVecEnv(_vec_env_base()):
     def __init__(self, task, config, num_envs: int, workers: int, seed: int = 0,
                  scenario_yaml: str | None = None, terrain: str | None = None):
         import torch
+
         from tqbot_drake.rl.tasks import make_task
         self.task = make_task(task, config)
         self.num_envs = num_envs
