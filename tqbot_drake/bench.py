@@ -179,6 +179,12 @@ def run_benchmarks(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
         if label == "1ms":
             results.update(_cable_keys(wall, cases, duration, step))
     results.update(bench_cpg(scenario, repeats))
+    try:
+        from tqbot_drake.rl.bench import run_rl_benchmarks
+    except ImportError:  # the learning extras (tqbot-drake[rl]) are not installed
+        results["rl"] = "not installed"
+    else:
+        results.update(run_rl_benchmarks(scenario, repeats))
     from tqbot_drake.allocator import active
     results["allocator"] = active()  # every figure above ran on it (tqbot_drake.allocator)
     return results

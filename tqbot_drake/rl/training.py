@@ -495,6 +495,8 @@ def _learn(runner, env, collector, cfg, iterations, out, infos, progress, num_ac
     history_path = out / "history.json"
     history = json.loads(history_path.read_text()) if history_path.exists() else []
     start_it = runner.current_learning_iteration
+    # A run killed between writing its history and its checkpoint resumes from the checkpoint.
+    history = [h for h in history if h["iteration"] < start_it]
     obs = env.get_observations()
     started = time.perf_counter()
     bar = tqdm(range(start_it, start_it + iterations), desc=infos["task"], unit="it",
@@ -532,10 +534,10 @@ def _learn(runner, env, collector, cfg, iterations, out, infos, progress, num_ac
                       learning_rate=float(alg.learning_rate),
                       losses={k: float(v) for k, v in losses.items()})
         history.append(record)
+        write_text_atomic(history_path, json.dumps(history) + "\n")
         save_checkpoint(runner, out / CHECKPOINT, infos | dict(history_tail=record))
         if it % cfg["save_interval"] == 0:
             save_checkpoint(runner, out / f"model_{it}.pt", infos)
-        write_text_atomic(history_path, json.dumps(history) + "\n")
         bar.set_postfix(reward=f"{mean_reward:.3f}" if mean_reward is not None else "-",
                         steps_s=f"{record['steps_per_s']:.0f}")
         if max_wall_s is not None and time.perf_counter() - started > max_wall_s:

@@ -1,0 +1,332 @@
+"""The learning stack: terrain, envs, rewards, the policy LeafSystem, training and resume."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+gym = pytest.importorskip("gymnasium")
+torch = pytest.importorskip("torch")
+
+from tqbot_drake.rl import env_id  # noqa: E402
+from tqbot_drake.rl import rewards as R  # noqa: E402
+from tqbot_drake.rl.env import TqbotEnv  # noqa: E402
+from tqbot_drake.rl.tasks import (  # noqa: E402
+    TASK_NAMES,
+    ConfigError,
+    load_config,
+    make_task,
+)
+from tqbot_drake.scenario import load_scenario  # noqa: E402
+from tqbot_drake.terrain import block_heights  # noqa: E402
+
+# A small rough tile (12 × 12 blocks of 0.25 m, ±5 cm) keeps the tests' builds fast; the
+# env code is the same for the 48 × 48 tile.
+SMALL_TILE = "terrain: {blocks_per_side: 12, tile_size: 3.0}"
+FAST = ("env: {episode_s: 1.0, start_range: 0.5, terrain_redraw_episodes: 2}\n"
+        "ppo: {num_steps_per_env: 4}")
+
+
+@pytest.fixture(scope="module")
+def small_scenario():
+    return load_scenario(data=SMALL_TILE)
+
+
+@pytest.fixture(scope="module")
+def config():
+    return load_config(data=FAST)
+
+
+@pytest.fixture(scope="module")
+def offset_env(small_scenario, config):
+    return TqbotEnv("feedback-offset", small_scenario, config, terrain_seed=7)
+
+
+def test_terrain_heights_in_range_seeded_and_distinct(small_scenario):
+    terrain = small_scenario.terrain
+    a, b = block_heights(terrain, 1), block_heights(terrain, 1)
+    c = block_heights(terrain, (1, 2))
+    assert a.shape == (12, 12)
+    assert np.all(np.abs(a) <= terrain.height_range) and np.ptp(a) > terrain.height_range
+    assert np.array_equal(a, b) and not np.allclose(a, c)
+
+
+def test_tasks_and_config_errors():
+    assert len(TASK_NAMES) == 7
+    assert make_task("feedback-all").num_actions == 45
+    assert make_task("feedback-amplitude").num_actions == 15
+    spine = make_task("spine-pace")
+    assert spine.num_actions == 9 and spine.num_commands == 1
+    M = spine.feedback_map(load_config())
+    assert M.shape == (45, 9) and set(np.nonzero(M)[0]) == {0, 1, 2, 15, 16, 17, 30, 31, 32}
+    with pytest.raises(ConfigError, match="unknown task"):
+        make_task("feedback-nothing")
+    with pytest.raises(ConfigError, match="env.rewards.feedback.bogus is not a reward term"):
+        load_config(data="env: {rewards: {feedback: {bogus: 1.0}}}")
+    with pytest.raises(ConfigError, match="env.polcy_rate_hz is not a learning"):
+        load_config(data="env: {polcy_rate_hz: 50}")
+
+
+def test_reward_terms_against_hand_cases():
+    d = R.StepData(base_velocity=np.array([0.3, 0.1, -0.2]),
+                   base_angular_velocity=np.array([1.0, -2.0, 0.5]),
+                   joint_velocity=np.full(12, 1.0), previous_joint_velocity=np.zeros(12),
+                   action=np.array([0.5, -0.5]), previous_action=np.array([0.0, 0.5]),
+                   first_contact=np.array([True, False, True, False]),
+                   air_time=np.array([0.5, 9.0, 0.2, 9.0]), body_contact=True, command=0.2,
+                   dt=0.02, tracking_sigma_sq=0.01, air_time_target=0.3)
+    assert R.forward_velocity(d) == pytest.approx(0.3)
+    assert R.velocity_tracking(d) == pytest.approx(np.exp(-1.0))
+    assert R.yaw_rate(d) == pytest.approx(0.25)
+    assert R.roll_pitch_rate(d) == pytest.approx(5.0)
+    assert R.vertical_velocity(d) == pytest.approx(0.04)
+    assert R.joint_acceleration(d) == pytest.approx(12 * 50.0 ** 2)
+    assert R.feet_air_time(d) == pytest.approx(0.2 - 0.1)
+    assert R.action_rate(d) == pytest.approx(0.25 + 1.0)
+    assert R.body_collision(d) == 1.0
+
+
+def test_every_task_registered_and_passes_check_env(small_scenario, config):
+    from gymnasium.utils.env_checker import check_env
+    for task in TASK_NAMES:
+        assert env_id(task) in gym.registry
+    for task in ("feedback-all", "spine-bound"):
+        env = gym.make(env_id(task), scenario=small_scenario, config=config).unwrapped
+        check_env(env, skip_render_check=True)
+
+
+@pytest.mark.parametrize("task", ["feedback-offset", "feedback-amplitude", "spine-walk",
+                                  "spine-trot", "spine-pace"])
+def test_variants_pass_check_env(task, small_scenario, config):
+    from gymnasium.utils.env_checker import check_env
+    check_env(TqbotEnv(task, small_scenario, config), skip_render_check=True)
+
+
+def _episode(env, seed, actions):
+    obs, _ = env.reset(seed=seed)
+    trace = [obs["policy"].copy(), obs["privileged"].copy()]
+    for a in actions:
+        obs, r, term, trunc, info = env.step(a)
+        trace += [obs["policy"].copy(), np.array([r, term, trunc])]
+        if term or trunc:
+            break
+    return trace, env.tile_key
+
+
+def test_seeded_reset_reproduces_the_episode_bit_for_bit(offset_env):
+    actions = np.random.default_rng(0).uniform(-1, 1, (20, 15))
+    first, tile_a = _episode(offset_env, 11, actions)
+    _episode(offset_env, 12, actions)  # something else in between
+    again, tile_b = _episode(offset_env, 11, actions)
+    assert tile_a == tile_b
+    assert len(first) == len(again)
+    assert all(np.array_equal(x, y) for x, y in zip(first, again))
+
+
+def test_terrain_differs_per_seed_and_is_redrawn(offset_env):
+    offset_env.reset(seed=1)
+    heights_1, key_1 = offset_env.terrain.heights[0].copy(), offset_env.tile_key
+    offset_env.reset(seed=2)
+    key_2 = offset_env.tile_key
+    assert key_2 != key_1
+    assert not np.allclose(offset_env.terrain.heights[0], heights_1)
+    # Unseeded resets redraw every env.terrain_redraw_episodes (2) episodes, counting the
+    # seeded one.
+    keys = []
+    for _ in range(4):
+        offset_env.reset()
+        keys.append(offset_env.tile_key)
+    assert key_2 == keys[0] != keys[1] == keys[2] != keys[3]
+    start = offset_env._episode["start"]
+    assert np.all(np.abs(start) <= 0.5 + 1e-12)
+
+
+def test_termination_and_truncation_are_kept_apart(small_scenario):
+    config = load_config(data="env: {episode_s: 0.2}")
+    env = TqbotEnv("spine-trot", small_scenario, config)
+    env.reset(seed=0)
+    for k in range(10):
+        _, _, terminated, truncated, info = env.step(np.zeros(9))
+        assert not terminated
+        assert truncated == (k == 9)
+    assert info["episode"]["fell"] is False and set(info["episode"]["terms"]) == set(
+        config["env"]["rewards"]["spine"])
+    # A robot lying on its back: terminated by the fall rule, not truncated.
+    from pydrake.math import RigidTransform, RollPitchYaw
+    env.reset(seed=0)
+    env.plant.SetFreeBodyPose(env.plant_context, env._middle,
+                              RigidTransform(RollPitchYaw(2.5, 0, 0), [0, 0, 0.3]))
+    _, _, terminated, truncated, info = env.step(np.zeros(9))
+    assert terminated and not truncated and info["episode"]["fall_reason"] == "tilt"
+
+
+def test_bad_actions_are_refused(offset_env):
+    offset_env.reset(seed=0)
+    with pytest.raises(ValueError, match="not finite at entries \\[3\\]"):
+        a = np.zeros(15)
+        a[3] = np.nan
+        offset_env.step(a)
+    with pytest.raises(ValueError, match="has 9 entries, the task takes 15"):
+        offset_env.step(np.zeros(9))
+
+
+def test_the_actor_sees_only_measured_quantities(offset_env):
+    """The actor observation is a function of the station's measured port, the IMU, the CPG
+    phases and the previous action: the base's linear velocity is not in it."""
+    obs, _ = offset_env.reset(seed=3)
+    ps = offset_env.policy_system
+    assert {ps.get_input_port(i).get_name() for i in range(ps.num_input_ports())} == {
+        "measured_joint_state", "imu.attitude", "imu.angular_velocity", "phases", "action"}
+    assert obs["policy"].shape == (16 + 16 + 2 + 3 + 8 + 15,)
+    # The critic's privileged group holds the base velocity (its first three entries).
+    for _ in range(10):
+        obs, *_ = offset_env.step(np.zeros(15))
+    pose = offset_env.plant.EvalBodySpatialVelocityInWorld(offset_env.plant_context,
+                                                           offset_env._middle)
+    assert np.linalg.norm(obs["privileged"][:3]) == pytest.approx(
+        np.linalg.norm(pose.translational()), rel=1e-5)
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory, small_scenario):
+    """Two PPO iterations on two envs in two worker processes, then two more resumed."""
+    from tqbot_drake.rl.training import train
+    out = tmp_path_factory.mktemp("train") / "run"
+    config = load_config(data=FAST)
+    first = train("feedback-offset", out, envs=2, workers=2, iterations=2, config=config,
+                  scenario_yaml=SMALL_TILE, progress=False)
+    state_after_2 = torch.load(out / "model_latest.pt", weights_only=False)
+    second = train("feedback-offset", out, iterations=2, resume=True, progress=False)
+    return out, first, second, state_after_2
+
+
+def test_train_then_resume_continues_the_same_run(trained):
+    out, first, second, after_2 = trained
+    assert first["last_iteration"] == 1 and second["last_iteration"] == 3
+    assert second["env_steps"] == 2 * first["env_steps"] == 2 * 2 * 2 * 4
+    history = json.loads((out / "history.json").read_text())
+    assert [h["iteration"] for h in history] == [0, 1, 2, 3]
+    final = torch.load(out / "model_latest.pt", weights_only=False)
+    assert final["iter"] == 3 and after_2["iter"] == 1
+    # The optimizer state came along: Adam's step count kept growing past the first run's.
+    steps = lambda ckpt: max(float(s["step"]) for s in  # noqa: E731
+                             ckpt["optimizer_state_dict"]["state"].values())
+    assert steps(final) == 2 * steps(after_2)
+    assert (out / "config.yaml").exists() and list(out.glob("events.out.tfevents*"))
+
+
+def test_policy_leafsystem_equals_forward_pass_and_the_env(trained, small_scenario):
+    """The deployed LeafSystem's action = a direct forward pass of the checkpoint's actor on the
+    same observation, and the same actions as the training env fed with that actor."""
+    from rsl_rl.models import MLPModel
+    from tensordict import TensorDict
+
+    from tqbot_drake.rl.policy import TorchActor, load_checkpoint
+    from tqbot_drake.rl.training import make_models_cfg
+    out = trained[0]
+    checkpoint = load_checkpoint(out)
+    info = checkpoint["infos"]
+    cfg = make_models_cfg(info["config"])
+    obs0 = TensorDict({k: torch.zeros(1, n) for k, n in info["observation_sizes"].items()},
+                      batch_size=[1])
+    model = MLPModel(obs0, cfg["obs_groups"], "actor", 15,
+                     **{k: v for k, v in cfg["actor"].items() if k != "class_name"})
+    model.load_state_dict(checkpoint["actor_state_dict"])
+    model.eval()
+
+    deployed = TqbotEnv("feedback-offset", small_scenario, info["config"], terrain_seed=5,
+                        actor=TorchActor(checkpoint))
+    trainer = TqbotEnv("feedback-offset", small_scenario, info["config"], terrain_seed=5)
+    obs_d, _ = deployed.reset(seed=4)
+    obs_t, _ = trainer.reset(seed=4)
+    for _ in range(15):
+        with torch.inference_mode():
+            td = TensorDict({k: torch.from_numpy(v)[None] for k, v in obs_d.items()},
+                            batch_size=[1])
+            direct = np.clip(model(td)[0].numpy().astype(float), -1, 1)
+        obs_d, _, term_d, _, info_d = deployed.step(None)
+        obs_t, _, term_t, _, info_t = trainer.step(direct)
+        np.testing.assert_allclose(info_d["action"], direct, atol=1e-6)
+        np.testing.assert_allclose(obs_d["policy"], obs_t["policy"], atol=1e-4)
+        if term_d:
+            break
+
+
+def test_walking_diagram_with_policy_and_cli_errors(trained, small_scenario):
+    from tqbot_drake.cli import main
+    from tqbot_drake.walking import make_walking_diagram, run_walk
+    out = trained[0]
+    diagram, parts = make_walking_diagram(small_scenario, policy=out)
+    assert parts["policy"].task.name == "feedback-offset"
+    assert "policy_feedback-offset" in diagram.GetGraphvizString(max_depth=1)
+    result = run_walk(small_scenario, policy=out, duration=1.0)
+    assert result.duration_s == pytest.approx(1.0) or result.fell
+    assert main(["walk", "--policy", str(out / "nothing.pt"), "--duration", "1"]) == 2
+    assert main(["train", "--task", "feedback-offset", "--out", str(out), "--iterations",
+                 "1"]) == 2  # the run exists: refused without --resume
+
+
+def test_evaluate_json_keys(trained, tmp_path, small_scenario):
+    from tqbot_drake.rl.evaluate import evaluate
+    result = evaluate(trained[0], episodes=2, seed=1, scenario=small_scenario, out=tmp_path,
+                      duration=0.4)
+    for arm in ("policy", "baseline"):
+        assert set(result[arm]) >= {"episodes", "mean_distance_m", "std_distance_m",
+                                    "mean_forward_m", "mean_stability_value", "falls",
+                                    "mean_reward"}
+        assert result[arm]["episodes"] == 2
+    assert len(result["episodes"]) == 2
+    # Both arms saw the same terrain and start for each episode.
+    for e in result["episodes"]:
+        assert e["policy"]["tile"] == e["baseline"]["tile"]
+        assert e["policy"]["heading"] == e["baseline"]["heading"]
+    assert {p.name for p in tmp_path.iterdir()} >= {"evaluation.json", "reward_terms.png",
+                                                    "joint_trajectories.png",
+                                                    "learning_curve.png"}
+
+
+def test_killed_training_resumes(tmp_path):
+    """SIGKILL a training mid-run; --resume continues from the last finished iteration."""
+    out = tmp_path / "run"
+    config = tmp_path / "fast.yaml"
+    config.write_text(FAST)
+    scenario = tmp_path / "tile.yaml"
+    scenario.write_text(SMALL_TILE)
+    command = [sys.executable, "-m", "tqbot_drake.cli", "train", "--task", "spine-trot",
+               "--envs", "2", "--workers", "1", "--iterations", "200", "--out", str(out),
+               "--config", str(config), "--scenario", str(scenario), "--json"]
+    process = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)
+    deadline = time.time() + 240
+    while time.time() < deadline:
+        history = out / "history.json"
+        if history.exists() and len(json.loads(history.read_text())) >= 2:
+            break
+        time.sleep(0.5)
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    done = json.loads((out / "history.json").read_text())
+    assert len(done) >= 2
+    from tqbot_drake.rl.training import train
+    summary = train("spine-trot", out, iterations=1, resume=True, progress=False)
+    history = json.loads((out / "history.json").read_text())
+    assert [h["iteration"] for h in history] == list(range(len(history)))
+    assert summary["last_iteration"] == history[-1]["iteration"] >= len(done) - 1
+
+
+def test_ray_backend_trains_two_iterations(tmp_path):
+    ray = pytest.importorskip("ray")
+    from tqbot_drake.rl.training import train
+    try:
+        summary = train("spine-walk", tmp_path / "ray", envs=2, workers=2, iterations=2,
+                        config=load_config(data=FAST), backend="ray", progress=False)
+    finally:
+        ray.shutdown()
+    assert summary["last_iteration"] == 1 and summary["env_steps"] == 2 * 2 * 4
+    assert (Path(summary["checkpoint"])).exists()

@@ -1,0 +1,102 @@
+"""Learning benchmarks for `tqbot bench` (ratios measured in one run, interleaved)."""
+
+import time
+
+import numpy as np
+
+
+def _env_steps(env, steps: int, seed: int) -> float:
+    env.reset(seed=seed)
+    zero = np.zeros(env.task.num_actions)
+    start = time.perf_counter()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(zero)
+        if terminated or truncated:
+            env.reset()
+    return time.perf_counter() - start
+
+
+def _bare(env, steps: int, seed: int) -> float:
+    env.reset(seed=seed)
+    start = time.perf_counter()
+    env.simulator.AdvanceTo(steps * env.dt)
+    return time.perf_counter() - start
+
+
+def bench_env(scenario, steps: int = 100, repeats: int = 3) -> dict:
+    """``rl_env_steps_per_s`` (one feedback-offset env on its rough tile, one core) and
+    ``rl_env_overhead_ratio`` (the env's wall time per simulated second over the same walking
+    diagram advanced bare, trot on flat ground so neither arm falls)."""
+    from tqbot_drake.rl.env import TqbotEnv
+    rough = TqbotEnv("feedback-offset", scenario)
+    rough_walls = [_env_steps(rough, steps, k) for k in range(repeats)]
+    flat = TqbotEnv("feedback-offset", scenario, terrain="flat")
+    env_walls, bare_walls = [], []
+    for k in range(repeats):
+        env_walls.append(_env_steps(flat, steps, k))
+        bare_walls.append(_bare(flat, steps, k))
+    return dict(rl_env_steps_per_s=steps / float(np.median(rough_walls)),
+                rl_env_flat_steps_per_s=steps / float(np.median(env_walls)),
+                rl_env_overhead_ratio=float(np.median(env_walls) / np.median(bare_walls)))
+
+
+def bench_vector(steps: int = 60, envs: int = 2) -> dict:
+    """``rl_vector_scaling``: `LocalVecEnv` throughput with 2 worker processes over 1, the same
+    `envs` flat trot envs either way (build time excluded)."""
+    import torch
+
+    from tqbot_drake.rl.tasks import load_config
+    from tqbot_drake.rl.training import LocalVecEnv
+    config = load_config()
+    rates = {}
+    for workers in (1, 2):
+        vec = LocalVecEnv("feedback-offset", config, envs, workers, terrain="flat")
+        try:
+            zero = torch.zeros(envs, vec.num_actions)
+            vec.step(zero)
+            start = time.perf_counter()
+            for _ in range(steps):
+                vec.step(zero)
+            rates[workers] = steps * envs / (time.perf_counter() - start)
+        finally:
+            vec.close()
+    return dict(rl_vector_steps_per_s_1_worker=rates[1], rl_vector_steps_per_s_2_workers=rates[2],
+                rl_vector_scaling=rates[2] / rates[1])
+
+
+def bench_policy_tick(calls: int = 2000) -> dict:
+    """``policy_tick_us``: one inference of the [512, 256, 128] actor (feedback-all: 45
+    actions), as the `PolicySystem` runs it (`TorchActor`: one thread, no grad)."""
+    import torch
+    from rsl_rl.models import MLPModel
+    from tensordict import TensorDict
+
+    from tqbot_drake.rl.policy import TorchActor, actor_observation_size
+    from tqbot_drake.rl.tasks import load_config, make_task
+    from tqbot_drake.rl.training import make_models_cfg
+    config = load_config()
+    task = make_task("feedback-all", config)
+    sizes = {"policy": actor_observation_size(task), "privileged": 14}
+    cfg = make_models_cfg(config)
+    obs = TensorDict({k: torch.zeros(1, n) for k, n in sizes.items()}, batch_size=[1])
+    model = MLPModel(obs, cfg["obs_groups"], "actor", task.num_actions,
+                     **{k: v for k, v in cfg["actor"].items() if k != "class_name"})
+    actor = TorchActor(dict(actor_state_dict=model.state_dict(), infos=dict(
+        config=config, observation_sizes=sizes, num_actions=task.num_actions)))
+    observation = np.random.default_rng(0).standard_normal(sizes["policy"])
+    for _ in range(100):
+        actor(observation)
+    start = time.perf_counter()
+    for _ in range(calls):
+        actor(observation)
+    return dict(policy_tick_us=(time.perf_counter() - start) / calls * 1e6)
+
+
+def run_rl_benchmarks(scenario, repeats: int = 3) -> dict:
+    results = bench_policy_tick()
+    results.update(bench_env(scenario, repeats=repeats))
+    results.update(bench_vector())
+    return results
+
+
+__all__ = ["run_rl_benchmarks", "bench_env", "bench_vector", "bench_policy_tick"]
