@@ -330,3 +330,27 @@ def test_ray_backend_trains_two_iterations(tmp_path):
         ray.shutdown()
     assert summary["last_iteration"] == 1 and summary["env_steps"] == 2 * 2 * 4
     assert (Path(summary["checkpoint"])).exists()
+
+
+def test_domain_randomisation_draws_per_episode(config):
+    scenario = load_scenario(data=SMALL_TILE + "\nrandomization: {enabled: true}")
+    env = TqbotEnv("feedback-offset", scenario, config, terrain_seed=3, build_seed=1)
+    r = scenario.randomization
+    draws = []
+    for seed in (1, 2):
+        env.reset(seed=seed)
+        for _ in range(3):
+            env.step(np.zeros(15))
+        e = env._episode
+        assert r.friction_min <= e["friction"] <= r.friction_max
+        assert 0 <= e["payload_kg"] <= r.payload_max
+        assert r.motor_strength_min <= e["motor_strength"] <= r.motor_strength_max
+        assert env._middle.get_mass(env.plant_context) == pytest.approx(
+            env._nominal_mass + e["payload_kg"])
+        draws.append((e["friction"], e["payload_kg"], e["motor_strength"]))
+    assert draws[0][:2] != draws[1][:2] and draws[0][2] == draws[1][2]  # strength: per env
+    assert 0 <= env.scenario.actuators.latency_ticks <= r.latency_ticks_max
+    assert env.scenario.actuators.leg_kp == pytest.approx(150.0 * env.motor_strength)
+    off = TqbotEnv("feedback-offset", load_scenario(data=SMALL_TILE), config)
+    off.reset(seed=1)
+    assert "friction" not in off._episode

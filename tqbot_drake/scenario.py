@@ -283,10 +283,11 @@ class DomainRandomization:
     friction_min: float = _check("positive", 0.6)  # feet's Coulomb friction, uniform in range
     friction_max: float = _check("positive", 1.25)
     payload_max: float = _check("nonnegative", 2.0)  # [kg] added to the middle segment, U(0, max)
-    motor_strength_min: float = _check("positive", 0.9)  # leg PD gains scaled by U(min, max)
+    # Leg PD gains scaled by U(min, max) and command latency in whole control periods,
+    # U{0..max}: both change what the diagram is built with (drake 1.51 keeps PD gains on the
+    # model), so each env draws them once when it is built, not per episode.
+    motor_strength_min: float = _check("positive", 0.9)
     motor_strength_max: float = _check("positive", 1.1)
-    # Command latency in whole control periods, U{0..max}; it changes the diagram, so each env
-    # draws it once when it is built (not per episode).
     latency_ticks_max: int = _check("nonnegative", 2)
 
 

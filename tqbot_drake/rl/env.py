@@ -35,7 +35,6 @@ import copy
 import gymnasium as gym
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.analysis import Simulator
 
 from tqbot_drake import metrics
@@ -106,9 +105,14 @@ class TqbotEnv(gym.Env):
             if scenario.actuators.driver != "builtin_pd":
                 raise ValueError("randomization (motor strength) needs actuators.driver = "
                                  f"builtin_pd, not {scenario.actuators.driver!r}")
+            # Drawn once per env: both change what the diagram is built with (drake 1.51 keeps
+            # PD gains on the model, not in the Context).
             rng = np.random.default_rng([int(build_seed), 0x1A7E])
-            scenario.actuators.latency_ticks = int(rng.integers(
-                0, self.randomization.latency_ticks_max + 1))
+            r = self.randomization
+            scenario.actuators.latency_ticks = int(rng.integers(0, r.latency_ticks_max + 1))
+            self.motor_strength = float(rng.uniform(r.motor_strength_min, r.motor_strength_max))
+            scenario.actuators.leg_kp *= self.motor_strength
+            scenario.actuators.leg_kd *= self.motor_strength
         self.scenario = scenario
         self.dt = 1.0 / float(env_cfg["policy_rate_hz"])
         self.max_steps = int(round(float(env_cfg["episode_s"]) / self.dt))
@@ -161,10 +165,6 @@ class TqbotEnv(gym.Env):
         self._foot_radius = scenario.robot.leg.foot_radius
         self._leg_v = self._leg_velocity_indices()
         self._nominal_mass = self._middle.default_mass()
-        self._leg_actuators = [self.plant.GetJointActuatorByName(f"{j}_motor", instance)
-                               for j in ACTUATED_JOINTS[:12]]
-        self._leg_gains = [a.get_controller_gains() for a in self._leg_actuators] \
-            if scenario.actuators.driver == "builtin_pd" else []
         self._foot_geometries = [self.plant.GetCollisionGeometriesForBody(b) for b in self._feet]
         self._stand_height = scenario.stand.leg_height + scenario.robot.leg.foot_radius
 
@@ -235,7 +235,6 @@ class TqbotEnv(gym.Env):
         from pydrake.multibody.plant import CoulombFriction
         friction = float(rng.uniform(r.friction_min, r.friction_max))
         payload = float(rng.uniform(0.0, r.payload_max))
-        strength = float(rng.uniform(r.motor_strength_min, r.motor_strength_max))
         sg_context = self._scene_graph.GetMyMutableContextFromRoot(self.context)
         inspector = self._scene_graph.model_inspector()
         for geometries in self._foot_geometries:
@@ -246,10 +245,7 @@ class TqbotEnv(gym.Env):
                 self._scene_graph.AssignRole(sg_context, self.plant.get_source_id(),
                                              geometry_id, props, RoleAssign.kReplace)
         self._middle.SetMass(self.plant_context, self._nominal_mass + payload)
-        for actuator, gains in zip(self._leg_actuators, self._leg_gains):
-            actuator.set_controller_gains(self.plant_context, PdControllerGains(
-                p=gains.p() * strength, d=gains.d() * strength))
-        return dict(friction=friction, payload_kg=payload, motor_strength=strength,
+        return dict(friction=friction, payload_kg=payload, motor_strength=self.motor_strength,
                     latency_ticks=self.scenario.actuators.latency_ticks)
 
     def step(self, action):
