@@ -131,11 +131,11 @@ def test_seeded_reset_reproduces_the_episode_bit_for_bit(offset_env):
 
 def test_terrain_differs_per_seed_and_is_redrawn(offset_env):
     offset_env.reset(seed=1)
-    heights_1, key_1 = offset_env.terrain.heights[0].copy(), offset_env.tile_key
+    heights_1, key_1 = offset_env.terrain.heights.copy(), offset_env.tile_key
     offset_env.reset(seed=2)
     key_2 = offset_env.tile_key
     assert key_2 != key_1
-    assert not np.allclose(offset_env.terrain.heights[0], heights_1)
+    assert not np.allclose(offset_env.terrain.heights, heights_1)
     # Unseeded resets redraw every env.terrain_redraw_episodes (2) episodes, counting the
     # seeded one.
     keys = []

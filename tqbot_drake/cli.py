@@ -15,6 +15,7 @@ import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from tqbot_drake.atomic import write_text_atomic  # noqa: E402
+from tqbot_drake.errors import UserError  # noqa: E402
 from tqbot_drake.scenario import ScenarioError, load_scenario  # noqa: E402
 
 DIAGRAMS_DIR = Path(__file__).resolve().parent.parent / "diagrams"
@@ -22,6 +23,15 @@ DIAGRAMS_DIR = Path(__file__).resolve().parent.parent / "diagrams"
 
 def _scenario(args):
     return load_scenario(args.scenario) if args.scenario else load_scenario()
+
+
+def _print_summary(summary: dict, as_json: bool, key_width: int, value_format: str = "") -> None:
+    """One JSON object, or one aligned ``key: value`` line per entry."""
+    if as_json:
+        print(json.dumps(summary))
+        return
+    for key, value in summary.items():
+        print(f"{key:>{key_width}}: {format(value, value_format)}")
 
 
 def _write_html(meshcat, path: Path) -> None:
@@ -42,11 +52,7 @@ def cmd_stand(args) -> int:
         out.mkdir(parents=True, exist_ok=True)
         write_text_atomic(out / "stand.json", json.dumps(summary, indent=2) + "\n")
         _plot_stand(result, out / "stand_base_height.png")
-    if args.json:
-        print(json.dumps(summary))
-    else:
-        for key, value in summary.items():
-            print(f"{key:>22}: {value:.6g}")
+    _print_summary(summary, args.json, 22, ".6g")
     return 0
 
 
@@ -221,13 +227,9 @@ def cmd_walk(args) -> int:
     if main_job:
         out.mkdir(parents=True, exist_ok=True)
         write_text_atomic(out / f"walk_{args.gait}.json", json.dumps(summary, indent=2) + "\n")
-    if args.json:
-        print(json.dumps(summary))
-    else:
-        for key, value in summary.items():
-            print(f"{key:>20}: {value}")
-        if main_job:
-            print(f"replay, plot and metrics in {out}")
+    _print_summary(summary, args.json, 20)
+    if main_job:
+        print(f"replay, plot and metrics in {out}")
     return 0
 
 
@@ -240,11 +242,7 @@ def cmd_train(args) -> int:
                     backend=args.backend, address=args.address, seed=args.seed,
                     scenario_yaml=scenario_yaml, progress=not args.json,
                     max_wall_s=args.max_wall)
-    if args.json:
-        print(json.dumps(summary))
-    else:
-        for key, value in summary.items():
-            print(f"{key:>18}: {value}")
+    _print_summary(summary, args.json, 18)
     return 0
 
 
@@ -419,9 +417,7 @@ def main(argv=None) -> int:
     except ScenarioError as e:
         print(f"tqbot: scenario error: {e}", file=sys.stderr)
         return 2
-    except (ValueError, FileNotFoundError, FileExistsError) as e:
-        if args.command not in ("train", "evaluate", "walk"):
-            raise
+    except (UserError, FileNotFoundError, FileExistsError) as e:
         print(f"tqbot: error: {e}", file=sys.stderr)
         return 2
 

@@ -44,6 +44,8 @@ from pydrake.systems.framework import (
 from pydrake.systems.primitives import ConstantVectorSource, MatrixGain, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from tqbot_drake.errors import UserError
+
 NUM_OSCILLATORS = 16
 NUM_OUTPUTS = 15  # oscillators 1..15 produce set-points
 FEEDBACK_SIZE = 3 * NUM_OUTPUTS
@@ -137,7 +139,7 @@ TOPOLOGIES = ("full", "adjacent_1", "adjacent_2", "divergent_1", "divergent_2")
 
 # --- Gaits -----------------------------------------------------------------------------------
 
-class GaitError(ValueError):
+class GaitError(UserError):
     """A malformed gait file."""
 
 

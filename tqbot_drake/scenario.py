@@ -263,15 +263,12 @@ class Terrain:
     """The ground the robot walks on: ``flat`` (the `Ground` box) or ``rough`` (SPEC §5)."""
 
     kind: str = _check("choice", "flat", choices=("flat", "rough"))
-    # Rough ground: a square tile of blocks centred on the start, heights uniform in
+    # Rough ground: one square tile of blocks centred on the origin, heights uniform in
     # ±height_range (thesis: 12 m tiles of 48 × 48 blocks of 0.25 m, ±5 cm).
     tile_size: float = _check("positive", 12.0)  # [m] (thesis)
     blocks_per_side: int = _check("positive", 48)  # (thesis)
     height_range: float = _check("positive", 0.05)  # [m] ± (thesis)
-    seed: int = 0  # tile k of the pool has seed seed + k
-    # Tiles side by side along x (centred on the origin); a learning env starts each episode
-    # on one of them, so a reset needs no geometry change (tqbot_drake.terrain).
-    pool_size: int = _check("positive", 1)
+    seed: int = 0  # the tile's random seed (learning envs redraw it in the Context)
 
 
 @dataclass
@@ -385,9 +382,8 @@ def validate_scenario(scenario: Scenario) -> Scenario:
     if scenario.ground.dynamic_friction > scenario.ground.static_friction:
         raise ScenarioError("ground.dynamic_friction must not exceed ground.static_friction")
     terrain = scenario.terrain
-    if terrain.kind == "rough" and terrain.pool_size * terrain.tile_size >= scenario.ground.size:
-        raise ScenarioError(f"terrain.pool_size × terrain.tile_size = "
-                            f"{terrain.pool_size * terrain.tile_size} m must be smaller than "
+    if terrain.kind == "rough" and terrain.tile_size >= scenario.ground.size:
+        raise ScenarioError(f"terrain.tile_size = {terrain.tile_size} m must be smaller than "
                             f"ground.size = {scenario.ground.size} m")
     r = scenario.randomization
     for low, high in (("friction_min", "friction_max"),

@@ -36,7 +36,7 @@ import contextlib
 
 import numpy as np
 from pydrake.geometry import Box, Meshcat, MeshcatParams, Role
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.framework import DiagramBuilder
@@ -62,7 +62,12 @@ from tqbot_drake.model import (
     add_tqbot,
 )
 from tqbot_drake.spine_statics import SpineGeometry, solve_spine_statics
-from tqbot_drake.terrain import RoughTerrain, add_rough_terrain, block_heights, tile_seeds
+from tqbot_drake.terrain import (
+    RoughTerrain,
+    add_rough_terrain,
+    block_heights,
+    max_height_near,
+)
 
 PLANT_NAME = "plant"
 COMMAND_HOLD = "command_hold"
@@ -78,9 +83,9 @@ def add_ground(plant, scenario, visual: bool = True):
 
     Flat: a large box, top face at z = 0 (a box rather than a HalfSpace: Drake warns that
     half-spaces cannot touch deformables). Rough (``terrain.kind``): the tile of blocks of
-    `tqbot_drake.terrain`, heights from ``terrain.seed``, on a flat box lowered to the blocks'
-    lowest possible top. `visual` false skips the blocks' illustration geometry (nothing draws
-    them; learning envs).
+    `tqbot_drake.terrain`, heights from ``terrain.seed``, on the flat box lowered to the
+    blocks' lowest possible top. `visual` false skips the blocks' illustration geometry
+    (nothing draws them; learning envs).
     """
     friction = CoulombFriction(scenario.ground.static_friction, scenario.ground.dynamic_friction)
     size = scenario.ground.size
@@ -291,9 +296,11 @@ def add_measured_joint_state(builder, plant, instance, hold_output, a1_torque=No
     joint state: with the ``a1`` driver the `A1Actuator`'s torque; with ``builtin_pd``
     sat(kp (q_d − q) + kd (dq_d − dq) + τ_ff) at the scenario's gains and effort limit (the
     plant's implicit PD applies the same law at the step's end velocities, so the two differ
-    by one step's change). All C++ (gains, a saturation): reading it costs no Python call and,
-    unlike the plant's net-actuation port, no contact solve of its own (measured: that port
-    and the contact results each cost ~0.35 ms per read between solves).
+    by one step's change). All C++ (gains, a saturation): reading it costs no Python call and no
+    contact solve of its own, which the plant's on-demand outputs do (measured in one run, 50
+    reads at 50 Hz during a trot: the contact results cost 0.36 ms a read, and the policy's
+    observation 0.54 ms while it read the net-actuation port; with this law and the env's
+    geometric contact check, the env's whole observation took 0.54 ms).
 
     The controller and policies read this port, as they would the real robot's motor replies,
     never the plant's full state.
@@ -334,23 +341,23 @@ def add_measured_joint_state(builder, plant, instance, hold_output, a1_torque=No
 
 
 def find_rough_terrain(station, scenario) -> RoughTerrain | None:
-    """The station's `RoughTerrain` (None on flat ground), found by the blocks' names."""
+    """The station's `RoughTerrain` (None on flat ground), its blocks found by name (a Diagram
+    cannot carry what `add_ground` returned)."""
     if scenario.terrain.kind != "rough":
         return None
-    plant = get_plant(station)
     inspector = station.GetSubsystemByName("scene_graph").model_inspector()
     terrain = scenario.terrain
     n = terrain.blocks_per_side
-    ids = [[None] * (n * n) for _ in range(terrain.pool_size)]
+    ids = [None] * (n * n)
     for geometry_id in inspector.GetGeometries(inspector.world_frame_id(), Role.kProximity):
         name = inspector.GetName(geometry_id).rsplit("::", 1)[-1]
         if name.startswith("block_"):
-            tile, i, j = (int(k) for k in name.split("_")[1:4])
-            ids[tile][i * n + j] = geometry_id
-    if any(g is None for tile in ids for g in tile):
+            i, j = (int(k) for k in name.split("_")[1:3])
+            ids[i * n + j] = geometry_id
+    if any(g is None for g in ids):
         raise RuntimeError("the station's rough terrain is incomplete (blocks missing)")
-    return RoughTerrain(terrain, plant.get_source_id(), ids,
-                        [block_heights(terrain, seed) for seed in tile_seeds(terrain)])
+    return RoughTerrain(terrain, get_plant(station).get_source_id(), ids,
+                        block_heights(terrain, terrain.seed))
 
 
 @contextlib.contextmanager
@@ -388,24 +395,23 @@ def set_held_command(station, root_context, command) -> None:
 
 
 START_CLEARANCE = 0.005  # [m] on rough ground, the feet start this far above the highest block
+FOOTPRINT_HALF_WIDTH = 0.75  # [m] the robot's footprint at any heading, from its centre
 
 
-def start_lift(scenario, heights=None) -> float:
-    """[m] How far the standing pose starts above z = 0: on rough ground the highest block top
-    within 0.75 m of the tile's centre (the robot's footprint, any heading) plus
-    `START_CLEARANCE`, so no foot starts inside a block; it drops onto them. `heights` ((n, n))
-    defaults to those of tile 0."""
+def start_lift(scenario, xy=(0.0, 0.0), heights=None) -> float:
+    """[m] How far the standing pose starts above z = 0 at xy: on rough ground the highest
+    block within the robot's footprint (`FOOTPRINT_HALF_WIDTH`) plus `START_CLEARANCE`, so no
+    foot starts inside a block; it drops onto them. `heights` ((n, n)) defaults to those of
+    ``terrain.seed``."""
     terrain = scenario.terrain
     if terrain.kind != "rough":
         return 0.0
     heights = block_heights(terrain, terrain.seed) if heights is None else heights
-    n = terrain.blocks_per_side
-    c = (np.arange(n) - (n - 1) / 2) * terrain.tile_size / n
-    near = np.abs(c) <= 0.75
-    return float(np.max(heights[np.ix_(near, near)]) + START_CLEARANCE)
+    return max_height_near(terrain, heights, xy, FOOTPRINT_HALF_WIDTH) + START_CLEARANCE
 
 
-def set_standing_state(station, root_context, scenario) -> None:
+def set_standing_state(station, root_context, scenario, xy=(0.0, 0.0), heading: float = 0.0,
+                       heights=None) -> None:
     """Puts the robot in its IK standing pose, feet on the ground, at rest, holding the pose.
 
     Args:
@@ -413,6 +419,8 @@ def set_standing_state(station, root_context, scenario) -> None:
         root_context: the root Context of the diagram that contains the station (or of the
             station itself).
         scenario: the station's scenario.
+        xy, heading: where the middle segment stands [m] and which way it faces [rad].
+        heights: the rough blocks' heights in this Context (default: those of the seed).
     """
     plant = station if isinstance(station, MultibodyPlant) else get_plant(station)
     context = plant.GetMyMutableContextFromRoot(root_context)
@@ -426,9 +434,10 @@ def set_standing_state(station, root_context, scenario) -> None:
         # Start with the wires already wound to their pretension: no transient at t = 0.
         for name, psi in zip(WINCH_JOINTS, neutral_winch_command(scenario)[0]):
             plant.GetJointByName(name, instance).set_angle(context, psi)
-    height = scenario.stand.leg_height + scenario.robot.leg.foot_radius + start_lift(scenario)
-    plant.SetFreeBodyPose(context, plant.GetBodyByName("middle", instance),
-                          RigidTransform([0.0, 0.0, height]))
+    height = (scenario.stand.leg_height + scenario.robot.leg.foot_radius
+              + start_lift(scenario, xy, heights))
+    plant.SetFreeBodyPose(context, plant.GetBodyByName("middle", instance), RigidTransform(
+        RotationMatrix.MakeZRotation(heading), [xy[0], xy[1], height]))
     plant.SetVelocities(context, instance, np.zeros(plant.num_velocities(instance)))
     if station is not plant:
         mass = plant.CalcTotalMass(context, [instance])

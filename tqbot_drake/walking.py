@@ -95,9 +95,7 @@ def make_walking_diagram(scenario, schedule=None, meshcat=None, topology: str = 
     ``parts`` holds ``station``, ``controller``, ``policy`` (or None) and with loggers
     ``state_log``, ``setpoint_log``, ``stance_log`` and ``contact_monitor``.
     """
-    if policy is not None and not hasattr(policy, "task"):
-        from tqbot_drake.rl.policy import load_policy_system
-        policy = load_policy_system(policy, scenario)
+    policy = policy_system(policy, scenario)
     if schedule is None:
         if policy is None:
             raise ValueError("make_walking_diagram needs a gait schedule or a policy")
@@ -116,29 +114,41 @@ def make_walking_diagram(scenario, schedule=None, meshcat=None, topology: str = 
     parts = dict(station=station, controller=controller, policy=None)
     if policy is not None:
         parts["policy"] = _add_policy(builder, policy, station, controller, command)
-    if not loggers:
-        diagram = builder.Build()
-        diagram.set_name("tqbot_walking")
-        return diagram, parts
+    if loggers:
+        parts.update(_add_loggers(builder, station, controller))
+    diagram = builder.Build()
+    diagram.set_name("tqbot_walking")
+    return diagram, parts
+
+
+def _add_loggers(builder, station, controller) -> dict:
+    """The 50 Hz state, set-point and stance loggers and the body-contact monitor."""
     period = 1.0 / LOG_RATE_HZ
+    parts = {}
     for key, system, port in (("state_log", station, "tqbot.state"),
                               ("setpoint_log", controller, "setpoints"),
                               ("stance_log", controller, "stance_weight")):
         output = system.GetOutputPort(port)
         parts[key] = builder.AddNamedSystem(key, VectorLogSink(output.size(), period))
         builder.Connect(output, parts[key].get_input_port())
-    plant = get_plant(station)
     parts["contact_monitor"] = builder.AddNamedSystem("body_contact_monitor",
-                                                      BodyContactMonitor(plant))
+                                                      BodyContactMonitor(get_plant(station)))
     builder.Connect(station.GetOutputPort("plant.contact_results"),
                     parts["contact_monitor"].get_input_port())
-    diagram = builder.Build()
-    diagram.set_name("tqbot_walking")
-    return diagram, parts
+    return parts
+
+
+def policy_system(policy, scenario):
+    """A `PolicySystem` as given, one loaded from a checkpoint path, or None."""
+    if policy is None or hasattr(policy, "task"):
+        return policy
+    from tqbot_drake.rl.policy import load_policy_system
+    return load_policy_system(policy, scenario)
 
 
 def _add_policy(builder, policy, station, controller, command):
     """Wires a `PolicySystem` between the station's measurements and the controller."""
+    from tqbot_drake.rl.tasks import ConfigError
     policy = builder.AddSystem(policy)
     builder.Connect(station.GetOutputPort("tqbot.measured_joint_state"),
                     policy.GetInputPort("measured_joint_state"))
@@ -151,11 +161,11 @@ def _add_policy(builder, policy, station, controller, command):
             builder.ExportInput(policy.GetInputPort("command"), "policy.command")
         else:
             if not np.isfinite(command):
-                raise ValueError(f"policy command {command!r} m/s is not finite")
+                raise ConfigError(f"policy command {command!r} m/s is not finite")
             source = builder.AddNamedSystem("policy_command", ConstantVectorSource([command]))
             builder.Connect(source.get_output_port(), policy.GetInputPort("command"))
     elif command is not None:
-        raise ValueError(f"the {policy.task.name} policy takes no speed command")
+        raise ConfigError(f"the {policy.task.name} policy takes no speed command")
     if policy.HasInputPort("action"):
         builder.ExportInput(policy.GetInputPort("action"), "policy.action")
     return policy
@@ -215,17 +225,16 @@ def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
         command: [m/s] a spine policy's speed command (default: the middle of its range).
     """
     scenario = copy.deepcopy(scenario)
-    if policy is not None:
-        if not hasattr(policy, "task"):
-            from tqbot_drake.rl.policy import load_policy_system
-            policy = load_policy_system(policy, scenario)
-        if policy.task.command_range is not None and command is None:
-            command = float(np.mean(policy.task.command_range))
-        schedule = schedule or policy.task.gait_schedule()
     if spine_model is not None:
         scenario.robot.spine.model = spine_model
     if configuration is not None:
         scenario.robot.spine.configuration = configuration
+    # After the overrides: the policy's reference pose depends on the spine model.
+    policy = policy_system(policy, scenario)
+    if policy is not None:
+        if policy.task.command_range is not None and command is None:
+            command = float(np.mean(policy.task.command_range))
+        schedule = schedule or policy.task.gait_schedule()
     schedule = schedule or gait_schedule(gait, yaw_offset)
     diagram, parts = make_walking_diagram(scenario, schedule, meshcat,
                                           initial_phases=initial_phases, policy=policy,
@@ -247,10 +256,11 @@ def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
     return _result(scenario, schedule, parts, context, t, wall)
 
 
-def prepare_walk(parts, context, scenario) -> None:
-    """Standing pose, CPG soft start, and the motors holding the controller's first command."""
+def prepare_walk(parts, context, scenario, **pose) -> None:
+    """Standing pose (`pose`: `set_standing_state`'s xy, heading, heights), CPG soft start, and
+    the motors holding the controller's first command."""
     station, controller = parts["station"], parts["controller"]
-    set_standing_state(station, context, scenario)
+    set_standing_state(station, context, scenario, **pose)
     cpg = controller.GetSubsystemByName("cpg")
     cpg.SetSoftStart(cpg.GetMyMutableContextFromRoot(context))
     set_held_command(station, context, controller.GetOutputPort("tqbot.command").Eval(
@@ -301,5 +311,5 @@ def _result(scenario, schedule, parts, context, simulated, wall) -> WalkResult:
         joint_positions=x[:, 7:nq])
 
 
-__all__ = ["run_walk", "make_walking_diagram", "prepare_walk", "gait_schedule", "WalkResult",
-           "BodyContactMonitor", "LOG_RATE_HZ"]
+__all__ = ["run_walk", "make_walking_diagram", "prepare_walk", "policy_system", "gait_schedule",
+           "WalkResult", "BodyContactMonitor", "LOG_RATE_HZ"]

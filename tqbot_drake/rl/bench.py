@@ -67,20 +67,14 @@ def bench_vector(steps: int = 60, envs: int = 2) -> dict:
 def bench_policy_tick(calls: int = 2000) -> dict:
     """``policy_tick_us``: one inference of the [512, 256, 128] actor (feedback-all: 45
     actions), as the `PolicySystem` runs it (`TorchActor`: one thread, no grad)."""
-    import torch
-    from rsl_rl.models import MLPModel
-    from tensordict import TensorDict
-
+    from tqbot_drake.rl.env import PRIVILEGED_SIZE
     from tqbot_drake.rl.policy import TorchActor, actor_observation_size
     from tqbot_drake.rl.tasks import load_config, make_task
-    from tqbot_drake.rl.training import make_models_cfg
+    from tqbot_drake.rl.training import build_model, make_models_cfg
     config = load_config()
     task = make_task("feedback-all", config)
-    sizes = {"policy": actor_observation_size(task), "privileged": 14}
-    cfg = make_models_cfg(config)
-    obs = TensorDict({k: torch.zeros(1, n) for k, n in sizes.items()}, batch_size=[1])
-    model = MLPModel(obs, cfg["obs_groups"], "actor", task.num_actions,
-                     **{k: v for k, v in cfg["actor"].items() if k != "class_name"})
+    sizes = {"policy": actor_observation_size(task), "privileged": PRIVILEGED_SIZE}
+    model = build_model(make_models_cfg(config), "actor", sizes, task.num_actions)
     actor = TorchActor(dict(actor_state_dict=model.state_dict(), infos=dict(
         config=config, observation_sizes=sizes, num_actions=task.num_actions)))
     observation = np.random.default_rng(0).standard_normal(sizes["policy"])

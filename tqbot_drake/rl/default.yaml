@@ -7,15 +7,17 @@ env:
   # Rough ground (feedback tasks): each episode starts at a uniform place within ± start_range
   # of the env's tile centre (x and y) and a heading uniform in ± heading_range; every
   # terrain_redraw_episodes episodes the whole tile is redrawn (about 2 s: tqbot_drake.terrain).
-  start_range: 3.0              # [m]
+  start_range: 3.0              # [m] (assumed: 20 s of trot covers < 3 m, so the robot stays on
+                                # the 12 m tile)
   heading_range: 3.14159        # [rad]
-  terrain_redraw_episodes: 4
-  # a ∈ [-1, 1] (the action space) → feedback F = scale · a, per feedback family [rad].
-  # Offsets and amplitudes up to 0.15 rad are the size of the gait's own amplitudes (hip 0.175,
-  # knee 0.4 rad); the phase shift reaches ±π/4 (assumed).
+  terrain_redraw_episodes: 4    # (assumed: 2 s per redraw against ~8 s per 20 s episode)
+  # a ∈ [-1, 1] (the action space) → feedback F = scale · a, per feedback family [rad]
+  # (assumed: offsets and amplitudes up to 0.15 rad, the size of the gait's own amplitudes —
+  # hip 0.175, knee 0.4 rad; phase shifts up to ±π/4).
   action_scale: {offset: 0.15, amplitude: 0.15, phase: 0.785}
-  # The spine task drives roll, pitch, yaw (oscillators 1-3) only: offsets and amplitudes up to
-  # 0.15 rad (8.6°, inside the spine's ±20° closure workspace), phase shifts up to ±π/2.
+  # The spine task drives roll, pitch, yaw (oscillators 1-3) only (assumed: offsets and
+  # amplitudes up to 0.15 rad = 8.6°, inside the spine's ±20° closure workspace; phase shifts
+  # up to ±π/2).
   spine_action_scale: {offset: 0.15, amplitude: 0.15, phase: 1.571}
   # Spine task: commanded forward speed [m/s], uniform per episode. SPEC's ranges (0.35-1.5
   # m/s) are 3-10x what the CPG gaits reach on our model. Measured, 20 s on flat ground, mean
@@ -29,10 +31,14 @@ env:
     pace: [0.11, 0.33]
     bound: [0.10, 0.29]
   tracking_sigma_sq: 0.01       # [m²/s²] exp(-(c - v)²/σ²); thesis 0.25 at ~5x our speeds
-  feet_air_time_target: 0.3     # [s] legged_gym's air-time reward pays air time beyond this
+  feet_air_time_target: 0.3     # [s] air time beyond this is paid (assumed; legged_gym: 0.5 at
+                                # faster gaits than our 1 Hz trot)
   # Reward = dt · Σ weight · term (each term a function in tqbot_drake/rl/rewards.py, logged per
   # episode). Penalties have negative weights. Forms: the standard legged-locomotion ones
-  # (SPEC §5; the thesis prints several with garbled signs).
+  # (SPEC §5; the thesis prints several with garbled signs). Weights: SPEC's for vertical
+  # velocity (0.005), joint acceleration (2.5e-7), action rate (0.005) and body collision (1);
+  # the others assumed, at legged_gym's scales (velocity 1, yaw rate 0.5, roll/pitch rate 0.05)
+  # and 0.5 for the air time.
   rewards:
     feedback:
       forward_velocity: 1.0

@@ -34,22 +34,17 @@ import copy
 
 import gymnasium as gym
 import numpy as np
-from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
 
 from tqbot_drake import metrics
+from tqbot_drake.controller import roll_pitch_yaw
 from tqbot_drake.leg_kinematics import standing_leg_angles
 from tqbot_drake.model import ACTUATED_JOINTS, LEG_NAMES, MODEL_NAME
 from tqbot_drake.rl import rewards
 from tqbot_drake.rl.policy import PolicySystem, actor_observation_size, check_action
-from tqbot_drake.rl.tasks import load_config, make_task
+from tqbot_drake.rl.tasks import ConfigError, load_config, make_task
 from tqbot_drake.scenario import load_scenario
-from tqbot_drake.station import (
-    START_CLEARANCE,
-    find_rough_terrain,
-    get_plant,
-    neutral_winch_command,
-)
+from tqbot_drake.station import find_rough_terrain, get_plant, neutral_winch_command
 from tqbot_drake.terrain import block_heights
 from tqbot_drake.walking import make_walking_diagram, prepare_walk
 
@@ -78,11 +73,12 @@ class TqbotEnv(gym.Env):
         config: the learning configuration (`load_config()` when None).
         terrain: "flat" or "rough" (default: the task's: rough for feedback, flat for spine).
         terrain_seed: first key of every rough tile this env draws; give each env of a vector
-            its own, and evaluation envs seeds never used in training.
-        build_seed: draws what is fixed when the env is built (the randomised command latency).
+            its own, and evaluation envs seeds that training never uses.
+        build_seed: draws what is fixed when the env is built (with randomisation on: the
+            command latency and the motor strength).
         actor: a callable observation → action run inside the `PolicySystem` (the deployed
-            LeafSystem, e.g. a `TorchActor`): `step` then takes ``None`` and the action the
-            system chose is in ``info["action"]``. Evaluation uses this.
+            LeafSystem, e.g. a `TorchActor`): `step` then takes ``None``. Either way
+            ``info["action"]`` is the action applied (clipped to the action space).
     """
 
     metadata = {"render_modes": []}
@@ -98,12 +94,11 @@ class TqbotEnv(gym.Env):
         scenario.terrain.kind = terrain or self.task.terrain
         self.terrain_seed = int(terrain_seed)
         if scenario.terrain.kind == "rough":
-            scenario.terrain.pool_size = 1
             scenario.terrain.seed = self.terrain_seed
         self.randomization = scenario.randomization
         if self.randomization.enabled:
             if scenario.actuators.driver != "builtin_pd":
-                raise ValueError("randomization (motor strength) needs actuators.driver = "
+                raise ConfigError("randomization (motor strength) needs actuators.driver = "
                                  f"builtin_pd, not {scenario.actuators.driver!r}")
             # Drawn once per env: both change what the diagram is built with (drake 1.51 keeps
             # PD gains on the model, not in the Context).
@@ -165,8 +160,6 @@ class TqbotEnv(gym.Env):
         self._foot_radius = scenario.robot.leg.foot_radius
         self._leg_v = self._leg_velocity_indices()
         self._nominal_mass = self._middle.default_mass()
-        self._foot_geometries = [self.plant.GetCollisionGeometriesForBody(b) for b in self._feet]
-        self._stand_height = scenario.stand.leg_height + scenario.robot.leg.foot_radius
 
         n_a = self.task.num_actions
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n_a,), dtype=np.float32)
@@ -180,6 +173,8 @@ class TqbotEnv(gym.Env):
     # --- episode -------------------------------------------------------------------------------
 
     def reset(self, *, seed=None, options=None):
+        """A new episode (module docstring); ``options={"command": v}`` fixes the spine task's
+        speed command [m/s] instead of drawing it."""
         super().reset(seed=seed)
         rng = self.np_random
         context = self.context
@@ -189,7 +184,7 @@ class TqbotEnv(gym.Env):
                                          or self._episodes_on_tile >= self._redraw_every):
             key = (self.terrain_seed, int(rng.integers(2 ** 62)))
             if key != self.tile_key:
-                self.terrain.set_heights(self._scene_graph, context, 0,
+                self.terrain.set_heights(self._scene_graph, context,
                                          block_heights(self.scenario.terrain, key))
                 self.tile_key = key
             self._episodes_on_tile = 0
@@ -202,14 +197,9 @@ class TqbotEnv(gym.Env):
             command = float(options["command"])
             if not np.isfinite(command):
                 raise ValueError(f"env reset: command {command!r} is not finite")
-        prepare_walk(self.parts, context, self.scenario)
-        start, lift = np.zeros(2), 0.0
-        if self.terrain is not None:
-            start = self.terrain.tile_centre(0) + offset
-            lift = self.terrain.max_height_near(start, 0.75) + START_CLEARANCE
-        X_WB = RigidTransform(RotationMatrix.MakeZRotation(heading),
-                              [start[0], start[1], self._stand_height + lift])
-        self.plant.SetFreeBodyPose(self.plant_context, self._middle, X_WB)
+        start = np.zeros(2) if self.terrain is None else offset  # the tile is centred on 0
+        prepare_walk(self.parts, context, self.scenario, xy=start, heading=heading,
+                     heights=None if self.terrain is None else self.terrain.heights)
         randomised = self._randomise(rng)
         if self._action_port is not None:
             self._action_port.FixValue(context, np.zeros(self.task.num_actions))
@@ -237,13 +227,14 @@ class TqbotEnv(gym.Env):
         payload = float(rng.uniform(0.0, r.payload_max))
         sg_context = self._scene_graph.GetMyMutableContextFromRoot(self.context)
         inspector = self._scene_graph.model_inspector()
-        for geometries in self._foot_geometries:
-            for geometry_id in geometries:
-                props = ProximityProperties(inspector.GetProximityProperties(geometry_id))
-                props.UpdateProperty("material", "coulomb_friction",
-                                     CoulombFriction(friction, friction))
-                self._scene_graph.AssignRole(sg_context, self.plant.get_source_id(),
-                                             geometry_id, props, RoleAssign.kReplace)
+        for geometry_id, role in self._geometry_role.items():
+            if isinstance(role, str):
+                continue  # not a foot
+            props = ProximityProperties(inspector.GetProximityProperties(geometry_id))
+            props.UpdateProperty("material", "coulomb_friction",
+                                 CoulombFriction(friction, friction))
+            self._scene_graph.AssignRole(sg_context, self.plant.get_source_id(), geometry_id,
+                                         props, RoleAssign.kReplace)
         self._middle.SetMass(self.plant_context, self._nominal_mass + payload)
         return dict(friction=friction, payload_kg=payload, motor_strength=self.motor_strength,
                     latency_ticks=self.scenario.actuators.latency_ticks)
@@ -255,9 +246,8 @@ class TqbotEnv(gym.Env):
         if self._actor_inside:
             if action is not None:
                 raise ValueError("this env's PolicySystem runs its own actor: step(None)")
-        else:
-            action = np.clip(check_action(action, self.task.num_actions), -1.0, 1.0)
-            self._action_port.FixValue(self.context, action)
+        else:  # checked here, so a bad action is reported as such, not from inside AdvanceTo
+            self._action_port.FixValue(self.context, check_action(action, self.task.num_actions))
         episode["steps"] += 1
         t = episode["steps"] * self.dt
         try:
@@ -266,8 +256,8 @@ class TqbotEnv(gym.Env):
             raise SimulationDiverged(
                 f"{self.task.name}: the simulation failed at t = {t:.3f} s "
                 f"(tile {episode['tile']}, heading {episode['heading']:.3f}): {e}") from e
-        if self._actor_inside:  # what the system latched at this period's start
-            action = self._action_state.Eval(self.policy_context).copy()
+        # What the policy system latched (clipped to the action space) at this period's start.
+        action = self._action_state.Eval(self.policy_context).copy()
         observation, measured = self._observe()
         if not np.all(np.isfinite(observation["policy"])):
             raise SimulationDiverged(f"{self.task.name}: non-finite state at t = {t:.3f} s")
@@ -309,7 +299,7 @@ class TqbotEnv(gym.Env):
         c, s = self._cos, self._sin
         velocity = np.array([c * v_W[0] + s * v_W[1], -s * v_W[0] + c * v_W[1], v_W[2]])
         omega_B = R.inverse().multiply(V.rotational())
-        rpy = _roll_pitch(R.matrix())
+        rpy = roll_pitch_yaw(R.ToQuaternion().wxyz())[:2]
         p = X.translation()
         ground = self._ground_height(np.array([p[:2]]))[0]
         feet = np.array([plant.EvalBodyPoseInWorld(pc, b).translation() for b in self._feet])
@@ -378,11 +368,6 @@ class TqbotEnv(gym.Env):
                     stability_value=stability, fell=fall_reason is not None,
                     fall_reason=fall_reason, command=e["command"], tile=e["tile"],
                     heading=e["heading"])
-
-
-def _roll_pitch(R) -> np.ndarray:
-    """(roll, pitch) of R = R_z R_y R_x."""
-    return np.array([np.arctan2(R[2, 1], R[2, 2]), np.arcsin(np.clip(-R[2, 0], -1.0, 1.0))])
 
 
 __all__ = ["TqbotEnv", "reference_positions", "SimulationDiverged", "PRIVILEGED_SIZE"]

@@ -54,15 +54,16 @@ def evaluate(policy, episodes: int = 5, terrain: str | None = None, seed: int = 
 
     from tqbot_drake.rl.env import TqbotEnv
     from tqbot_drake.rl.policy import TorchActor, checkpoint_path, load_checkpoint
+    from tqbot_drake.rl.tasks import ConfigError
     if episodes < 1:
-        raise ValueError(f"--episodes must be at least 1, got {episodes}")
+        raise ConfigError(f"--episodes must be at least 1, got {episodes}")
     path = checkpoint_path(policy)
     checkpoint = load_checkpoint(path)
     info = checkpoint["infos"]
     config = copy.deepcopy(info["config"])
     if duration is not None:
         if not duration > 0:
-            raise ValueError(f"--duration must be positive, got {duration}")
+            raise ConfigError(f"--duration must be positive, got {duration}")
         config["env"]["episode_s"] = float(duration)
     kwargs = dict(task=info["task"], scenario=scenario, config=config, terrain=terrain,
                   terrain_seed=EVAL_TERRAIN_SEED + seed)

@@ -26,6 +26,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from tqbot_drake.controller import roll_pitch_yaw
 from tqbot_drake.cpg import FEEDBACK_SIZE, NUM_OSCILLATORS
 from tqbot_drake.model import NUM_ACTUATORS
+from tqbot_drake.rl.tasks import ConfigError
 from tqbot_drake.station import MEASURED_JOINT_STATE_SIZE
 
 HIP_OSCILLATORS = np.arange(8, 12)  # SPEC §4.1: 8-11 are the hips, LF, LR, RF, RR
@@ -96,9 +97,8 @@ class PolicySystem(LeafSystem):
         self._action_in = self.DeclareVectorInputPort("action", n_a) if actor is None else None
         self._action_state = self.DeclareDiscreteState(n_a)
         self._feedback_state = self.DeclareDiscreteState(FEEDBACK_SIZE)
-        period = 1.0 / float(config["env"]["policy_rate_hz"])
-        self.period = period
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(1.0 / float(config["env"]["policy_rate_hz"]),
+                                                0.0, self._update)
         self.DeclareStateOutputPort("feedback", self._feedback_state)
         self.DeclareStateOutputPort("action", self._action_state)
         self.DeclareVectorOutputPort("observation", actor_observation_size(task),
@@ -131,22 +131,17 @@ class TorchActor:
 
     def __init__(self, checkpoint: dict):
         import torch
-        from rsl_rl.models import MLPModel
-        from tensordict import TensorDict
 
-        from tqbot_drake.rl.training import make_models_cfg
+        from tqbot_drake.rl.training import build_model, make_models_cfg
         torch.set_num_threads(1)
         info = checkpoint["infos"]
-        dims = info["observation_sizes"]
-        obs = TensorDict({k: torch.zeros(1, n) for k, n in dims.items()}, batch_size=[1])
-        cfg = make_models_cfg(info["config"])
-        actor_cfg = {k: v for k, v in cfg["actor"].items() if k != "class_name"}
-        model = MLPModel(obs, cfg["obs_groups"], "actor", info["num_actions"], **actor_cfg)
+        model = build_model(make_models_cfg(info["config"]), "actor", info["observation_sizes"],
+                            info["num_actions"])
         model.load_state_dict(checkpoint["actor_state_dict"])
         model.eval()
         self._module = model.as_jit().eval()
         self._torch = torch
-        self._buffer = torch.zeros(1, dims["policy"])
+        self._buffer = torch.zeros(1, info["observation_sizes"]["policy"])
 
     def __call__(self, observation) -> np.ndarray:
         with self._torch.inference_mode():
@@ -177,10 +172,10 @@ def load_checkpoint(path) -> dict:
     try:
         checkpoint = torch.load(path, weights_only=False, map_location="cpu")
     except Exception as e:  # noqa: BLE001 — torch raises many types for a bad file
-        raise ValueError(f"{path} is not a readable torch checkpoint: {e}") from e
+        raise ConfigError(f"{path} is not a readable torch checkpoint: {e}") from e
     info = checkpoint.get("infos") if isinstance(checkpoint, dict) else None
     if not isinstance(info, dict) or "task" not in info or "actor_state_dict" not in checkpoint:
-        raise ValueError(f"{path} is not a tqbot policy checkpoint (written by `tqbot train`)")
+        raise ConfigError(f"{path} is not a tqbot policy checkpoint (written by `tqbot train`)")
     return checkpoint
 
 
@@ -191,11 +186,10 @@ def _policy_from_checkpoint(path, scenario, expect: str | None):
     info = checkpoint["infos"]
     task = make_task(info["task"], info["config"])
     if expect is not None and task.kind != expect:
-        raise ValueError(f"{path} holds a {task.kind} policy ({task.name}), not a {expect} one")
+        raise ConfigError(f"{path} holds a {task.kind} policy ({task.name}), not a {expect} one")
     system = PolicySystem(task, info["config"], reference_positions(scenario),
                           TorchActor(checkpoint))
     system.set_name(f"policy_{task.name}")
-    system.checkpoint = checkpoint
     return system
 
 

@@ -22,6 +22,7 @@ import numpy as np
 import yaml
 
 from tqbot_drake.cpg import FEEDBACK_SIZE, NUM_OUTPUTS, Gait, load_gait
+from tqbot_drake.errors import UserError
 
 DEFAULT_CONFIG = Path(__file__).with_name("default.yaml")
 FEEDBACK_VARIANTS = ("offset", "amplitude", "all")
@@ -31,8 +32,9 @@ TASK_NAMES = tuple(f"feedback-{v}" for v in FEEDBACK_VARIANTS) + tuple(
 FAMILIES = ("offset", "amplitude", "phase")  # F^x, F^r, F^v: blocks of 15 in the feedback
 
 
-class ConfigError(ValueError):
-    """A learning configuration or task name that cannot be used."""
+class ConfigError(UserError):
+    """A learning configuration, task name, policy file or command-line value that cannot be
+    used (`tqbot` prints it as one ``tqbot: error:`` line and exits 2)."""
 
 
 @dataclasses.dataclass(frozen=True)

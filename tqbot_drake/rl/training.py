@@ -31,8 +31,10 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from rsl_rl.env import VecEnv
 
 from tqbot_drake.atomic import write_text_atomic
+from tqbot_drake.rl.tasks import ConfigError
 
 CHECKPOINT = "model_latest.pt"
 
@@ -43,6 +45,34 @@ def make_models_cfg(config: dict) -> dict:
     cfg.setdefault("check_for_nan", True)
     cfg["logger"] = "tensorboard"
     return cfg
+
+
+def build_model(cfg: dict, name: str, observation_sizes: dict, output_dim: int):
+    """rsl-rl's `MLPModel` for ``name`` ("actor" or "critic") as `OnPolicyRunner` builds it,
+    from a `make_models_cfg` configuration and the observation groups' sizes."""
+    import torch
+    from rsl_rl.models import MLPModel
+    from tensordict import TensorDict
+    obs = TensorDict({k: torch.zeros(1, int(n)) for k, n in observation_sizes.items()},
+                     batch_size=[1])
+    kwargs = {k: v for k, v in cfg[name].items() if k != "class_name"}
+    return MLPModel(obs, cfg["obs_groups"], name, output_dim, **kwargs)
+
+
+def scatter(slices, num_envs: int, parts, axis: int = 0) -> np.ndarray:
+    """One array over all envs from per-worker arrays (worker w holds env indices
+    ``slices[w]`` along `axis`)."""
+    shape = list(parts[0].shape)
+    shape[axis] = num_envs
+    out = np.empty(shape, parts[0].dtype)
+    for indices, part in zip(slices, parts):
+        out[(slice(None),) * axis + (indices,)] = part
+    return out
+
+
+def scatter_obs(slices, num_envs: int, parts) -> dict:
+    """`scatter` for observation dicts."""
+    return {k: scatter(slices, num_envs, [p[k] for p in parts]) for k in parts[0]}
 
 
 # --- environments in one process ---------------------------------------------------------------
@@ -66,9 +96,6 @@ class EnvGroup:
     def reset(self):
         observations = [env.reset(seed=seed)[0] for env, seed in zip(self.envs, self.seeds)]
         self._observations = _stack(observations)
-        return self._observations
-
-    def observations(self):
         return self._observations
 
     def step(self, actions):
@@ -112,26 +139,18 @@ class EnvGroup:
                 fragment["dones"].append(dones)
                 fragment["time_outs"].append(time_outs)
                 episodes.append(done_episodes)
-        fragment = {k: (np.stack(v) if k != "params" else
-                        [np.stack([p[i] for p in v]) for i in range(len(v[0]))])
-                    for k, v in fragment.items()}
+        params = fragment.pop("params")
+        fragment = {k: np.stack(v) for k, v in fragment.items()}  # (steps, envs, ...)
+        fragment["params"] = [np.stack([p[i] for p in params]) for i in range(len(params[0]))]
         fragment["episodes"] = episodes
         fragment["last_obs"] = self._observations
         return fragment
 
     def _ensure_models(self, weights):
-        import torch
-        from rsl_rl.models import MLPModel
-        from tensordict import TensorDict
         if self._models is None:
-            cfg, num_actions = weights["cfg"], weights["num_actions"]
-            obs = TensorDict({k: torch.from_numpy(v) for k, v in self._observations.items()},
-                             batch_size=[len(self.envs)])
-            models = []
-            for name, size in (("actor", num_actions), ("critic", 1)):
-                kwargs = {k: v for k, v in cfg[name].items() if k != "class_name"}
-                models.append(MLPModel(obs, cfg["obs_groups"], name, size, **kwargs))
-            self._models = models
+            sizes = {k: v.shape[-1] for k, v in self._observations.items()}
+            self._models = [build_model(weights["cfg"], name, sizes, size) for name, size in
+                            (("actor", weights["num_actions"]), ("critic", 1))]
         actor, critic = self._models
         actor.load_state_dict(weights["actor"])
         critic.load_state_dict(weights["critic"])
@@ -146,7 +165,6 @@ def _stack(observations):
 
 def _worker(conn, args):
     """A worker process: an `EnvGroup` answering (command, payload) messages."""
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
     try:
         group = EnvGroup(*args)
         conn.send(("ready", None))
@@ -168,7 +186,7 @@ def _worker(conn, args):
 def split_envs(num_envs: int, workers: int) -> list[list[int]]:
     """Env indices per worker, as even as possible."""
     if num_envs < 1 or workers < 1:
-        raise ValueError(f"need at least one env and one worker (got {num_envs}, {workers})")
+        raise ConfigError(f"need at least one env and one worker (got {num_envs}, {workers})")
     workers = min(workers, num_envs)
     return [list(range(num_envs))[w::workers] for w in range(workers)]
 
@@ -180,27 +198,36 @@ def env_seeds(seed: int, indices) -> list[int]:
 
 # --- the rsl-rl VecEnv over worker processes ---------------------------------------------------
 
-def _vec_env_base():
-    from rsl_rl.env import VecEnv
-    return VecEnv
+class TqbotVecEnvBase(VecEnv):
+    """The `VecEnv` attributes of `num_envs` envs of a task, and their observations."""
 
-
-class LocalVecEnv(_vec_env_base()):
-    """rsl-rl's `VecEnv` over `EnvGroup` worker processes (module docstring)."""
-
-    def __init__(self, task, config, num_envs: int, workers: int, seed: int = 0,
-                 scenario_yaml: str | None = None, terrain: str | None = None):
+    def _set_shape(self, task, config, num_envs):
         import torch
 
         from tqbot_drake.rl.tasks import make_task
         self.task = make_task(task, config)
-        self.num_envs = num_envs
-        self.num_actions = self.task.num_actions
+        self.num_envs, self.num_actions = num_envs, self.task.num_actions
         self.max_episode_length = int(round(config["env"]["episode_s"]
                                             * config["env"]["policy_rate_hz"]))
         self.episode_length_buf = torch.zeros(num_envs, dtype=torch.long)
-        self.device = "cpu"
-        self.cfg = config["env"]
+        self.device, self.cfg = "cpu", config["env"]
+
+    def _tensordict(self, obs):
+        import torch
+        from tensordict import TensorDict
+        return TensorDict({k: torch.from_numpy(v) for k, v in obs.items()},
+                          batch_size=[self.num_envs])
+
+    def get_observations(self):
+        return self._tensordict(self._obs)
+
+
+class LocalVecEnv(TqbotVecEnvBase):
+    """rsl-rl's `VecEnv` over `EnvGroup` worker processes (module docstring)."""
+
+    def __init__(self, task, config, num_envs: int, workers: int, seed: int = 0,
+                 scenario_yaml: str | None = None, terrain: str | None = None):
+        self._set_shape(task, config, num_envs)
         self._slices = split_envs(num_envs, workers)
         context = mp.get_context("spawn")
         self._pipes, self._processes = [], []
@@ -214,7 +241,8 @@ class LocalVecEnv(_vec_env_base()):
             self._processes.append(process)
         for pipe in self._pipes:
             self._receive(pipe)
-        self._obs = self._gather("reset", [()] * len(self._pipes))
+        self._obs = scatter_obs(self._slices, num_envs,
+                                self._gather("reset", [()] * len(self._pipes)))
 
     def _receive(self, pipe):
         try:
@@ -230,41 +258,16 @@ class LocalVecEnv(_vec_env_base()):
     def _gather(self, command, payloads):
         for pipe, payload in zip(self._pipes, payloads):
             pipe.send((command, payload))
-        results = [self._receive(pipe) for pipe in self._pipes]
-        if command == "reset" or command == "observations":
-            return self._merge_obs(results)
-        return results
-
-    def _merge_obs(self, parts):
-        merged = {}
-        for key in parts[0]:
-            array = np.zeros((self.num_envs,) + parts[0][key].shape[1:], np.float32)
-            for indices, part in zip(self._slices, parts):
-                array[indices] = part[key]
-            merged[key] = array
-        return merged
-
-    def _tensordict(self, obs):
-        import torch
-        from tensordict import TensorDict
-        return TensorDict({k: torch.from_numpy(v) for k, v in obs.items()},
-                          batch_size=[self.num_envs])
-
-    def get_observations(self):
-        return self._tensordict(self._obs)
+        return [self._receive(pipe) for pipe in self._pipes]
 
     def step(self, actions):
         import torch
         actions = actions.detach().cpu().numpy()
         results = self._gather("step", [(actions[indices],) for indices in self._slices])
-        self._obs = self._merge_obs([r[0] for r in results])
-        rewards = np.zeros(self.num_envs, np.float32)
-        dones = np.zeros(self.num_envs, bool)
-        time_outs = np.zeros(self.num_envs, bool)
-        episodes = []
-        for indices, (_, r, d, t, e) in zip(self._slices, results):
-            rewards[indices], dones[indices], time_outs[indices] = r, d, t
-            episodes += e
+        observations, *arrays, episodes = zip(*results)  # each a tuple over the workers
+        self._obs = scatter_obs(self._slices, self.num_envs, observations)
+        rewards, dones, time_outs = (scatter(self._slices, self.num_envs, a) for a in arrays)
+        episodes = [e for worker in episodes for e in worker]
         self.episode_length_buf += 1
         self.episode_length_buf[torch.from_numpy(dones)] = 0
         extras = {"time_outs": torch.from_numpy(time_outs.astype(np.float32))}
@@ -317,11 +320,8 @@ class RayCollector:
         self.actors = [remote.remote(task, config, scenario_yaml, env_seeds(seed, indices),
                                      terrain) for indices in self._slices]
         self.num_envs = num_envs
-        parts = ray.get([a.reset.remote() for a in self.actors])
-        self._obs = LocalVecEnv._merge_obs(self, parts)
-
-    def observations(self):
-        return self._obs
+        self.obs = scatter_obs(self._slices, num_envs,
+                               ray.get([a.reset.remote() for a in self.actors]))
 
     def collect(self, alg, logger, cfg, steps: int, num_actions: int):
         """One iteration's rollout into `alg`'s storage; returns the last observations."""
@@ -331,52 +331,41 @@ class RayCollector:
                                      critic=alg._raw_critic.state_dict(),
                                      cfg=make_models_cfg({"ppo": cfg}), num_actions=num_actions))
         fragments = self._ray.get([a.rollout.remote(weights, steps) for a in self.actors])
-        n = self.num_envs
+        n, slices = self.num_envs, self._slices
 
-        def merged(key, t):
-            first = fragments[0][key][t]
-            out = np.zeros((n,) + first.shape[1:], first.dtype)
-            for indices, f in zip(self._slices, fragments):
-                out[indices] = f[key][t]
-            return torch.from_numpy(out)
+        def gather(parts):  # (steps, envs, ...) over all envs, as a tensor
+            return torch.from_numpy(scatter(slices, n, parts, axis=1))
+
+        data = {k: gather([f[k] for f in fragments]) for k in (
+            "obs_policy", "obs_privileged", "actions", "log_prob", "values", "rewards",
+            "dones", "time_outs")}
+        params = [gather([f["params"][i] for f in fragments])
+                  for i in range(len(fragments[0]["params"]))]
 
         def obs_at(t):
-            return TensorDict({"policy": merged("obs_policy", t),
-                               "privileged": merged("obs_privileged", t)}, batch_size=[n])
+            return TensorDict({"policy": data["obs_policy"][t],
+                               "privileged": data["obs_privileged"][t]}, batch_size=[n])
 
-        num_params = len(fragments[0]["params"])
         for t in range(steps):
             transition = alg.transition
             transition.hidden_states = (None, None)
             transition.observations = obs_at(t)
-            transition.actions = merged("actions", t)
-            transition.values = merged("values", t)
-            transition.actions_log_prob = merged("log_prob", t)
-            params = []
-            for i in range(num_params):
-                first = fragments[0]["params"][i][t]
-                out = np.zeros((n,) + first.shape[1:], first.dtype) if first.ndim == 2 else first
-                if first.ndim == 2:
-                    for indices, f in zip(self._slices, fragments):
-                        out[indices] = f["params"][i][t]
-                params.append(torch.from_numpy(np.ascontiguousarray(out)))
-            transition.distribution_params = tuple(params)
-            next_obs = obs_at(t + 1) if t + 1 < steps else None
-            rewards = merged("rewards", t)
-            dones = merged("dones", t).float()
-            extras = {"time_outs": merged("time_outs", t).float()}
+            transition.actions = data["actions"][t]
+            transition.values = data["values"][t]
+            transition.actions_log_prob = data["log_prob"][t]
+            transition.distribution_params = tuple(p[t] for p in params)
+            rewards, dones = data["rewards"][t], data["dones"][t].float()
+            extras = {"time_outs": data["time_outs"][t].float()}
             episodes = [e for f in fragments for e in f["episodes"][t]]
             if episodes:
                 extras["episode"] = episode_log(episodes)
-            alg.process_env_step(next_obs, rewards, dones, extras)
+            # The next observation is only read by RND, which this training does not use.
+            alg.process_env_step(obs_at(t + 1) if t + 1 < steps else None, rewards, dones,
+                                 extras)
             logger.process_env_step(rewards, dones, extras, None)
-        last = {k: np.zeros((n,) + fragments[0]["last_obs"][k].shape[1:], np.float32)
-                for k in fragments[0]["last_obs"]}
-        for indices, f in zip(self._slices, fragments):
-            for k in last:
-                last[k][indices] = f["last_obs"][k]
-        self._obs = last
-        return TensorDict({k: torch.from_numpy(v) for k, v in last.items()}, batch_size=[n])
+        self.obs = scatter_obs(slices, n, [f["last_obs"] for f in fragments])
+        return TensorDict({k: torch.from_numpy(v) for k, v in self.obs.items()},
+                          batch_size=[n])
 
     def close(self):
         for actor in self.actors:
@@ -384,22 +373,12 @@ class RayCollector:
         self.actors = []
 
 
-class _ShapeEnv(_vec_env_base()):
+class _ShapeEnv(TqbotVecEnvBase):
     """What `OnPolicyRunner` reads at construction, for the Ray backend's runner."""
 
     def __init__(self, obs, task, config, num_envs):
-        import torch
-        from tensordict import TensorDict
-        self._obs = TensorDict({k: torch.from_numpy(v) for k, v in obs.items()},
-                               batch_size=[num_envs])
-        self.num_envs, self.num_actions = num_envs, task.num_actions
-        self.max_episode_length = int(round(config["env"]["episode_s"]
-                                            * config["env"]["policy_rate_hz"]))
-        self.episode_length_buf = torch.zeros(num_envs, dtype=torch.long)
-        self.device, self.cfg = "cpu", config["env"]
-
-    def get_observations(self):
-        return self._obs
+        self._set_shape(task, config, num_envs)
+        self._obs = obs
 
     def step(self, actions):  # pragma: no cover — the Ray backend never steps through here
         raise RuntimeError("the Ray backend collects fragments; it does not step a VecEnv")
@@ -427,7 +406,7 @@ def train(task: str, out: str | Path, *, envs: int = 2, workers: int = 1, iterat
     import torch
     from rsl_rl.runners import OnPolicyRunner
 
-    from tqbot_drake.rl.tasks import ConfigError, check_config, load_config, make_task
+    from tqbot_drake.rl.tasks import check_config, load_config, make_task
     torch.set_num_threads(1)
     out = Path(out)
     saved = out / "config.yaml"
@@ -454,7 +433,7 @@ def train(task: str, out: str | Path, *, envs: int = 2, workers: int = 1, iterat
             sort_keys=False))
     task_spec = make_task(task, config)
     if iterations < 0:
-        raise ValueError(f"iterations must not be negative, got {iterations}")
+        raise ConfigError(f"iterations must not be negative, got {iterations}")
     torch.manual_seed(seed)
     cfg = make_models_cfg(config)
     if backend == "local":
@@ -463,9 +442,9 @@ def train(task: str, out: str | Path, *, envs: int = 2, workers: int = 1, iterat
     elif backend == "ray":
         collector = RayCollector(task, config, envs, workers, seed, scenario_yaml,
                                  address=address)
-        env = _ShapeEnv(collector.observations(), task_spec, config, envs)
+        env = _ShapeEnv(collector.obs, task, config, envs)
     else:
-        raise ValueError(f"unknown backend {backend!r} (local or ray)")
+        raise ConfigError(f"unknown backend {backend!r} (local or ray)")
     try:
         with contextlib.redirect_stdout(io.StringIO()):
             runner = OnPolicyRunner(env, cfg, log_dir=str(out), device="cpu")
@@ -553,4 +532,5 @@ def _learn(runner, env, collector, cfg, iterations, out, infos, progress, num_ac
 
 
 __all__ = ["train", "LocalVecEnv", "RayCollector", "EnvGroup", "save_checkpoint",
-           "make_models_cfg", "split_envs", "episode_log", "CHECKPOINT"]
+           "make_models_cfg", "build_model", "scatter", "scatter_obs", "split_envs",
+           "episode_log", "CHECKPOINT"]

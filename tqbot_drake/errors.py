@@ -1,0 +1,13 @@
+"""User errors: a value, file or name the user gave that cannot be used.
+
+`tqbot` prints any of them as one ``tqbot: error: …`` line and exits 2; raise a subclass (with
+a message naming the offending value) rather than a bare ValueError for anything a user can
+get wrong.
+"""
+
+
+class UserError(ValueError):
+    """Something the user gave cannot be used; the message says what and why."""
+
+
+__all__ = ["UserError"]
