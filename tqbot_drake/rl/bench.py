@@ -40,26 +40,30 @@ def bench_env(scenario, steps: int = 100, repeats: int = 3) -> dict:
                 rl_env_overhead_ratio=float(np.median(env_walls) / np.median(bare_walls)))
 
 
-def bench_vector(steps: int = 60, envs: int = 2) -> dict:
+def bench_vector(steps: int = 100, envs: int = 2, repeats: int = 3) -> dict:
     """``rl_vector_scaling``: `LocalVecEnv` throughput with 2 worker processes over 1, the same
-    `envs` flat trot envs either way (build time excluded)."""
+    `envs` flat trot envs either way; both vectors are built first (build time excluded) and
+    timed in turn, `repeats` times, medians compared."""
     import torch
 
     from tqbot_drake.rl.tasks import load_config
     from tqbot_drake.rl.training import LocalVecEnv
     config = load_config()
-    rates = {}
-    for workers in (1, 2):
-        vec = LocalVecEnv("feedback-offset", config, envs, workers, terrain="flat")
-        try:
-            zero = torch.zeros(envs, vec.num_actions)
-            vec.step(zero)
-            start = time.perf_counter()
-            for _ in range(steps):
-                vec.step(zero)
-            rates[workers] = steps * envs / (time.perf_counter() - start)
-        finally:
+    vectors = {w: LocalVecEnv("feedback-offset", config, envs, w, terrain="flat")
+               for w in (1, 2)}
+    walls = {w: [] for w in vectors}
+    zero = torch.zeros(envs, vectors[1].num_actions)
+    try:
+        for _ in range(repeats):
+            for workers, vec in vectors.items():
+                start = time.perf_counter()
+                for _ in range(steps):
+                    vec.step(zero)
+                walls[workers].append(time.perf_counter() - start)
+    finally:
+        for vec in vectors.values():
             vec.close()
+    rates = {w: steps * envs / float(np.median(walls[w])) for w in walls}
     return dict(rl_vector_steps_per_s_1_worker=rates[1], rl_vector_steps_per_s_2_workers=rates[2],
                 rl_vector_scaling=rates[2] / rates[1])
 
@@ -89,7 +93,7 @@ def bench_policy_tick(calls: int = 2000) -> dict:
 def run_rl_benchmarks(scenario, repeats: int = 3) -> dict:
     results = bench_policy_tick()
     results.update(bench_env(scenario, repeats=repeats))
-    results.update(bench_vector())
+    results.update(bench_vector(repeats=repeats))
     return results
 
 

@@ -34,10 +34,10 @@ import copy
 
 import gymnasium as gym
 import numpy as np
+from pydrake.math import RollPitchYaw
 from pydrake.systems.analysis import Simulator
 
 from tqbot_drake import metrics
-from tqbot_drake.controller import roll_pitch_yaw
 from tqbot_drake.leg_kinematics import standing_leg_angles
 from tqbot_drake.model import ACTUATED_JOINTS, LEG_NAMES, MODEL_NAME
 from tqbot_drake.rl import rewards
@@ -299,7 +299,7 @@ class TqbotEnv(gym.Env):
         c, s = self._cos, self._sin
         velocity = np.array([c * v_W[0] + s * v_W[1], -s * v_W[0] + c * v_W[1], v_W[2]])
         omega_B = R.inverse().multiply(V.rotational())
-        rpy = roll_pitch_yaw(R.ToQuaternion().wxyz())[:2]
+        rpy = RollPitchYaw(R).vector()[:2]  # R = R_z(yaw) R_y(pitch) R_x(roll), as the IMU's
         p = X.translation()
         ground = self._ground_height(np.array([p[:2]]))[0]
         feet = np.array([plant.EvalBodyPoseInWorld(pc, b).translation() for b in self._feet])

@@ -5,8 +5,9 @@ computes a PPO loss. What lives here is how experience reaches it:
 
 * ``local`` backend: `LocalVecEnv`, an rsl-rl `VecEnv` over worker processes, each holding
   several `TqbotEnv` (an `EnvGroup`; the equivalent of gymnasium's AsyncVectorEnv, but with many
-  envs per process, so ``--envs 16 --workers 2`` runs 8 envs on each core). The learner samples
-  actions; a step is one round trip per worker;
+  envs per process, so ``--envs 16 --workers 2`` runs 8 envs on each core) and pinned to a core
+  of its own (round-robin over the CPUs this process may use). The learner samples actions; a
+  step is one round trip per worker;
 * ``ray`` backend: `RayCollector`, Ray actors each building their own `EnvGroup` (Drake objects
   do not pickle) and a copy of the actor and critic. Per iteration the learner sends the weights
   once and each actor returns a whole rollout fragment (observations, actions, log-probs,
@@ -163,8 +164,14 @@ def _stack(observations):
     return {k: np.stack([o[k] for o in observations]) for k in observations[0]}
 
 
-def _worker(conn, args):
-    """A worker process: an `EnvGroup` answering (command, payload) messages."""
+def _worker(conn, args, cpu):
+    """A worker process: an `EnvGroup` answering (command, payload) messages, pinned to `cpu`.
+
+    Pinned because the envs step in lockstep: unpinned, Linux wakes both workers on the core
+    of the learner that woke them, and two workers of one env each stepped at 11.9 ms instead
+    of 7.4 ms (measured, 130 steps, flat trot on this 2-core machine)."""
+    if cpu is not None:
+        os.sched_setaffinity(0, {cpu})
     try:
         group = EnvGroup(*args)
         conn.send(("ready", None))
@@ -231,10 +238,12 @@ class LocalVecEnv(TqbotVecEnvBase):
         self._slices = split_envs(num_envs, workers)
         context = mp.get_context("spawn")
         self._pipes, self._processes = [], []
-        for indices in self._slices:
+        cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+        for w, indices in enumerate(self._slices):
             parent, child = context.Pipe()
             process = context.Process(target=_worker, daemon=True, args=(
-                child, (task, config, scenario_yaml, env_seeds(seed, indices), terrain)))
+                child, (task, config, scenario_yaml, env_seeds(seed, indices), terrain),
+                cpus[w % len(cpus)] if cpus else None))
             process.start()
             child.close()
             self._pipes.append(parent)
