@@ -299,6 +299,11 @@ def cmd_model(args) -> int:
     return 0
 
 
+# Top-level modules of the `[rl]` extras: without them `train`, `evaluate` and `--policy` say
+# how to install them instead of a traceback.
+_LEARNING_MODULES = ("torch", "gymnasium", "rsl_rl", "tensordict", "tensorboard", "ray")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tqbot", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -413,7 +418,13 @@ def main(argv=None) -> int:
             return 2
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
+        try:
+            return args.func(args)
+        except ModuleNotFoundError as e:
+            if e.name not in _LEARNING_MODULES:
+                raise
+            from tqbot_drake.rl import INSTALL_HINT
+            raise UserError(f"{INSTALL_HINT} (no module {e.name!r})") from e
     except ScenarioError as e:
         print(f"tqbot: scenario error: {e}", file=sys.stderr)
         return 2
