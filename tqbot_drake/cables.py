@@ -30,11 +30,12 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
+from tqbot_drake.errors import UserError
 from tqbot_drake.model import MODEL_NAME, WINCH_JOINTS
 from tqbot_drake.spine_statics import SpineGeometry, wire_vectors
 
 
-class CableStabilityError(ValueError):
+class CableStabilityError(UserError):
     """A cable too stiff (or too damped) for the plant step: explicit integration would diverge."""
 
 

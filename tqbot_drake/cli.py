@@ -9,6 +9,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
 import json  # noqa: E402
+import math  # noqa: E402
 import shutil  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
@@ -304,8 +305,37 @@ def cmd_model(args) -> int:
 _LEARNING_MODULES = ("torch", "gymnasium", "rsl_rl", "tensordict", "tensorboard", "ray")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with its errors as the one ``tqbot: error: …`` line every user error gets."""
+
+    def error(self, message):
+        command = self.prog.removeprefix("tqbot").strip()
+        print(f"tqbot: error: {command + ': ' if command else ''}{message}", file=sys.stderr)
+        sys.exit(2)
+
+
+def _number(kind, check, wanted):
+    def parse(text):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {wanted}") from None
+        if kind is float and not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+        if not check(value):
+            raise argparse.ArgumentTypeError(f"must be {wanted}, got {text}")
+        return value
+    parse.__name__ = wanted
+    return parse
+
+
+_positive_float = _number(float, lambda v: v > 0, "a positive number")
+_positive_int = _number(int, lambda v: v > 0, "a positive integer")
+_nonnegative_int = _number(int, lambda v: v >= 0, "a non-negative integer")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="tqbot", description=__doc__)
+    parser = _Parser(prog="tqbot", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
     def add(name, func, help_text):
@@ -315,7 +345,8 @@ def build_parser() -> argparse.ArgumentParser:
         return p
 
     p = add("stand", cmd_stand, "hold the IK standing pose on flat ground")
-    p.add_argument("--duration", type=float, default=None, help="[s] (scenario's by default)")
+    p.add_argument("--duration", type=_positive_float, default=None,
+                   help="[s] (scenario's by default)")
     p.add_argument("--html", help="save a self-contained Meshcat replay here")
     p.add_argument("--out", help="directory for stand.json and a height plot")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -324,13 +355,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=str(DIAGRAMS_DIR))
     p = add("bench", cmd_bench, "benchmarks: cost ratios measured in one run")
     p.add_argument("--json", action="store_true")
-    p.add_argument("--duration", type=float, default=2.0, help="[s] simulated per timing")
-    p.add_argument("--repeats", type=int, default=3, help="timings per figure (median)")
+    p.add_argument("--duration", type=_positive_float, default=2.0, help="[s] simulated per timing")
+    p.add_argument("--repeats", type=_positive_int, default=3,
+                   help="timings per figure (median)")
     add("model", cmd_model, "regenerate models/tqbot/*.urdf from the scenario")
     p = add("walk", cmd_walk, "walk a gait on flat ground (no options: trot, replay, plots and "
             "metrics under out/walk)")
     p.add_argument("--gait", default="trot", help="a gait of the library (tqbot_drake/gaits)")
-    p.add_argument("--duration", type=float, default=20.0, help="[s]")
+    p.add_argument("--duration", type=_positive_float, default=20.0, help="[s]")
     p.add_argument("--spine", choices=("cables", "joints"), default=None)
     p.add_argument("--config", type=int, choices=(1, 2), default=None)
     p.add_argument("--html", help="save a self-contained Meshcat replay here")
@@ -347,26 +379,28 @@ def build_parser() -> argparse.ArgumentParser:
     from tqbot_drake.rl.tasks import TASK_NAMES
     p = add("train", cmd_train, "train a learned-feedback policy with PPO (rsl-rl-lib)")
     p.add_argument("--task", required=True, choices=TASK_NAMES)
-    p.add_argument("--envs", type=int, default=8, help="parallel environments")
-    p.add_argument("--workers", type=int, default=2, help="worker processes (or Ray actors)")
-    p.add_argument("--iterations", type=int, default=100, help="PPO iterations to run")
+    p.add_argument("--envs", type=_positive_int, default=8, help="parallel environments")
+    p.add_argument("--workers", type=_positive_int, default=2,
+                   help="worker processes (or Ray actors)")
+    p.add_argument("--iterations", type=_positive_int, default=100, help="PPO iterations to run")
     p.add_argument("--config", help="learning configuration YAML layered over the defaults")
     p.add_argument("--out", help="run directory (default out/train/TASK)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     p.add_argument("--backend", choices=("local", "ray"), default="local")
     p.add_argument("--address", help="Ray cluster address (ray backend; default: a local Ray)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--max-wall", type=float, default=None,
+    p.add_argument("--max-wall", type=_positive_float, default=None,
                    help="[s] stop after the iteration that passes this wall time")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p = add("evaluate", cmd_evaluate, "evaluate a trained policy against the same gait "
             "without it on the same terrains")
     p.add_argument("--policy", required=True, help="checkpoint file or folder")
-    p.add_argument("--episodes", type=int, default=5)
+    p.add_argument("--episodes", type=_positive_int, default=5)
     p.add_argument("--terrain", choices=("flat", "rough"), default=None,
                    help="default: the task's (rough for feedback, flat for spine)")
     p.add_argument("--seed", type=int, default=0, help="evaluation terrain/episode seed")
-    p.add_argument("--duration", type=float, default=None, help="[s] per episode (default 20)")
+    p.add_argument("--duration", type=_positive_float, default=None,
+                   help="[s] per episode (default 20)")
     p.add_argument("--out", help="directory for evaluation.json and the plots")
     p.add_argument("--json", action="store_true")
     p = add("sweep-roll-yaw", cmd_sweep_roll_yaw,
@@ -376,16 +410,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--study-amplitudes", type=float, nargs="*",
                    default=[0.0, 2.0, 3.0, 4.0, 6.0, 8.0],
                    help="[deg] amplitudes of the 4 x 4 amplitude study")
-    p.add_argument("--phases", type=int, default=16, help="phase values per axis in the grids")
-    p.add_argument("--repeats", type=int, default=10, help="baseline runs without spine motion")
-    p.add_argument("--workers", type=int, default=2, help="parallel worker processes")
-    p.add_argument("--duration", type=float, default=20.0, help="[s] per run")
+    p.add_argument("--phases", type=_positive_int, default=16,
+                   help="phase values per axis in the grids")
+    p.add_argument("--repeats", type=_nonnegative_int, default=10,
+                   help="baseline runs without spine motion")
+    p.add_argument("--workers", type=_positive_int, default=2, help="parallel worker processes")
+    p.add_argument("--duration", type=_positive_float, default=20.0, help="[s] per run")
     p.add_argument("--out", default="out/sweep_roll_yaw")
     p.add_argument("--json", action="store_true")
     p = add("turning", cmd_turning, "experiment 5: ground tracks for spine yaw offsets")
     p.add_argument("--offsets", type=float, nargs="+", default=[-0.3, -0.15, 0.0, 0.15, 0.3],
                    help="[rad] spine yaw offsets (negative turns left)")
-    p.add_argument("--duration", type=float, default=50.0, help="[s]")
+    p.add_argument("--duration", type=_positive_float, default=50.0, help="[s]")
     p.add_argument("--out", default="out/turning")
     p.add_argument("--json", action="store_true")
     p = add("spine-bench", cmd_spine_bench,

@@ -434,7 +434,10 @@ def load_scenario(filename: str | Path | None = None, *, data: str | None = None
     else:
         # yaml_load_typed layers the YAML over `defaults` (a copy); an unknown key or a wrong
         # type raises with the key's name.
-        text = Path(filename).read_text() if filename is not None else data
+        try:
+            text = Path(filename).read_text() if filename is not None else data
+        except OSError as e:
+            raise ScenarioError(f"cannot read scenario file {filename}: {e.strerror}") from e
         try:
             tree = yaml.safe_load(text)
         except yaml.YAMLError as e:
