@@ -14,8 +14,8 @@ from tqbot_drake.cables import (
     connect_cable_forces,
     spine_cables,
 )
+from tqbot_drake.experiments.spine_bench import BenchProfile, run_spine_bench
 from tqbot_drake.scenario import load_scenario
-from tqbot_drake.spine_bench import BenchProfile, run_spine_bench
 from tqbot_drake.station import add_plant
 
 

@@ -19,7 +19,7 @@ from tqbot_drake.cpg import (
     stance_weight,
     topology_matrix,
 )
-from tqbot_drake.cpg_experiment import analyse, run_cpg
+from tqbot_drake.experiments.cpg_topologies import analyse, run_cpg
 
 
 def test_library_has_every_gait_and_they_validate():
@@ -182,7 +182,7 @@ def test_trot_in_place_hip_trajectory_shape():
 
 
 def test_gait_switches_keep_setpoints_continuous_and_report_lock():
-    from tqbot_drake.cpg_experiment import SEQUENCE
+    from tqbot_drake.experiments.cpg_topologies import SEQUENCE
     schedule = [(start, load_gait(name)) for name, start in SEQUENCE]
     run = run_cpg(schedule, "divergent_2", 23.0,
                   initial_phases=np.random.default_rng(0).uniform(0, 2 * np.pi, 16))

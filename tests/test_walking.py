@@ -168,7 +168,7 @@ def test_sweep_resumes_after_being_killed(tmp_path):
 
 
 def test_turning_reports_a_radius_per_offset(tmp_path):
-    from tqbot_drake.turning import run_turning
+    from tqbot_drake.experiments.turning import run_turning
     result = run_turning(load_scenario(), [-0.3, 0.3], duration=2.0, out=tmp_path)
     assert [r["yaw_offset_rad"] for r in result["runs"]] == [-0.3, 0.3]
     left, right = result["runs"]

@@ -155,7 +155,7 @@ def bench_cpg(scenario, repeats: int = 3) -> dict:
     loggers); ``cpg_alone_23s_wall_s`` the wall time of the 23 s (median of `repeats`).
     """
     from tqbot_drake.cpg import add_cpg, load_gait
-    from tqbot_drake.cpg_experiment import END_TIME, SEQUENCE
+    from tqbot_drake.experiments.cpg_topologies import END_TIME, SEQUENCE
     rate = scenario.rates.control_rate_hz
     schedule = [(start, load_gait(name)) for name, start in SEQUENCE]
     walls = []

@@ -114,7 +114,7 @@ def cmd_bench(args) -> int:
 
 
 def cmd_cpg_topologies(args) -> int:
-    from tqbot_drake.cpg_experiment import run_topology_study
+    from tqbot_drake.experiments.cpg_topologies import run_topology_study
     results = run_topology_study(Path(args.out), seed=args.seed)
     if args.json:
         print(json.dumps(results))
@@ -133,7 +133,13 @@ def cmd_cpg_topologies(args) -> int:
 def cmd_spine_bench(args) -> int:
     import copy
 
-    from tqbot_drake.spine_bench import AXES, bench_report, plot_bench, run_spine_bench, write_json
+    from tqbot_drake.experiments.spine_bench import (
+        AXES,
+        bench_report,
+        plot_bench,
+        run_spine_bench,
+        write_json,
+    )
     scenario = _scenario(args)
     axes = AXES if args.axis == "all" else (args.axis,)
     out = Path(args.out)
@@ -266,7 +272,7 @@ def cmd_evaluate(args) -> int:
 
 
 def cmd_sweep_roll_yaw(args) -> int:
-    from tqbot_drake.sweep import run_sweep, sweep_cells
+    from tqbot_drake.experiments.roll_yaw_sweep import run_sweep, sweep_cells
     cells = sweep_cells(args.study_amplitudes, args.amplitudes, args.phases, args.repeats)
     result = run_sweep(Path(args.out), cells, args.duration, args.workers, args.scenario,
                        progress=not args.json)
@@ -280,7 +286,7 @@ def cmd_sweep_roll_yaw(args) -> int:
 
 
 def cmd_turning(args) -> int:
-    from tqbot_drake.turning import run_turning
+    from tqbot_drake.experiments.turning import run_turning
     result = run_turning(_scenario(args), args.offsets, args.duration, Path(args.out))
     if args.json:
         print(json.dumps(result))

@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt
 from IPython.display import HTML, display
 from tqbot_drake.scenario import load_scenario
 from tqbot_drake.spine_statics import SpineCableStatics, SpineGeometry, closure_margin_grid
-from tqbot_drake.spine_bench import AXES, BenchProfile, plot_bench, run_spine_bench
+from tqbot_drake.experiments.spine_bench import AXES, BenchProfile, plot_bench, run_spine_bench
 from tqbot_drake.station import make_meshcat
 
 FAST = os.environ.get("TQBOT_FAST") == "1"
