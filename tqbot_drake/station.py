@@ -50,6 +50,7 @@ from tqbot_drake.actuators import (
     builtin_pd_selectors,
     pack_command,
 )
+from tqbot_drake.cable_visual import add_cable_visualizer
 from tqbot_drake.cables import add_spine_cables
 from tqbot_drake.imu import add_imu
 from tqbot_drake.leg_kinematics import LegLengths, foot_jacobian, standing_leg_angles
@@ -70,6 +71,9 @@ from tqbot_drake.terrain import (
 )
 
 PLANT_NAME = "plant"
+# Meshcat's camera starts looking at the standing robot from its front left (assumed framing).
+CAMERA_POSITION = np.array([1.4, 1.2, 0.9])
+CAMERA_TARGET = np.array([0.0, 0.0, 0.3])
 COMMAND_HOLD = "command_hold"
 
 
@@ -189,7 +193,9 @@ def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuild
 
     Args:
         scenario: a validated `Scenario`.
-        meshcat: when given, the scene is drawn there (create it with `make_meshcat()`).
+        meshcat: when given, the scene is drawn there (create it with `make_meshcat()`), the
+            cable spine's wires coloured by tension (`tqbot_drake.cable_visual`), the camera
+            on the robot.
         builder: build into this builder and return None instead of a Diagram (for callers
             that add their own systems around the plant without a nested diagram).
         gantry_height: weld the middle segment to the world at this height [m] (spine bench).
@@ -264,6 +270,9 @@ def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuild
         ApplyVisualizationConfig(VisualizationConfig(
             publish_period=1.0 / scenario.rates.visualization_rate_hz, publish_contacts=False,
             enable_alpha_sliders=False), builder=builder, meshcat=meshcat)
+        if not joints_spine:
+            add_cable_visualizer(builder, plant, cables, meshcat, scenario, instance)
+        meshcat.SetCameraPose(CAMERA_POSITION, CAMERA_TARGET)
     builder.ExportInput(validator.get_input_port(), "tqbot.command")
     builder.ExportOutput(plant.get_state_output_port(instance), "tqbot.state")
     builder.ExportOutput(add_measured_joint_state(
