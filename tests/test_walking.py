@@ -140,10 +140,13 @@ def test_walk_cli_json_keys(capsys):
     assert len(summary["net_displacement_m"]) == 2
 
 
-def test_sweep_resumes_after_being_killed(tmp_path):
+@pytest.mark.parametrize("backend", ["local", "ray"])
+def test_sweep_resumes_after_being_killed(tmp_path, backend):
+    if backend == "ray":
+        pytest.importorskip("ray")
     args = [sys.executable, "-m", "tqbot_drake.cli", "sweep-roll-yaw", "--amplitudes", "5",
             "--study-amplitudes", "--phases", "2", "--repeats", "0", "--workers", "1",
-            "--duration", "0.4", "--out", str(tmp_path), "--json"]
+            "--duration", "0.4", "--out", str(tmp_path), "--json", "--backend", backend]
     # Its own process group, so that the kill takes the worker processes with it (as a
     # killed job's would go).
     process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,

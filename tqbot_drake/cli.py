@@ -275,7 +275,7 @@ def cmd_sweep_roll_yaw(args) -> int:
     from tqbot_drake.experiments.roll_yaw_sweep import run_sweep, sweep_cells
     cells = sweep_cells(args.study_amplitudes, args.amplitudes, args.phases, args.repeats)
     result = run_sweep(Path(args.out), cells, args.duration, args.workers, args.scenario,
-                       progress=not args.json)
+                       progress=not args.json, backend=args.backend, address=args.address)
     if args.json:
         print(json.dumps(result))
     else:
@@ -420,8 +420,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="phase values per axis in the grids")
     p.add_argument("--repeats", type=_nonnegative_int, default=10,
                    help="baseline runs without spine motion")
-    p.add_argument("--workers", type=_positive_int, default=2, help="parallel worker processes")
+    p.add_argument("--workers", type=_positive_int, default=2,
+                   help="parallel worker processes (local Ray: its CPUs)")
     p.add_argument("--duration", type=_positive_float, default=20.0, help="[s] per run")
+    p.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="worker processes or Ray tasks (tqbot_drake.experiments.cells)")
+    p.add_argument("--address", help="Ray cluster address (ray backend; default: a local Ray)")
     p.add_argument("--out", default="out/sweep_roll_yaw")
     p.add_argument("--json", action="store_true")
     p = add("turning", cmd_turning, "experiment 5: ground tracks for spine yaw offsets")

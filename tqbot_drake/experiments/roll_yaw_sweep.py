@@ -9,9 +9,10 @@ Cells (each one 20 s walk of the trot, spine pitch still, roll and yaw at one am
   thesis's 10 baseline runs need some variation to differ at all).
 
 Every finished cell is written atomically to ``cells/<key>.json`` under the output directory
-(temporary file, then rename), so a killed sweep resumes without recomputing them; the CSV and
-heat maps are rebuilt from the cell files. Cells run in worker processes (each builds its own
-Diagram: Drake objects do not pickle, so a worker receives only the cell's plain description).
+(temporary file, then rename), so a killed sweep resumes without recomputing them, whichever
+backend ran it; the CSV and heat maps are rebuilt from the cell files. Cells run in worker
+processes or as Ray tasks (`tqbot_drake.experiments.cells`; each builds its own Diagram: Drake
+objects do not pickle, so a worker receives only the cell's plain description).
 """
 
 import copy
@@ -19,12 +20,12 @@ import csv
 import io
 import json
 import math
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
 
 from tqbot_drake.atomic import write_text_atomic
+from tqbot_drake.experiments.cells import run_cells
 
 STUDY_AMPLITUDES_DEG = (0.0, 2.0, 3.0, 4.0, 6.0, 8.0)
 GRID_AMPLITUDES_DEG = (2.5, 5.0)
@@ -94,20 +95,11 @@ def run_cell(cell, duration: float, scenario_file: str | None) -> dict:
                 wall_s=time.perf_counter() - start)
 
 
-def _die_with_parent() -> None:
-    """Worker initializer: on Linux, end this worker when the sweep's process dies (a killed
-    sweep leaves no orphans running cells nobody will collect)."""
-    try:
-        import ctypes
-        import signal
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
-
-
 def run_sweep(out: Path, cells, duration: float = 20.0, workers: int = 2,
-              scenario_file: str | None = None, progress: bool = True) -> dict:
-    """Runs every cell not already finished under `out`; returns a summary.
+              scenario_file: str | None = None, progress: bool = True,
+              backend: str = "local", address: str | None = None) -> dict:
+    """Runs every cell not already finished under `out` (worker processes, or Ray: see
+    `tqbot_drake.experiments.cells`); returns a summary.
 
     Returns:
         dict with ``computed`` and ``reused`` cell counts, the ``csv`` path and ``figures``.
@@ -121,15 +113,14 @@ def run_sweep(out: Path, cells, duration: float = 20.0, workers: int = 2,
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=len(cells), initial=reused, desc="roll-yaw sweep", unit="run")
-    if todo:
-        with ProcessPoolExecutor(max_workers=max(1, workers),
-                                 initializer=_die_with_parent) as pool:
-            futures = [pool.submit(run_cell, c, duration, scenario_file) for c in todo]
-            for future in as_completed(futures):
-                row = future.result()
-                write_text_atomic(cell_dir / f"{row['key']}.json", json.dumps(row))
-                if bar is not None:
-                    bar.update(1)
+
+    def keep(row):
+        write_text_atomic(cell_dir / f"{row['key']}.json", json.dumps(row))
+        if bar is not None:
+            bar.update(1)
+
+    run_cells(run_cell, todo, (duration, scenario_file), workers=workers, backend=backend,
+              address=address, on_result=keep)
     if bar is not None:
         bar.close()
     rows = [json.loads((cell_dir / f"{c['key']}.json").read_text()) for c in cells]

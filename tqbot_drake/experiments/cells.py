@@ -1,0 +1,69 @@
+"""Runs independent study cells on worker processes or a Ray cluster, keeping each result.
+
+A cell is a plain dict (it crosses process and machine boundaries); `run_cells` calls
+``function(cell, *args)`` for each in a worker and hands every result to ``on_result`` in the
+calling process as soon as it arrives, so a study that writes each result atomically there
+resumes after a kill from whatever backend ran it.
+
+* ``local``: a `ProcessPoolExecutor` of `workers` processes, each ending with its parent;
+* ``ray``: one Ray task per cell (``num_cpus=1``), on the cluster at `address`, or without one on
+  a local Ray limited to `workers` CPUs. Each task builds its own Diagram (Drake objects do not
+  pickle) and returns the result row; the driver collects them with ``ray.wait``. On a
+  cluster, every node needs the same checkout installed (``pip install -e ".[rl]"``); start it
+  with ``ray start --head`` on one machine and ``ray start --address HEAD:6379`` on the others.
+"""
+
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+
+BACKENDS = ("local", "ray")
+
+
+def _die_with_parent() -> None:
+    """Worker initializer: on Linux, end this worker when the study's process dies (a killed
+    study leaves no orphans running cells nobody will collect)."""
+    try:
+        import ctypes
+        import signal
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def run_cells(function, cells, args=(), *, workers: int = 2, backend: str = "local",
+              address: str | None = None, on_result=None) -> None:
+    """Runs ``function(cell, *args)`` for every cell; ``on_result(row)`` gets each result in
+    this process, in completion order."""
+    if backend not in BACKENDS:
+        from tqbot_drake.errors import UserError
+        raise UserError(f"unknown backend {backend!r} (one of {list(BACKENDS)})")
+    cells = list(cells)
+    if not cells:
+        return
+    if backend == "local":
+        with ProcessPoolExecutor(max_workers=max(1, workers),
+                                 initializer=_die_with_parent) as pool:
+            futures = [pool.submit(function, cell, *args) for cell in cells]
+            for future in as_completed(futures):
+                on_result(future.result())
+        return
+    import ray
+    started = not ray.is_initialized()
+    if started:
+        if address:
+            ray.init(address=address, log_to_driver=False)
+        else:
+            ray.init(num_cpus=max(1, min(workers, os.cpu_count() or 1)),
+                     include_dashboard=False, log_to_driver=False)
+    try:
+        remote = ray.remote(num_cpus=1)(function)
+        pending = [remote.remote(cell, *args) for cell in cells]
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            on_result(ray.get(done[0]))
+    finally:
+        if started:
+            ray.shutdown()
+
+
+__all__ = ["run_cells", "BACKENDS"]
