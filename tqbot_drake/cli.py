@@ -285,6 +285,31 @@ def cmd_sweep_roll_yaw(args) -> int:
     return 0
 
 
+def cmd_convergence(args) -> int:
+    from tqbot_drake.cpg import gait_names
+    from tqbot_drake.experiments.convergence import run_convergence
+    gaits = args.gaits or gait_names()
+    unknown = sorted(set(gaits) - set(gait_names()))
+    if unknown:
+        raise UserError(f"unknown gait(s) {unknown}; the library has {gait_names()}")
+    result = run_convergence(Path(args.out), gaits, args.steps_ms, args.duration, args.workers,
+                             args.scenario, args.tolerance, progress=not args.json,
+                             backend=args.backend, address=args.address)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for gait, entries in result["gaits"].items():
+            cells = ", ".join(
+                f"{e['step_ms']:g} ms: refused" if e["refused"] else
+                f"{e['step_ms']:g} ms: Δd {e.get('distance_diff_m', 0):+.3f} m, "
+                f"x{e['realtime_factor']:.1f}{'' if e['within'] else ' (out)'}"
+                for e in entries)
+            print(f"{gait:>15}: {cells}")
+        print(f"largest step within {args.tolerance:.0%} for every gait: "
+              f"{result['converged_step_ms']} ms; {args.out}/convergence.json")
+    return 0
+
+
 def cmd_turning(args) -> int:
     from tqbot_drake.experiments.turning import run_turning
     result = run_turning(_scenario(args), args.offsets, args.duration, Path(args.out))
@@ -427,6 +452,20 @@ def build_parser() -> argparse.ArgumentParser:
                    help="worker processes or Ray tasks (tqbot_drake.experiments.cells)")
     p.add_argument("--address", help="Ray cluster address (ray backend; default: a local Ray)")
     p.add_argument("--out", default="out/sweep_roll_yaw")
+    p.add_argument("--json", action="store_true")
+    p = add("convergence", cmd_convergence, "time-step convergence: every gait at each "
+            "plant step against the finest")
+    p.add_argument("--gaits", nargs="+", default=None, help="default: the whole library")
+    p.add_argument("--steps-ms", type=_positive_float, nargs="+", default=[0.5, 1.0, 2.0, 4.0],
+                   help="[ms] plant steps")
+    p.add_argument("--duration", type=_positive_float, default=20.0, help="[s] per run")
+    p.add_argument("--tolerance", type=_positive_float, default=0.1,
+                   help="relative tolerance on distance and stability against the finest step")
+    p.add_argument("--workers", type=_positive_int, default=2,
+                   help="parallel worker processes (local Ray: its CPUs)")
+    p.add_argument("--backend", choices=("local", "ray"), default="local")
+    p.add_argument("--address", help="Ray cluster address (ray backend; default: a local Ray)")
+    p.add_argument("--out", default="out/convergence")
     p.add_argument("--json", action="store_true")
     p = add("turning", cmd_turning, "experiment 5: ground tracks for spine yaw offsets")
     p.add_argument("--offsets", type=float, nargs="+", default=[-0.3, -0.15, 0.0, 0.15, 0.3],

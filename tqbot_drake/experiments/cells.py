@@ -66,4 +66,37 @@ def run_cells(function, cells, args=(), *, workers: int = 2, backend: str = "loc
             ray.shutdown()
 
 
-__all__ = ["run_cells", "BACKENDS"]
+def run_study(out, cells, function, args=(), *, workers: int = 2, backend: str = "local",
+              address: str | None = None, progress: bool = True, desc: str = "study"):
+    """Runs the cells (dicts with a unique ``key``) not already finished under ``out/cells``,
+    writing each result there atomically as it arrives; returns (rows in cell order,
+    computed count, reused count)."""
+    import json
+    from pathlib import Path
+
+    from tqbot_drake.atomic import write_text_atomic
+    cell_dir = Path(out) / "cells"
+    cell_dir.mkdir(parents=True, exist_ok=True)
+    todo = [c for c in cells if not (cell_dir / f"{c['key']}.json").exists()]
+    reused = len(cells) - len(todo)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=len(cells), initial=reused, desc=desc, unit="run")
+
+    def keep(row):
+        write_text_atomic(cell_dir / f"{row['key']}.json", json.dumps(row))
+        if bar is not None:
+            bar.update(1)
+
+    try:
+        run_cells(function, todo, args, workers=workers, backend=backend, address=address,
+                  on_result=keep)
+    finally:
+        if bar is not None:
+            bar.close()
+    rows = [json.loads((cell_dir / f"{c['key']}.json").read_text()) for c in cells]
+    return rows, len(todo), reused
+
+
+__all__ = ["run_cells", "run_study", "BACKENDS"]

@@ -18,14 +18,13 @@ objects do not pickle, so a worker receives only the cell's plain description).
 import copy
 import csv
 import io
-import json
 import math
 from pathlib import Path
 
 import numpy as np
 
 from tqbot_drake.atomic import write_text_atomic
-from tqbot_drake.experiments.cells import run_cells
+from tqbot_drake.experiments.cells import run_study
 
 STUDY_AMPLITUDES_DEG = (0.0, 2.0, 3.0, 4.0, 6.0, 8.0)
 GRID_AMPLITUDES_DEG = (2.5, 5.0)
@@ -105,25 +104,9 @@ def run_sweep(out: Path, cells, duration: float = 20.0, workers: int = 2,
         dict with ``computed`` and ``reused`` cell counts, the ``csv`` path and ``figures``.
     """
     out = Path(out)
-    cell_dir = out / "cells"
-    cell_dir.mkdir(parents=True, exist_ok=True)
-    todo = [c for c in cells if not (cell_dir / f"{c['key']}.json").exists()]
-    reused = len(cells) - len(todo)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=len(cells), initial=reused, desc="roll-yaw sweep", unit="run")
-
-    def keep(row):
-        write_text_atomic(cell_dir / f"{row['key']}.json", json.dumps(row))
-        if bar is not None:
-            bar.update(1)
-
-    run_cells(run_cell, todo, (duration, scenario_file), workers=workers, backend=backend,
-              address=address, on_result=keep)
-    if bar is not None:
-        bar.close()
-    rows = [json.loads((cell_dir / f"{c['key']}.json").read_text()) for c in cells]
+    rows, computed, reused = run_study(out, cells, run_cell, (duration, scenario_file),
+                                       workers=workers, backend=backend, address=address,
+                                       progress=progress, desc="roll-yaw sweep")
     table = io.StringIO(newline="")
     writer = csv.DictWriter(table, fieldnames=FIELDS)
     writer.writeheader()
@@ -131,7 +114,7 @@ def run_sweep(out: Path, cells, duration: float = 20.0, workers: int = 2,
         writer.writerow({k: row[k] for k in FIELDS})
     csv_path = write_text_atomic(out / "roll_yaw_sweep.csv", table.getvalue())
     figures = plot_sweep(rows, out)
-    return dict(computed=len(todo), reused=reused, cells=len(cells), csv=str(csv_path),
+    return dict(computed=computed, reused=reused, cells=len(cells), csv=str(csv_path),
                 figures=[str(p) for p in figures], summary=summarize(rows))
 
 
