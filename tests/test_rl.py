@@ -79,8 +79,8 @@ def test_reward_terms_against_hand_cases():
                    joint_velocity=np.full(12, 1.0), previous_joint_velocity=np.zeros(12),
                    action=np.array([0.5, -0.5]), previous_action=np.array([0.0, 0.5]),
                    first_contact=np.array([True, False, True, False]),
-                   air_time=np.array([0.5, 9.0, 0.2, 9.0]), body_contact=True, command=0.2,
-                   dt=0.02, tracking_sigma_sq=0.01, air_time_target=0.3)
+                   air_time=np.array([0.5, 9.0, 0.2, 9.0]), body_contact=True, fell=True,
+                   command=0.2, dt=0.02, tracking_sigma_sq=0.01, air_time_target=0.3)
     assert R.forward_velocity(d) == pytest.approx(0.3)
     assert R.velocity_tracking(d) == pytest.approx(np.exp(-1.0))
     assert R.yaw_rate(d) == pytest.approx(0.25)
@@ -90,6 +90,23 @@ def test_reward_terms_against_hand_cases():
     assert R.feet_air_time(d) == pytest.approx(0.2 - 0.1)
     assert R.action_rate(d) == pytest.approx(0.25 + 1.0)
     assert R.body_collision(d) == 1.0
+    assert R.termination(d) == 1.0
+
+
+def test_only_positive_rewards_clip_before_the_termination_term():
+    d = R.StepData(base_velocity=np.array([0.1, 0.0, 0.0]), base_angular_velocity=np.zeros(3),
+                   joint_velocity=np.zeros(12), previous_joint_velocity=np.zeros(12),
+                   action=np.zeros(2), previous_action=np.zeros(2),
+                   first_contact=np.zeros(4, bool), air_time=np.zeros(4), body_contact=True,
+                   fell=True, command=0.0, dt=0.02, tracking_sigma_sq=0.01,
+                   air_time_target=0.3)
+    weights = dict(forward_velocity=1.0, body_collision=-1.0, termination=-50.0)
+    clipped, values = R.step_reward(weights, d, only_positive=True)
+    assert values == pytest.approx(dict(forward_velocity=0.002, body_collision=-0.02,
+                                        termination=-1.0))
+    assert clipped == pytest.approx(0.0 - 1.0)  # 0.002 − 0.02 < 0 is clipped, then −1
+    raw, _ = R.step_reward(weights, d, only_positive=False)
+    assert raw == pytest.approx(0.002 - 0.02 - 1.0)
 
 
 def test_every_task_registered_and_passes_check_env(small_scenario, config):

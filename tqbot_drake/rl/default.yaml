@@ -33,6 +33,10 @@ env:
   tracking_sigma_sq: 0.01       # [m²/s²] exp(-(c - v)²/σ²); thesis 0.25 at ~5x our speeds
   feet_air_time_target: 0.3     # [s] air time beyond this is paid (assumed; legged_gym: 0.5 at
                                 # faster gaits than our 1 Hz trot)
+  # legged_gym's only_positive_rewards: the per-step sum of every term but termination is
+  # clipped at zero (see rl/rewards.py step_reward for why; measured without it: the policy
+  # learned to fall early).
+  only_positive_rewards: true
   # Reward = dt · Σ weight · term (each term a function in tqbot_drake/rl/rewards.py, logged per
   # episode). Penalties have negative weights. Forms: the standard legged-locomotion ones
   # (SPEC §5; the thesis prints several with garbled signs). Weights: SPEC's for vertical
@@ -49,6 +53,7 @@ env:
       feet_air_time: 0.5
       action_rate: -0.005
       body_collision: -1.0
+      termination: -50.0          # dt·50 = 1 per fall (assumed: ~10 s of the trot's progress)
     spine:
       velocity_tracking: 1.0
       yaw_rate: -0.5
@@ -58,6 +63,7 @@ env:
       feet_air_time: 0.5
       action_rate: -0.005
       body_collision: -1.0
+      termination: -50.0
 ppo:                            # rsl-rl-lib's OnPolicyRunner configuration (SPEC §5 Table 4.4)
   num_steps_per_env: 24         # (thesis)
   save_interval: 10             # keep model_<it>.pt every this many iterations (model_latest.pt

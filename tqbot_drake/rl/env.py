@@ -114,6 +114,7 @@ class TqbotEnv(gym.Env):
         self._reward_weights = dict(self.config["env"]["rewards"][self.task.kind])
         self._sigma_sq = float(env_cfg["tracking_sigma_sq"])
         self._air_target = float(env_cfg["feet_air_time_target"])
+        self._only_positive = bool(env_cfg["only_positive_rewards"])
         self._heading_range = float(env_cfg["heading_range"])
         self._start_range = float(env_cfg["start_range"])
         self._redraw_every = int(env_cfg["terrain_redraw_episodes"])
@@ -267,13 +268,11 @@ class TqbotEnv(gym.Env):
             previous_joint_velocity=episode["previous_leg_velocity"], action=action,
             previous_action=episode["previous_action"], first_contact=measured["first_contact"],
             air_time=measured["air_time"], body_contact=measured["body_contact"],
-            command=episode["command"], dt=self.dt, tracking_sigma_sq=self._sigma_sq,
-            air_time_target=self._air_target)
-        reward = 0.0
-        for name, weight in self._reward_weights.items():
-            value = self.dt * weight * rewards.TERMS[name](data)
+            fell=measured["fell"] is not None, command=episode["command"], dt=self.dt,
+            tracking_sigma_sq=self._sigma_sq, air_time_target=self._air_target)
+        reward, values = rewards.step_reward(self._reward_weights, data, self._only_positive)
+        for name, value in values.items():
             episode["terms"][name] += value
-            reward += value
         episode["reward"] += reward
         episode["previous_action"] = action
         episode["previous_leg_velocity"] = measured["leg_velocity"]

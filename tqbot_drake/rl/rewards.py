@@ -25,6 +25,7 @@ class StepData:
     first_contact: np.ndarray  # (4,) bool: the foot touched down during this step
     air_time: np.ndarray  # (4,) [s] the swing that just ended (valid where first_contact)
     body_contact: bool  # a trunk segment touches the ground
+    fell: bool  # the step ends the episode by the fall rule
     command: float  # commanded forward speed [m/s] (spine task)
     dt: float  # [s] policy period
     tracking_sigma_sq: float
@@ -76,8 +77,28 @@ def body_collision(d: StepData) -> float:
     return 1.0 if d.body_contact else 0.0
 
 
+def termination(d: StepData) -> float:
+    """1 on the step that ends the episode with a fall (legged_gym's termination term; added
+    after the ``only_positive_rewards`` clipping, so it is never clipped away)."""
+    return 1.0 if d.fell else 0.0
+
+
 TERMS = {f.__name__: f for f in (forward_velocity, velocity_tracking, yaw_rate, roll_pitch_rate,
                                  vertical_velocity, joint_acceleration, feet_air_time,
-                                 action_rate, body_collision)}
+                                 action_rate, body_collision, termination)}
 
-__all__ = ["StepData", "TERMS", *TERMS]
+
+def step_reward(weights: dict, d: StepData, only_positive: bool) -> tuple[float, dict]:
+    """(reward, {term: dt·weight·term}) of one step. With `only_positive` the sum of every term
+    but ``termination`` is clipped at zero first (legged_gym's ``only_positive_rewards``: with
+    penalties outweighing the progress terms, a negative per-step reward makes falling early
+    the best policy — measured without it, feedback-offset on 16 envs: the mean episode
+    length rose to 250 steps (5.0 s) by iteration 50, then fell to 56-68 steps (1.1-1.4 s)
+    over iterations 225-271 as the return rose: it learned to fall)."""
+    values = {name: d.dt * weight * TERMS[name](d) for name, weight in weights.items()}
+    total = sum(v for name, v in values.items() if name != "termination")
+    if only_positive:
+        total = max(total, 0.0)
+    return total + values.get("termination", 0.0), values
+
+__all__ = ["StepData", "TERMS", "step_reward", *TERMS]
