@@ -1,6 +1,8 @@
-"""Time-step convergence: the comparison rule against hand cases, and a small run."""
+"""Time-step convergence and the spine comparison: rules against hand cases, small runs."""
 
 import json
+
+import pytest
 
 from tqbot_drake.cli import main
 from tqbot_drake.experiments.convergence import compare, converged_step
@@ -39,3 +41,22 @@ def test_convergence_command_small_grid(tmp_path, capsys):
     assert main(["convergence", "--gaits", "trot", "--steps-ms", "1", "2", "--duration", "1",
                  "--workers", "1", "--out", str(tmp_path), "--json"]) == 0
     assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["reused"] == 2
+
+
+def test_compare_spines_small_grid(tmp_path, capsys):
+    """Both spine models on two gaits and a 2 × 2 roll–yaw grid (plus baselines)."""
+    argv = ["compare-spines", "--gaits", "trot", "walk", "--phases", "2", "--duration", "0.6",
+            "--workers", "2", "--out", str(tmp_path), "--json"]
+    assert main(argv) == 0
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert result["computed"] == 2 * 2 + 2 * (4 + 1)
+    assert set(result["gaits"]) == {"trot", "walk"}
+    trot = result["gaits"]["trot"]
+    assert trot["distance_diff_m"] == pytest.approx(
+        trot["cables"]["travel_distance_m"] - trot["joints"]["travel_distance_m"])
+    for spine in ("cables", "joints"):
+        grid = result["grid"][spine]
+        assert grid["best_distance_m"] >= grid["mean_distance_m"] > 0
+        assert grid["best_roll_phase"] in (0.0, pytest.approx(3.141592653589793))
+    assert result["grid_correlation"] is None or -1 <= result["grid_correlation"] <= 1
+    assert (tmp_path / "compare_spines_grid.png").exists()

@@ -285,13 +285,19 @@ def cmd_sweep_roll_yaw(args) -> int:
     return 0
 
 
-def cmd_convergence(args) -> int:
+def _library_gaits(names) -> list[str]:
+    """`names`, all of them gaits of the library (the whole library when None)."""
     from tqbot_drake.cpg import gait_names
-    from tqbot_drake.experiments.convergence import run_convergence
-    gaits = args.gaits or gait_names()
-    unknown = sorted(set(gaits) - set(gait_names()))
+    library = gait_names()
+    unknown = sorted(set(names or ()) - set(library))
     if unknown:
-        raise UserError(f"unknown gait(s) {unknown}; the library has {gait_names()}")
+        raise UserError(f"unknown gait(s) {unknown}; the library has {library}")
+    return list(names) if names else library
+
+
+def cmd_convergence(args) -> int:
+    from tqbot_drake.experiments.convergence import run_convergence
+    gaits = _library_gaits(args.gaits)
     result = run_convergence(Path(args.out), gaits, args.steps_ms, args.duration, args.workers,
                              args.scenario, args.tolerance, progress=not args.json,
                              backend=args.backend, address=args.address)
@@ -307,6 +313,27 @@ def cmd_convergence(args) -> int:
             print(f"{gait:>15}: {cells}")
         print(f"largest step within {args.tolerance:.0%} for every gait: "
               f"{result['converged_step_ms']} ms; {args.out}/convergence.json")
+    return 0
+
+
+def cmd_compare_spines(args) -> int:
+    from tqbot_drake.experiments.compare_spines import run_compare_spines
+    gaits = _library_gaits(args.gaits)
+    result = run_compare_spines(Path(args.out), gaits, args.amplitude, args.phases,
+                                args.duration, args.workers, args.scenario,
+                                progress=not args.json, backend=args.backend,
+                                address=args.address)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for gait, g in result["gaits"].items():
+            print(f"{gait:>15}: distance cables − joints {g['distance_diff_m']:+.3f} m, "
+                  f"S {g['stability_diff']:+.3f}, falls differ: {g['falls_differ']}")
+        for spine, g in result["grid"].items():
+            print(f"{spine:>15}: grid mean {g['mean_distance_m']:.3f} m, best "
+                  f"{g['best_distance_m']:.3f} m at roll {g['best_roll_phase']:.2f}, yaw "
+                  f"{g['best_yaw_phase']:.2f} rad; baseline {g['baseline_distance_m']:.3f} m")
+        print(f"grid correlation (cables vs joints): {result['grid_correlation']}")
     return 0
 
 
@@ -363,6 +390,15 @@ def _number(kind, check, wanted):
 _positive_float = _number(float, lambda v: v > 0, "a positive number")
 _positive_int = _number(int, lambda v: v > 0, "a positive integer")
 _nonnegative_int = _number(int, lambda v: v >= 0, "a non-negative integer")
+
+
+def _add_cell_options(p) -> None:
+    """Where a study's cells run (tqbot_drake.experiments.cells)."""
+    p.add_argument("--workers", type=_positive_int, default=2,
+                   help="parallel worker processes (local Ray: its CPUs)")
+    p.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="worker processes or one Ray task per cell")
+    p.add_argument("--address", help="Ray cluster address (ray backend; default: a local Ray)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -445,12 +481,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="phase values per axis in the grids")
     p.add_argument("--repeats", type=_nonnegative_int, default=10,
                    help="baseline runs without spine motion")
-    p.add_argument("--workers", type=_positive_int, default=2,
-                   help="parallel worker processes (local Ray: its CPUs)")
     p.add_argument("--duration", type=_positive_float, default=20.0, help="[s] per run")
-    p.add_argument("--backend", choices=("local", "ray"), default="local",
-                   help="worker processes or Ray tasks (tqbot_drake.experiments.cells)")
-    p.add_argument("--address", help="Ray cluster address (ray backend; default: a local Ray)")
+    _add_cell_options(p)
     p.add_argument("--out", default="out/sweep_roll_yaw")
     p.add_argument("--json", action="store_true")
     p = add("convergence", cmd_convergence, "time-step convergence: every gait at each "
@@ -461,11 +493,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=_positive_float, default=20.0, help="[s] per run")
     p.add_argument("--tolerance", type=_positive_float, default=0.1,
                    help="relative tolerance on distance and stability against the finest step")
-    p.add_argument("--workers", type=_positive_int, default=2,
-                   help="parallel worker processes (local Ray: its CPUs)")
-    p.add_argument("--backend", choices=("local", "ray"), default="local")
-    p.add_argument("--address", help="Ray cluster address (ray backend; default: a local Ray)")
+    _add_cell_options(p)
     p.add_argument("--out", default="out/convergence")
+    p.add_argument("--json", action="store_true")
+    p = add("compare-spines", cmd_compare_spines, "every gait and the trot's roll-yaw grid "
+            "on the cable spine and the joint spine")
+    p.add_argument("--gaits", nargs="+", default=None, help="default: the whole library")
+    p.add_argument("--amplitude", type=_positive_float, default=5.0,
+                   help="[deg] spine roll and yaw amplitude of the grid")
+    p.add_argument("--phases", type=_positive_int, default=8, help="grid phases per axis")
+    p.add_argument("--duration", type=_positive_float, default=20.0, help="[s] per run")
+    _add_cell_options(p)
+    p.add_argument("--out", default="out/compare_spines")
     p.add_argument("--json", action="store_true")
     p = add("turning", cmd_turning, "experiment 5: ground tracks for spine yaw offsets")
     p.add_argument("--offsets", type=float, nargs="+", default=[-0.3, -0.15, 0.0, 0.15, 0.3],
