@@ -236,3 +236,31 @@ def test_compiled_kernels_agree_with_the_pure_functions():
     all_phases[cpg.HIPS] = phases
     cpg._stance_weight_kernel(all_phases, rates, mu, weight)
     np.testing.assert_array_equal(weight, cpg.stance_weight(phases, rates, mu))
+
+
+def test_why_more_coupling_locks_slower():
+    """The patterns are equilibria when stance and swing frequencies are equal (h stays 1 from
+    the pattern) and not with the walk's unequal ones; the locking rate is the grounded
+    Laplacian's slowest eigenvalue: w/15.9 where roll is coupled back to the group (full),
+    w for the directed tree, and it scales with w."""
+    from tqbot_drake.experiments.cpg_topologies import (
+        locking_analysis,
+        measured_locking_rate,
+        predicted_locking_rate,
+    )
+    analysis = locking_analysis(topologies=("full", "divergent_2"))
+    for topology, entry in analysis.items():
+        assert entry["from_pattern"]["trot"]["equal_frequencies"]
+        assert entry["from_pattern"]["trot"]["min_h"] > 1 - 1e-9
+        assert not entry["from_pattern"]["walk"]["equal_frequencies"]
+        assert entry["from_pattern"]["walk"]["min_h"] < 0.95
+    full = analysis["full"]["rates"][0]
+    assert full["predicted_rate"] == pytest.approx(0.251, abs=1e-3)
+    assert full["measured_rate"] == pytest.approx(full["predicted_rate"], rel=0.02)
+    tree = analysis["divergent_2"]["rates"][0]
+    assert tree["predicted_rate"] == pytest.approx(4.0)
+    assert tree["measured_rate"] > 5 * full["measured_rate"]
+    assert predicted_locking_rate("full", 8.0) == pytest.approx(
+        2 * predicted_locking_rate("full", 4.0))
+    assert measured_locking_rate("full", 8.0) == pytest.approx(
+        2 * full["measured_rate"], rel=0.02)

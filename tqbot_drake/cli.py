@@ -114,19 +114,29 @@ def cmd_bench(args) -> int:
 
 
 def cmd_cpg_topologies(args) -> int:
-    from tqbot_drake.experiments.cpg_topologies import run_topology_study
+    from tqbot_drake.experiments.cpg_topologies import locking_analysis, run_topology_study
     results = run_topology_study(Path(args.out), seed=args.seed)
+    analysis = locking_analysis(weights=(2.0, 4.0, 8.0)) if args.locking_analysis else None
     if args.json:
-        print(json.dumps(results))
-    else:
-        for topology, segments in results.items():
-            print(topology)
-            for seg in segments:
-                lock = seg["time_to_lock_s"]
-                lock = "never" if lock is None else f"{lock:.2f} s"
-                print(f"  {seg['gait']:>14}: lock {lock:>8}, mean h (last 2 s) "
-                      f"{seg['mean_h_last_2s']:.3f}")
-        print(f"figures in {args.out}")
+        print(json.dumps(results if analysis is None else
+                         dict(sequence=results, locking_analysis=analysis)))
+        return 0
+    if analysis is not None:
+        print("collective locking rate [1/s], predicted / measured, at coupling weight 2, 4, 8:")
+        for topology, entry in analysis.items():
+            rates = ", ".join(f"{r['predicted_rate']:.3f} / {r['measured_rate']:.3f}"
+                              for r in entry["rates"])
+            pattern = entry["from_pattern"]
+            print(f"  {topology:>12}: {rates}; from the pattern min h: trot "
+                  f"{pattern['trot']['min_h']:.6f}, walk {pattern['walk']['min_h']:.3f}")
+    for topology, segments in results.items():
+        print(topology)
+        for seg in segments:
+            lock = seg["time_to_lock_s"]
+            lock = "never" if lock is None else f"{lock:.2f} s"
+            print(f"  {seg['gait']:>14}: lock {lock:>8}, mean h (last 2 s) "
+                  f"{seg['mean_h_last_2s']:.3f}")
+    print(f"figures in {args.out}")
     return 0
 
 
@@ -527,6 +537,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/cpg_topologies", help="directory for the figures")
     p.add_argument("--json", action="store_true")
     p.add_argument("--seed", type=int, default=0, help="seed of the random initial phases")
+    p.add_argument("--locking-analysis", action="store_true",
+                   help="also: predicted vs measured locking rates per topology and coupling "
+                   "weight, and whether the patterns are equilibria (README, CPG topologies)")
     return parser
 
 

@@ -430,12 +430,13 @@ class CpgNetwork(LeafSystem):
     """
 
     def __init__(self, topology: str = "divergent_2", rate_hz: float = 300.0,
-                 initial_gait: Gait | None = None, initial_phases=None):
+                 initial_gait: Gait | None = None, initial_phases=None,
+                 coupling_weight: float = COUPLING_WEIGHT):
         super().__init__()
         adjacency = topology_matrix(topology)
         self.topology = topology
         self._dst, self._src = np.nonzero(adjacency)
-        self._weights = COUPLING_WEIGHT * adjacency[self._dst, self._src]
+        self._weights = coupling_weight * adjacency[self._dst, self._src]
         self._dt = 1.0 / rate_hz
         self._decay_r = np.exp(-AMPLITUDE_RATE * self._dt)
         self._decay_x = np.exp(-OFFSET_RATE * self._dt)
@@ -597,11 +598,11 @@ class GaitScheduler(Diagram):
 
 
 def add_cpg(builder, schedule, topology="divergent_2", rate_hz=300.0, initial_phases=None,
-            name="cpg"):
+            name="cpg", coupling_weight: float = COUPLING_WEIGHT):
     """Adds scheduler → CPG ⇄ internal feedback to a builder. Returns (cpg, feedback, sched)."""
     scheduler = builder.AddNamedSystem(f"{name}_gait_scheduler", GaitScheduler(schedule))
     cpg = builder.AddNamedSystem(name, CpgNetwork(topology, rate_hz, schedule[0][1],
-                                                  initial_phases))
+                                                  initial_phases, coupling_weight))
     internal = builder.AddNamedSystem(f"{name}_internal_feedback", InternalFeedback())
     builder.Connect(scheduler.GetOutputPort("gait"), cpg.GetInputPort("gait"))
     builder.Connect(scheduler.GetOutputPort("phase_offset"), internal.GetInputPort("phase_offset"))

@@ -11,7 +11,15 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
-from tqbot_drake.cpg import HIPS, OSCILLATOR_NAMES, TOPOLOGIES, add_cpg, load_gait
+from tqbot_drake.cpg import (
+    COUPLING_WEIGHT,
+    HIPS,
+    OSCILLATOR_NAMES,
+    TOPOLOGIES,
+    add_cpg,
+    load_gait,
+    topology_matrix,
+)
 
 SEQUENCE = (("trot_in_place", 0.0), ("walk", 3.0), ("trot", 8.0), ("pace", 13.0),
             ("bound", 18.0))
@@ -19,10 +27,12 @@ END_TIME = 23.0
 LOCK_THRESHOLD = 0.99
 
 
-def build_cpg_diagram(schedule, topology="divergent_2", rate_hz=300.0, initial_phases=None):
+def build_cpg_diagram(schedule, topology="divergent_2", rate_hz=300.0, initial_phases=None,
+                      coupling_weight: float = COUPLING_WEIGHT):
     """Scheduler + CPG + internal feedback with loggers. Returns (diagram, loggers dict)."""
     builder = DiagramBuilder()
-    cpg, internal, _ = add_cpg(builder, schedule, topology, rate_hz, initial_phases)
+    cpg, internal, _ = add_cpg(builder, schedule, topology, rate_hz, initial_phases,
+                               coupling_weight=coupling_weight)
     loggers = {}
     for name, port in (("setpoints", cpg.GetOutputPort("setpoints")),
                        ("phases", cpg.GetOutputPort("phases")),
@@ -37,9 +47,10 @@ def build_cpg_diagram(schedule, topology="divergent_2", rate_hz=300.0, initial_p
 
 
 def run_cpg(schedule, topology="divergent_2", end_time=END_TIME, rate_hz=300.0,
-            initial_phases=None) -> dict:
+            initial_phases=None, coupling_weight: float = COUPLING_WEIGHT) -> dict:
     """Simulates the CPG alone; returns logged arrays and the wall time."""
-    diagram, loggers = build_cpg_diagram(schedule, topology, rate_hz, initial_phases)
+    diagram, loggers = build_cpg_diagram(schedule, topology, rate_hz, initial_phases,
+                                         coupling_weight)
     simulator = Simulator(diagram)
     start = time.perf_counter()
     simulator.AdvanceTo(end_time)
@@ -114,6 +125,62 @@ def plot_run(run: dict, topology: str, path: Path, sequence=SEQUENCE) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=90)
     plt.close(fig)
+
+
+def predicted_locking_rate(topology: str, weight: float = COUPLING_WEIGHT) -> float:
+    """[1/s] The slowest decay rate of phase errors relative to the reference, linearised
+    about the pattern: the smallest real part of the eigenvalues of the grounded Laplacian
+    (the coupling Laplacian of the 15 output oscillators with the reference as a fixed
+    leader). See `locking_analysis`."""
+    A = weight * topology_matrix(topology)
+    L = np.diag(A.sum(axis=1)) - A
+    return float(np.min(np.linalg.eigvals(L[1:, 1:]).real))
+
+
+def collective_error(phases, lags) -> np.ndarray:
+    """The output oscillators' mean phase error relative to the reference's, wrapped [rad]."""
+    e = np.asarray(phases) - lags
+    z = np.exp(1j * (e[..., 1:] - e[..., :1])).mean(axis=-1)
+    return np.angle(z)
+
+
+def measured_locking_rate(topology: str, weight: float = COUPLING_WEIGHT, delta: float = 0.5,
+                          gait: str = "trot") -> float:
+    """[1/s] The decay rate of the collective error after the reference alone is moved by
+    `delta` from the gait's pattern (the CPG alone): the log-linear fit of |error| while it
+    falls from 50 % to 2 % of `delta`."""
+    g = load_gait(gait)
+    phases = g.phase_lag.copy()
+    phases[0] += delta
+    predicted = predicted_locking_rate(topology, weight)
+    end = min(60.0, 8.0 / predicted)
+    run = run_cpg([(0.0, g)], topology, end, initial_phases=phases, coupling_weight=weight)
+    error = np.abs(collective_error(run["phases"], g.phase_lag))
+    window = (error <= 0.5 * delta) & (error >= 0.02 * delta)
+    slope = np.polyfit(run["time"][window], np.log(error[window]), 1)[0]
+    return float(-slope)
+
+
+def locking_analysis(topologies=TOPOLOGIES, weights=(COUPLING_WEIGHT,)) -> dict:
+    """Why more coupling locks slower (README, "CPG topologies"): per topology and coupling
+    weight the predicted and measured collective locking rates, and whether the gaits' patterns
+    are equilibria (h stays 1 from the pattern with equal stance and swing frequencies; with
+    the walk's unequal ones it cannot)."""
+    out = {}
+    for topology in topologies:
+        rows = []
+        for w in weights:
+            rows.append(dict(weight=w, predicted_rate=predicted_locking_rate(topology, w),
+                             measured_rate=measured_locking_rate(topology, w)))
+        equilibria = {}
+        for gait in ("trot", "walk"):
+            g = load_gait(gait)
+            run = run_cpg([(0.0, g)], topology, 5.0, initial_phases=g.phase_lag,
+                          coupling_weight=COUPLING_WEIGHT)
+            equilibria[gait] = dict(equal_frequencies=bool(np.allclose(
+                g.frequency_stance, g.frequency_swing)), min_h=float(run["h"].min()))
+        out[topology] = dict(rates=rows, from_pattern=equilibria)
+    return out
 
 
 def run_topology_study(out_dir: Path | None = None, topologies=TOPOLOGIES, seed: int = 0,
