@@ -83,7 +83,8 @@ def test_bench_json_carries_every_key(capsys):
             "station_joints_cost_ratio", "walking_realtime_factor", "walking_cost_ratio"}
         assert all(v > 0 for v in results[step].values())
     for key in ("cable_step_us", "cable_cost_ratio", "cable_calc_us", "cpg_update_us",
-                "cpg_alone_23s_wall_s"):
+                "cpg_alone_23s_wall_s", "controller_tick_us", "policy_tick_us",
+                "rl_env_steps_per_s", "rl_env_overhead_ratio", "rl_vector_scaling"):
         assert key in results
 
 

@@ -167,6 +167,27 @@ def bench_cpg(scenario, repeats: int = 3) -> dict:
     return dict(cpg_update_us=wall / (END_TIME * rate) * 1e6, cpg_alone_23s_wall_s=wall)
 
 
+def bench_controller(scenario, duration: float = 10.0, repeats: int = 3) -> dict:
+    """``controller_tick_us``: the whole controller subdiagram (`make_controller`: CPG, internal
+    feedback, leg command map, spine drive with its statics, IMU estimate) without the plant,
+    its IMU inputs fixed at a level robot: wall time per 300 Hz tick over `duration` of trot
+    (median of `repeats`), the simulator's event handling included."""
+    from tqbot_drake.controller import make_controller
+    from tqbot_drake.walking import gait_schedule
+    rate = scenario.rates.control_rate_hz
+    walls = []
+    for _ in range(repeats):
+        controller = make_controller(scenario, gait_schedule("trot"))
+
+        def prepare(context, controller=controller):
+            controller.GetInputPort("imu.attitude").FixValue(context, [1.0, 0.0, 0.0, 0.0])
+            controller.GetInputPort("imu.angular_velocity").FixValue(context, np.zeros(3))
+            controller.GetOutputPort("tqbot.command").Eval(context)
+
+        walls.append(_time_simulation(controller, prepare, duration))
+    return dict(controller_tick_us=float(np.median(walls)) / (duration * rate) * 1e6)
+
+
 def run_benchmarks(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
     """Every benchmark, as the JSON object of `tqbot bench --json`."""
     # One set of timings per step serves both the station and the cable figures (the cables'
@@ -179,6 +200,7 @@ def run_benchmarks(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
         if label == "1ms":
             results.update(_cable_keys(wall, cases, duration, step))
     results.update(bench_cpg(scenario, repeats))
+    results.update(bench_controller(scenario, repeats=repeats))
     try:
         from tqbot_drake.rl.bench import run_rl_benchmarks
     except ImportError:  # the learning extras (tqbot-drake[rl]) are not installed
@@ -190,4 +212,5 @@ def run_benchmarks(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
     return results
 
 
-__all__ = ["run_benchmarks", "bench_station", "bench_cables", "bench_cpg", "build_bare_plant"]
+__all__ = ["run_benchmarks", "bench_station", "bench_cables", "bench_cpg", "bench_controller",
+           "build_bare_plant"]

@@ -415,12 +415,21 @@ def _check_yaml_tree(schema, node, path: str) -> None:
             raise ScenarioError(f"{name} must be a string, got {value!r}")
 
 
+PRESETS_DIR = Path(__file__).resolve().parent / "scenarios"
+
+
+def preset_names() -> list[str]:
+    """The named scenario presets (``tqbot_drake/scenarios/<name>.yaml``)."""
+    return sorted(p.stem for p in PRESETS_DIR.glob("*.yaml"))
+
+
 def load_scenario(filename: str | Path | None = None, *, data: str | None = None,
                   defaults: Scenario | None = None) -> Scenario:
     """Loads a scenario from a YAML file or string, layered over defaults, and validates it.
 
     Args:
-        filename: a YAML file; keys it does not give keep their defaults.
+        filename: a YAML file, or the name of a preset (`preset_names`, e.g. ``fast``); keys
+            it does not give keep their defaults.
         data: YAML text instead of a file.
         defaults: the scenario to layer over (the built-in defaults when None).
 
@@ -434,6 +443,8 @@ def load_scenario(filename: str | Path | None = None, *, data: str | None = None
     else:
         # yaml_load_typed layers the YAML over `defaults` (a copy); an unknown key or a wrong
         # type raises with the key's name.
+        if filename is not None and not Path(filename).suffix and str(filename) in preset_names():
+            filename = PRESETS_DIR / f"{filename}.yaml"
         try:
             text = Path(filename).read_text() if filename is not None else data
         except OSError as e:
