@@ -80,7 +80,8 @@ def test_bench_json_carries_every_key(capsys):
     for step in ("1ms", "2ms"):
         assert set(results[step]) == {
             "bare_plant_realtime_factor", "station_realtime_factor", "station_cost_ratio",
-            "station_joints_cost_ratio", "walking_realtime_factor", "walking_cost_ratio"}
+            "station_joints_cost_ratio", "walking_realtime_factor", "walking_cost_ratio",
+            "walking_replay_realtime_factor", "walking_over_replay_ratio"}
         assert all(v > 0 for v in results[step].values())
     for key in ("cable_step_us", "cable_cost_ratio", "cable_calc_us", "cpg_update_us",
                 "cpg_alone_23s_wall_s", "controller_tick_us", "policy_tick_us",

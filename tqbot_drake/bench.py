@@ -63,15 +63,55 @@ def _walking(scenario):
     return diagram, lambda context: prepare_walk(parts, context, scenario)
 
 
+def _walking_replay(scenario, duration: float):
+    """The station alone (cable spine, no controller) replaying the commands a trot sent over
+    `duration` — read at every control tick of one walking run, fed back through a C++
+    zero-order-hold trajectory: what the walking diagram costs without its controller, the
+    physics floor of walking."""
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    from tqbot_drake.station import make_station, set_held_command
+    from tqbot_drake.walking import gait_schedule, make_walking_diagram, prepare_walk
+    walking, parts = make_walking_diagram(scenario, gait_schedule("trot"), loggers=False)
+    simulator = Simulator(walking)
+    context = simulator.get_mutable_context()
+    prepare_walk(parts, context, scenario)
+    simulator.Initialize()
+    controller = parts["controller"]
+    command = controller.GetOutputPort("tqbot.command")
+    period = 1.0 / scenario.rates.control_rate_hz
+    ticks = np.arange(int(np.ceil(duration / period)) + 1) * period
+    commands = []
+    for t in ticks:  # the command the hold samples at t (the state before the tick's update)
+        simulator.AdvanceTo(t)
+        commands.append(command.Eval(controller.GetMyContextFromRoot(context)).copy())
+    commands = np.array(commands).T
+    source = PiecewisePolynomial.ZeroOrderHold(np.append(ticks, ticks[-1] + period),
+                                               np.column_stack([commands, commands[:, -1]]))
+    builder = DiagramBuilder()
+    station = builder.AddNamedSystem("station", make_station(scenario))
+    feed = builder.AddSystem(TrajectorySource(source))
+    builder.Connect(feed.get_output_port(), station.GetInputPort("tqbot.command"))
+    diagram = builder.Build()
+
+    def prepare(context):
+        set_standing_state(station, context, scenario)
+        set_held_command(station, context, commands[:, 0])
+    return diagram, prepare
+
+
 def _timed_cases(scenario, duration: float, repeats: int, names) -> tuple[dict, dict]:
-    """Median wall times [s] of the named cases (bare, station, station_joints, walking),
-    interleaved so the machine's drift hits them alike; and the built (diagram, prepare)."""
+    """Median wall times [s] of the named cases (bare, station, station_joints, walking,
+    replay), interleaved so the machine's drift hits them alike; and the built (diagram,
+    prepare)."""
     joints = copy.deepcopy(scenario)
     joints.robot.spine.model = "joints"
     build = {"bare": lambda: _standing_bare(scenario),
              "station": lambda: _standing_station(scenario),
              "station_joints": lambda: _standing_station(joints),
-             "walking": lambda: _walking(scenario)}
+             "walking": lambda: _walking(scenario),
+             "replay": lambda: _walking_replay(scenario, duration)}
     cases = {name: build[name]() for name in names}
     walls = {name: [] for name in cases}
     for _ in range(repeats):
@@ -86,7 +126,9 @@ def _station_keys(wall, duration: float) -> dict:
                 station_cost_ratio=wall["station"] / wall["bare"],
                 station_joints_cost_ratio=wall["station_joints"] / wall["bare"],
                 walking_realtime_factor=duration / wall["walking"],
-                walking_cost_ratio=wall["walking"] / wall["bare"])
+                walking_cost_ratio=wall["walking"] / wall["bare"],
+                walking_replay_realtime_factor=duration / wall["replay"],
+                walking_over_replay_ratio=wall["walking"] / wall["replay"])
 
 
 def _cable_keys(wall, cases, duration: float, time_step: float) -> dict:
@@ -103,7 +145,7 @@ def _at_step(scenario, step: float):
 
 
 _STEPS = (("1ms", 1e-3), ("2ms", 2e-3))
-_ALL_CASES = ("bare", "station", "station_joints", "walking")
+_ALL_CASES = ("bare", "station", "station_joints", "walking", "replay")
 
 
 def bench_station(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
