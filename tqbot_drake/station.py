@@ -25,7 +25,8 @@ The spine depends on the scenario's ``robot.spine.model``:
 
 Simulation-only outputs carry the ``plant.`` prefix: ``plant.body_poses``,
 ``plant.body_spatial_velocities``, ``plant.body_spatial_accelerations``,
-``plant.contact_results``. The plant computes its outputs on demand (the scenario's
+``plant.contact_results``, ``plant.geometry_query`` (the scene graph's query object: geometric
+contact without the contact solve). The plant computes its outputs on demand (the scenario's
 ``plant.use_sampled_output_ports`` is false): accelerations and contact results read at a time
 t are those of the step that starts at t, and reading them between two plant steps costs a
 contact solve of its own — read them at multiples of the plant step (the walking diagram's
@@ -287,6 +288,7 @@ def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuild
     builder.ExportOutput(plant.get_body_spatial_accelerations_output_port(),
                          "plant.body_spatial_accelerations")
     builder.ExportOutput(plant.get_contact_results_output_port(), "plant.contact_results")
+    builder.ExportOutput(scene_graph.get_query_output_port(), "plant.geometry_query")
     if not own_builder:
         return None
     diagram = builder.Build()

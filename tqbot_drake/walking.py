@@ -17,7 +17,7 @@ from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 from tqbot_drake import metrics
 from tqbot_drake.controller import make_controller, roll_pitch_yaw
 from tqbot_drake.cpg import load_gait
-from tqbot_drake.model import MODEL_NAME
+from tqbot_drake.model import LEG_NAMES, MODEL_NAME
 from tqbot_drake.station import (
     get_plant,
     make_station,
@@ -29,8 +29,46 @@ from tqbot_drake.station import (
 LOG_RATE_HZ = 50.0  # [Hz] metrics and plots are computed from samples at this rate
 
 
+class GroundContacts:
+    """Which of the robot's geometries touch the ground, from the scene graph's point-pair
+    query: what the plant's point-contact results list, without their force solve (reading
+    the plant's contact results between solves costs one of its own: 0.36 ms a read, measured
+    at 50 Hz during a trot). Robot–robot pairs are not ground contact."""
+
+    TRUNK = ("front", "middle", "rear")
+
+    def __init__(self, plant):
+        instance = plant.GetModelInstanceByName(MODEL_NAME)
+        feet = [plant.GetBodyByName(f"{leg}_foot", instance) for leg in LEG_NAMES]
+        #: geometry id → foot index 0..3 (LF, LR, RF, RR), "trunk" or "robot"
+        self.roles = {g: k for k, foot in enumerate(feet)
+                      for g in plant.GetCollisionGeometriesForBody(foot)}
+        for index in plant.GetBodyIndices(instance):
+            body = plant.get_body(index)
+            for g in plant.GetCollisionGeometriesForBody(body):
+                self.roles.setdefault(g, "trunk" if body.name() in self.TRUNK else "robot")
+
+    def foot_geometries(self) -> list:
+        return [g for g, role in self.roles.items() if not isinstance(role, str)]
+
+    def classify(self, query_object) -> tuple[np.ndarray, bool]:
+        """(feet touching the ground (4,), a trunk segment touching it)."""
+        feet, trunk = np.zeros(4, dtype=bool), False
+        for pair in query_object.ComputePointPairPenetration():
+            a, b = self.roles.get(pair.id_A), self.roles.get(pair.id_B)
+            if (a is None) == (b is None):
+                continue
+            role = b if a is None else a
+            if role == "trunk":
+                trunk = True
+            elif role != "robot":
+                feet[role] = True
+        return feet, trunk
+
+
 class BodyContactMonitor(LeafSystem):
-    """Records, at a fixed rate, whether a body segment (front, middle, rear) touches anything.
+    """Records, at a fixed rate, whether a body segment (front, middle, rear) touches the
+    ground (`GroundContacts`).
 
     Legs touching the ground (a calf brushing it) are not a fall; the trunk touching it is.
 
@@ -38,31 +76,22 @@ class BodyContactMonitor(LeafSystem):
 
         name: BodyContactMonitor
         input_ports:
-        - contact_results
+        - geometry_query
 
     Its samples (time, touching) accumulate in ``samples`` (a publish event; no state).
     """
 
     def __init__(self, plant, rate_hz: float = LOG_RATE_HZ):
         super().__init__()
-        instance = plant.GetModelInstanceByName(MODEL_NAME)
-        self._trunk = {int(plant.GetBodyByName(name, instance).index())
-                       for name in ("front", "middle", "rear")}
-        self._contacts = self.DeclareAbstractInputPort(
-            "contact_results", plant.get_contact_results_output_port().Allocate())
+        self._contacts = GroundContacts(plant)
+        self._query = self.DeclareAbstractInputPort(
+            "geometry_query", plant.get_geometry_query_input_port().Allocate())
         self.samples = []
         self.DeclarePeriodicPublishEvent(1.0 / rate_hz, 0.0, self._record)
 
     def _record(self, context):
-        results = self._contacts.Eval(context)
-        touching = False
-        for i in range(results.num_point_pair_contacts()):
-            info = results.point_pair_contact_info(i)
-            if (int(info.bodyA_index()) in self._trunk
-                    or int(info.bodyB_index()) in self._trunk):
-                touching = True
-                break
-        self.samples.append((context.get_time(), touching))
+        _, trunk = self._contacts.classify(self._query.Eval(context))
+        self.samples.append((context.get_time(), trunk))
 
 
 def gait_schedule(gait, yaw_offset: float | None = None):
@@ -133,7 +162,7 @@ def _add_loggers(builder, station, controller) -> dict:
         builder.Connect(output, parts[key].get_input_port())
     parts["contact_monitor"] = builder.AddNamedSystem("body_contact_monitor",
                                                       BodyContactMonitor(get_plant(station)))
-    builder.Connect(station.GetOutputPort("plant.contact_results"),
+    builder.Connect(station.GetOutputPort("plant.geometry_query"),
                     parts["contact_monitor"].get_input_port())
     return parts
 
@@ -312,4 +341,4 @@ def _result(scenario, schedule, parts, context, simulated, wall) -> WalkResult:
 
 
 __all__ = ["run_walk", "make_walking_diagram", "prepare_walk", "policy_system", "gait_schedule",
-           "WalkResult", "BodyContactMonitor", "LOG_RATE_HZ"]
+           "WalkResult", "BodyContactMonitor", "GroundContacts", "LOG_RATE_HZ"]

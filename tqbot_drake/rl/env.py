@@ -46,10 +46,9 @@ from tqbot_drake.rl.tasks import ConfigError, load_config, make_task
 from tqbot_drake.scenario import load_scenario
 from tqbot_drake.station import find_rough_terrain, get_plant, neutral_winch_command
 from tqbot_drake.terrain import block_heights
-from tqbot_drake.walking import make_walking_diagram, prepare_walk
+from tqbot_drake.walking import GroundContacts, make_walking_diagram, prepare_walk
 
 PRIVILEGED_SIZE = 14
-TRUNK = ("front", "middle", "rear")
 
 
 def reference_positions(scenario) -> np.ndarray:
@@ -152,12 +151,7 @@ class TqbotEnv(gym.Env):
         self._instance = instance
         self._middle = self.plant.GetBodyByName("middle", instance)
         self._feet = [self.plant.GetBodyByName(f"{leg}_foot", instance) for leg in LEG_NAMES]
-        self._geometry_role = {g: k for k, b in enumerate(self._feet)
-                               for g in self.plant.GetCollisionGeometriesForBody(b)}
-        for index in self.plant.GetBodyIndices(instance):
-            body = self.plant.get_body(index)
-            for g in self.plant.GetCollisionGeometriesForBody(body):
-                self._geometry_role.setdefault(g, "trunk" if body.name() in TRUNK else "robot")
+        self._contacts = GroundContacts(self.plant)
         self._foot_radius = scenario.robot.leg.foot_radius
         self._leg_v = self._leg_velocity_indices()
         self._nominal_mass = self._middle.default_mass()
@@ -228,9 +222,7 @@ class TqbotEnv(gym.Env):
         payload = float(rng.uniform(0.0, r.payload_max))
         sg_context = self._scene_graph.GetMyMutableContextFromRoot(self.context)
         inspector = self._scene_graph.model_inspector()
-        for geometry_id, role in self._geometry_role.items():
-            if isinstance(role, str):
-                continue  # not a foot
+        for geometry_id in self._contacts.foot_geometries():
             props = ProximityProperties(inspector.GetProximityProperties(geometry_id))
             props.UpdateProperty("material", "coulomb_friction",
                                  CoulombFriction(friction, friction))
@@ -303,20 +295,7 @@ class TqbotEnv(gym.Env):
         ground = self._ground_height(np.array([p[:2]]))[0]
         feet = np.array([plant.EvalBodyPoseInWorld(pc, b).translation() for b in self._feet])
         clearance = feet[:, 2] - self._foot_radius - self._ground_height(feet[:, :2])
-        contact = np.zeros(4, dtype=bool)
-        body_contact = False
-        # Point contact's own pairs from the geometry query (what the plant's contact results
-        # list, without their force solve: ~0.35 ms a read otherwise, measured).
-        query = self._query_port.Eval(pc)
-        for pair in query.ComputePointPairPenetration():
-            a, b = self._geometry_role.get(pair.id_A), self._geometry_role.get(pair.id_B)
-            if (a is None) == (b is None):
-                continue  # ground–ground cannot happen; robot–robot is not ground contact
-            role = b if a is None else a
-            if role == "trunk":
-                body_contact = True
-            elif role != "robot":
-                contact[role] = True
+        contact, body_contact = self._contacts.classify(self._query_port.Eval(pc))
         air = episode["air_time"]
         first_contact = contact & (air > 0)
         air_time = air.copy()
