@@ -75,7 +75,8 @@ def test_console_script_entry_point():
 
 def test_bench_json_carries_every_key(capsys):
     # Tiny timings: this checks the JSON contract of `tqbot bench`, not the speed.
-    assert main(["bench", "--json", "--duration", "0.05", "--repeats", "1"]) == 0
+    assert main(["bench", "--json", "--duration", "0.05", "--walk-duration", "0.2",
+                 "--repeats", "1"]) == 0
     results = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     for step in ("1ms", "2ms"):
         assert set(results[step]) == {
@@ -84,7 +85,8 @@ def test_bench_json_carries_every_key(capsys):
             "walking_replay_realtime_factor", "walking_over_replay_ratio"}
         assert all(v > 0 for v in results[step].values())
     for key in ("cable_step_us", "cable_cost_ratio", "cable_calc_us", "cpg_update_us",
-                "cpg_alone_23s_wall_s", "controller_tick_us", "policy_tick_us",
+                "cpg_alone_23s_wall_s", "controller_tick_us", "run_walk_overhead_ratio",
+                "policy_tick_us",
                 "rl_env_steps_per_s", "rl_env_overhead_ratio", "rl_vector_scaling"):
         assert key in results
 

@@ -101,33 +101,39 @@ def _walking_replay(scenario, duration: float):
     return diagram, prepare
 
 
-def _timed_cases(scenario, duration: float, repeats: int, names) -> tuple[dict, dict]:
-    """Median wall times [s] of the named cases (bare, station, station_joints, walking,
-    replay), interleaved so the machine's drift hits them alike; and the built (diagram,
-    prepare)."""
+WALKING_CASES = ("walking", "replay")  # timed over walk_duration (the jobs' 20 s)
+
+
+def _timed_cases(scenario, duration: float, repeats: int, names,
+                 walk_duration: float | None = None) -> tuple[dict, dict]:
+    """Median wall times [s] of the named cases (bare, station, station_joints over
+    `duration`; walking, replay over `walk_duration`, default `duration`), interleaved so the
+    machine's drift hits them alike; and the built (diagram, prepare)."""
+    walk_duration = duration if walk_duration is None else walk_duration
     joints = copy.deepcopy(scenario)
     joints.robot.spine.model = "joints"
     build = {"bare": lambda: _standing_bare(scenario),
              "station": lambda: _standing_station(scenario),
              "station_joints": lambda: _standing_station(joints),
              "walking": lambda: _walking(scenario),
-             "replay": lambda: _walking_replay(scenario, duration)}
+             "replay": lambda: _walking_replay(scenario, walk_duration)}
     cases = {name: build[name]() for name in names}
     walls = {name: [] for name in cases}
     for _ in range(repeats):
         for name, (diagram, prepare) in cases.items():
-            walls[name].append(_time_simulation(diagram, prepare, duration))
+            walls[name].append(_time_simulation(
+                diagram, prepare, walk_duration if name in WALKING_CASES else duration))
     return {name: float(np.median(w)) for name, w in walls.items()}, cases
 
 
-def _station_keys(wall, duration: float) -> dict:
+def _station_keys(wall, duration: float, walk_duration: float) -> dict:
     return dict(bare_plant_realtime_factor=duration / wall["bare"],
                 station_realtime_factor=duration / wall["station"],
                 station_cost_ratio=wall["station"] / wall["bare"],
                 station_joints_cost_ratio=wall["station_joints"] / wall["bare"],
-                walking_realtime_factor=duration / wall["walking"],
-                walking_cost_ratio=wall["walking"] / wall["bare"],
-                walking_replay_realtime_factor=duration / wall["replay"],
+                walking_realtime_factor=walk_duration / wall["walking"],
+                walking_cost_ratio=(wall["walking"] / walk_duration) / (wall["bare"] / duration),
+                walking_replay_realtime_factor=walk_duration / wall["replay"],
                 walking_over_replay_ratio=wall["walking"] / wall["replay"])
 
 
@@ -148,14 +154,34 @@ _STEPS = (("1ms", 1e-3), ("2ms", 2e-3))
 _ALL_CASES = ("bare", "station", "station_joints", "walking", "replay")
 
 
-def bench_station(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
-    """Standing station and the trotting walking diagram (cable spine) vs the bare plant, at
-    1 ms and 2 ms plant steps: ``*_realtime_factor`` and ``*_cost_ratio`` (wall / bare wall).
-    ``station_joints_cost_ratio`` is the standing station with the "joints" spine (no cables):
-    the station's own systems (validator, IMU) without the wires' per-step cost."""
+def bench_station(scenario, duration: float = 2.0, repeats: int = 3,
+                  walk_duration: float = 20.0) -> dict:
+    """Standing station (over `duration`) and the trotting walking diagram and its replay
+    (cable spine, over `walk_duration`: the jobs' 20 s) vs the bare plant, at 1 ms and 2 ms
+    plant steps: ``*_realtime_factor`` and ``*_cost_ratio`` (wall per simulated second / the
+    bare plant's). ``station_joints_cost_ratio`` is the standing station with the "joints"
+    spine (no cables): the station's own systems (validator, IMU) without the wires' per-step
+    cost."""
     return {label: _station_keys(_timed_cases(_at_step(scenario, step), duration, repeats,
-                                              _ALL_CASES)[0], duration)
+                                              _ALL_CASES, walk_duration)[0], duration,
+                                 walk_duration)
             for label, step in _STEPS}
+
+
+def bench_run_walk(scenario, duration: float = 20.0, repeats: int = 3) -> dict:
+    """``run_walk_overhead_ratio``: `run_walk` (1 s chunks, a fall check after each) over the
+    same walking diagram advanced in one go, both the trot over `duration` (build excluded),
+    interleaved, medians compared."""
+    from tqbot_drake.walking import gait_schedule, make_walking_diagram, prepare_walk, run_walk
+    walls = dict(job=[], diagram=[])
+    for _ in range(repeats):
+        diagram, parts = make_walking_diagram(scenario, gait_schedule("trot"))
+        walls["diagram"].append(_time_simulation(
+            diagram, lambda context: prepare_walk(parts, context, scenario), duration))
+        result = run_walk(scenario, "trot", duration)
+        walls["job"].append(result.duration_s / result.realtime_factor)
+    return dict(run_walk_overhead_ratio=float(np.median(walls["job"])
+                                              / np.median(walls["diagram"])))
 
 
 def bench_cables(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
@@ -230,17 +256,19 @@ def bench_controller(scenario, duration: float = 10.0, repeats: int = 3) -> dict
     return dict(controller_tick_us=float(np.median(walls)) / (duration * rate) * 1e6)
 
 
-def run_benchmarks(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
+def run_benchmarks(scenario, duration: float = 2.0, repeats: int = 3,
+                   walk_duration: float = 20.0) -> dict:
     """Every benchmark, as the JSON object of `tqbot bench --json`."""
     # One set of timings per step serves both the station and the cable figures (the cables'
     # from the 1 ms one).
     results = {}
     for label, step in _STEPS:
         s = _at_step(scenario, step)
-        wall, cases = _timed_cases(s, duration, repeats, _ALL_CASES)
-        results[label] = _station_keys(wall, duration)
+        wall, cases = _timed_cases(s, duration, repeats, _ALL_CASES, walk_duration)
+        results[label] = _station_keys(wall, duration, walk_duration)
         if label == "1ms":
             results.update(_cable_keys(wall, cases, duration, step))
+    results.update(bench_run_walk(scenario, walk_duration, repeats))
     results.update(bench_cpg(scenario, repeats))
     results.update(bench_controller(scenario, repeats=repeats))
     try:
@@ -255,4 +283,4 @@ def run_benchmarks(scenario, duration: float = 2.0, repeats: int = 3) -> dict:
 
 
 __all__ = ["run_benchmarks", "bench_station", "bench_cables", "bench_cpg", "bench_controller",
-           "build_bare_plant"]
+           "bench_run_walk", "build_bare_plant"]

@@ -105,7 +105,8 @@ def cmd_diagram(args) -> int:
 
 def cmd_bench(args) -> int:
     from tqbot_drake.bench import run_benchmarks
-    results = run_benchmarks(_scenario(args), duration=args.duration, repeats=args.repeats)
+    results = run_benchmarks(_scenario(args), duration=args.duration, repeats=args.repeats,
+                             walk_duration=args.walk_duration)
     if args.json:
         print(json.dumps(results))
     else:
@@ -435,6 +436,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=_positive_float, default=2.0, help="[s] simulated per timing")
     p.add_argument("--repeats", type=_positive_int, default=3,
                    help="timings per figure (median)")
+    p.add_argument("--walk-duration", type=_positive_float, default=20.0,
+                   help="[s] simulated per walking timing (the jobs walk 20 s)")
     add("model", cmd_model, "regenerate models/tqbot/*.urdf from the scenario")
     p = add("walk", cmd_walk, "walk a gait on flat ground (no options: trot, replay, plots and "
             "metrics under out/walk)")
