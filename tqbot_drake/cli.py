@@ -11,7 +11,6 @@ import argparse  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
 import shutil  # noqa: E402
-import subprocess  # noqa: E402
 import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -71,14 +70,17 @@ def _plot_stand(result, path: Path) -> None:
 
 
 def render_diagram(diagram, out_dir: Path, name: str) -> list[Path]:
-    """Writes `name`.dot and, when Graphviz's `dot` is installed, `name`.svg."""
+    """Writes `name`.dot and, when Graphviz's `dot` is installed, `name`.svg, through pydot
+    (the pydrake idiom: ``pydot.graph_from_dot_data(diagram.GetGraphvizString())``)."""
+    import pydot
     out_dir.mkdir(parents=True, exist_ok=True)
     dot_path = out_dir / f"{name}.dot"
-    dot_path.write_text(diagram.GetGraphvizString(max_depth=2))
+    text = diagram.GetGraphvizString(max_depth=2)
+    dot_path.write_text(text)
     written = [dot_path]
     if shutil.which("dot"):
         svg_path = out_dir / f"{name}.svg"
-        subprocess.run(["dot", "-Tsvg", str(dot_path), "-o", str(svg_path)], check=True)
+        pydot.graph_from_dot_data(text)[0].write_svg(str(svg_path))
         written.append(svg_path)
     return written
 
