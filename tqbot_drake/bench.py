@@ -276,7 +276,7 @@ def run_benchmarks(scenario, duration: float = 2.0, repeats: int = 3,
     except ImportError:  # the learning extras (tqbot-drake[rl]) are not installed
         results["rl"] = "not installed"
     else:
-        results.update(run_rl_benchmarks(scenario, repeats))
+        results.update(run_rl_benchmarks(scenario, repeats, duration))
     from tqbot_drake.allocator import active
     results["allocator"] = active()  # every figure above ran on it (tqbot_drake.allocator)
     return results

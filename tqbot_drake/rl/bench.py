@@ -90,10 +90,13 @@ def bench_policy_tick(calls: int = 2000) -> dict:
     return dict(policy_tick_us=(time.perf_counter() - start) / calls * 1e6)
 
 
-def run_rl_benchmarks(scenario, repeats: int = 3) -> dict:
+def run_rl_benchmarks(scenario, repeats: int = 3, duration: float = 2.0) -> dict:
+    """Every learning benchmark; the env timings run `duration` simulated seconds (50 policy
+    steps a second, at least 10)."""
+    steps = max(10, int(round(duration * 50)))
     results = bench_policy_tick()
-    results.update(bench_env(scenario, repeats=repeats))
-    results.update(bench_vector(repeats=repeats))
+    results.update(bench_env(scenario, steps=steps, repeats=repeats))
+    results.update(bench_vector(steps=steps, repeats=repeats))
     return results
 
 
