@@ -405,13 +405,17 @@ _positive_int = _number(int, lambda v: v > 0, "a positive integer")
 _nonnegative_int = _number(int, lambda v: v >= 0, "a non-negative integer")
 
 
-def _add_cell_options(p) -> None:
-    """Where a study's cells run (tqbot_drake.experiments.cells)."""
+def _add_study_options(p, out: str) -> None:
+    """A cell study's run length, where its cells run (tqbot_drake.experiments.cells), its
+    output directory and --json."""
+    p.add_argument("--duration", type=_positive_float, default=20.0, help="[s] per run")
     p.add_argument("--workers", type=_positive_int, default=2,
                    help="parallel worker processes (local Ray: its CPUs)")
     p.add_argument("--backend", choices=("local", "ray"), default="local",
                    help="worker processes or one Ray task per cell")
     p.add_argument("--address", help="Ray cluster address (ray backend; default: a local Ray)")
+    p.add_argument("--out", default=out)
+    p.add_argument("--json", action="store_true")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -496,31 +500,22 @@ def build_parser() -> argparse.ArgumentParser:
                    help="phase values per axis in the grids")
     p.add_argument("--repeats", type=_nonnegative_int, default=10,
                    help="baseline runs without spine motion")
-    p.add_argument("--duration", type=_positive_float, default=20.0, help="[s] per run")
-    _add_cell_options(p)
-    p.add_argument("--out", default="out/sweep_roll_yaw")
-    p.add_argument("--json", action="store_true")
+    _add_study_options(p, "out/sweep_roll_yaw")
     p = add("convergence", cmd_convergence, "time-step convergence: every gait at each "
             "plant step against the finest")
     p.add_argument("--gaits", nargs="+", default=None, help="default: the whole library")
     p.add_argument("--steps-ms", type=_positive_float, nargs="+", default=[0.5, 1.0, 2.0, 4.0],
                    help="[ms] plant steps")
-    p.add_argument("--duration", type=_positive_float, default=20.0, help="[s] per run")
     p.add_argument("--tolerance", type=_positive_float, default=0.1,
                    help="relative tolerance on distance and stability against the finest step")
-    _add_cell_options(p)
-    p.add_argument("--out", default="out/convergence")
-    p.add_argument("--json", action="store_true")
+    _add_study_options(p, "out/convergence")
     p = add("compare-spines", cmd_compare_spines, "every gait and the trot's roll-yaw grid "
             "on the cable spine and the joint spine")
     p.add_argument("--gaits", nargs="+", default=None, help="default: the whole library")
     p.add_argument("--amplitude", type=_positive_float, default=5.0,
                    help="[deg] spine roll and yaw amplitude of the grid")
     p.add_argument("--phases", type=_positive_int, default=8, help="grid phases per axis")
-    p.add_argument("--duration", type=_positive_float, default=20.0, help="[s] per run")
-    _add_cell_options(p)
-    p.add_argument("--out", default="out/compare_spines")
-    p.add_argument("--json", action="store_true")
+    _add_study_options(p, "out/compare_spines")
     p = add("turning", cmd_turning, "experiment 5: ground tracks for spine yaw offsets")
     p.add_argument("--offsets", type=float, nargs="+", default=[-0.3, -0.15, 0.0, 0.15, 0.3],
                    help="[rad] spine yaw offsets (negative turns left)")
