@@ -47,7 +47,9 @@ class CableVisualizer(LeafSystem):
 
     ``body_poses`` is the plant's body-poses output; ``tensions`` and ``slack`` are those of the
     `CableForces` that simulates the same cables. ``drawn`` holds, per cable name, the last
-    (midpoint [m], length [m], level) sent.
+    (midpoint [m], length [m], level) sent; visibilities are sent only when a cable's level
+    changes (and at t = 0), so one visualizer serves one simulation at a time (as Meshcat
+    itself does).
     """
 
     def __init__(self, plant, cables, meshcat, neutral_tensions, rate_hz: float,
