@@ -352,7 +352,8 @@ def cmd_compare_spines(args) -> int:
 
 def cmd_turning(args) -> int:
     from tqbot_drake.experiments.turning import run_turning
-    result = run_turning(_scenario(args), args.offsets, args.duration, Path(args.out))
+    result = run_turning(_scenario(args), args.offsets, args.duration, Path(args.out),
+                         args.workers, args.backend, args.address)
     if args.json:
         print(json.dumps(result))
     else:
@@ -405,10 +406,10 @@ _positive_int = _number(int, lambda v: v > 0, "a positive integer")
 _nonnegative_int = _number(int, lambda v: v >= 0, "a non-negative integer")
 
 
-def _add_study_options(p, out: str) -> None:
+def _add_study_options(p, out: str, duration: float = 20.0) -> None:
     """A cell study's run length, where its cells run (tqbot_drake.experiments.cells), its
     output directory and --json."""
-    p.add_argument("--duration", type=_positive_float, default=20.0, help="[s] per run")
+    p.add_argument("--duration", type=_positive_float, default=duration, help="[s] per run")
     p.add_argument("--workers", type=_positive_int, default=2,
                    help="parallel worker processes (local Ray: its CPUs)")
     p.add_argument("--backend", choices=("local", "ray"), default="local",
@@ -519,9 +520,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("turning", cmd_turning, "experiment 5: ground tracks for spine yaw offsets")
     p.add_argument("--offsets", type=float, nargs="+", default=[-0.3, -0.15, 0.0, 0.15, 0.3],
                    help="[rad] spine yaw offsets (negative turns left)")
-    p.add_argument("--duration", type=_positive_float, default=50.0, help="[s]")
-    p.add_argument("--out", default="out/turning")
-    p.add_argument("--json", action="store_true")
+    _add_study_options(p, "out/turning", duration=50.0)
     p = add("spine-bench", cmd_spine_bench,
             "experiment 6: the cable spine on a gantry, ±20° on each axis, IMUs front and rear")
     p.add_argument("--config", type=int, choices=(1, 2), action="append",
