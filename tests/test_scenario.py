@@ -47,3 +47,11 @@ def test_bad_values_are_refused_naming_the_field(text, field):
 def test_malformed_yaml_is_refused():
     with pytest.raises(ScenarioError, match="not valid YAML"):
         load_scenario(data="robot: {leg: [")
+
+
+def test_named_presets():
+    from tqbot_drake.scenario import load_scenario, preset_names
+    assert "fast" in preset_names()
+    fast = load_scenario("fast")
+    assert fast.rates.plant_time_step == fast.plant.time_step == 0.002
+    assert load_scenario().rates.plant_time_step == 0.001

@@ -19,9 +19,9 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 BACKENDS = ("local", "ray")
 
 
-def _die_with_parent() -> None:
-    """Worker initializer: on Linux, end this worker when the study's process dies (a killed
-    study leaves no orphans running cells nobody will collect)."""
+def die_with_parent() -> None:
+    """Worker initializer: on Linux, end this process when its parent dies (a killed study or
+    training leaves no orphans running work nobody will collect)."""
     try:
         import ctypes
         import signal
@@ -42,7 +42,7 @@ def run_cells(function, cells, args=(), *, workers: int = 2, backend: str = "loc
         return
     if backend == "local":
         with ProcessPoolExecutor(max_workers=max(1, workers),
-                                 initializer=_die_with_parent) as pool:
+                                 initializer=die_with_parent) as pool:
             futures = [pool.submit(function, cell, *args) for cell in cells]
             for future in as_completed(futures):
                 on_result(future.result())
@@ -99,4 +99,4 @@ def run_study(out, cells, function, args=(), *, workers: int = 2, backend: str =
     return rows, len(todo), reused
 
 
-__all__ = ["run_cells", "run_study", "BACKENDS"]
+__all__ = ["run_cells", "run_study", "die_with_parent", "BACKENDS"]

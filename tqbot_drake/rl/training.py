@@ -170,6 +170,8 @@ def _worker(conn, args, cpu):
     Pinned because the envs step in lockstep: unpinned, Linux wakes both workers on the core
     of the learner that woke them, and two workers of one env each stepped at 11.9 ms instead
     of 7.4 ms (measured, 130 steps, flat trot on this 2-core machine)."""
+    from tqbot_drake.experiments.cells import die_with_parent
+    die_with_parent()  # a killed training leaves no workers behind (they were seen to stay)
     if cpu is not None:
         os.sched_setaffinity(0, {cpu})
     try:
