@@ -371,3 +371,15 @@ def test_domain_randomisation_draws_per_episode(config):
     off = TqbotEnv("feedback-offset", load_scenario(data=SMALL_TILE), config)
     off.reset(seed=1)
     assert "friction" not in off._episode
+
+
+SHIPPED = sorted((Path(__file__).resolve().parent.parent / "policies").glob("*/model_latest.pt"))
+
+
+@pytest.mark.parametrize("checkpoint", SHIPPED, ids=[p.parent.name for p in SHIPPED])
+def test_shipped_policy_walks_2_s_in_the_walking_diagram(checkpoint, small_scenario):
+    from tqbot_drake.walking import run_walk
+    result = run_walk(small_scenario, policy=checkpoint.parent, duration=2.0,
+                      stop_on_fall=False)
+    assert result.duration_s == pytest.approx(2.0)
+    assert np.all(np.isfinite(result.base_positions))
