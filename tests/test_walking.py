@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from tqbot_drake import metrics
+from tqbot_drake.actuators import default_gains
 from tqbot_drake.cli import main
 from tqbot_drake.controller import leg_command_map, make_controller, roll_pitch_yaw
 from tqbot_drake.leg_kinematics import ControllerJointMap
 from tqbot_drake.scenario import load_scenario
-from tqbot_drake.station import default_gains
 from tqbot_drake.walking import gait_schedule, run_walk
 
 WALK_S = 5.0

@@ -30,10 +30,21 @@ from tqbot_drake.model import ACTUATED_JOINTS, NUM_ACTUATORS
 
 COMMAND_FIELDS = ("q_des", "dq_des", "kp", "kd", "tau_ff")
 COMMAND_SIZE = len(COMMAND_FIELDS) * NUM_ACTUATORS
+# What the motors report, [q (16) | dq (16) | τ (16)] output side, in actuator order: the
+# stations' ``tqbot.measured_joint_state`` port (simulated and hardware alike).
+MEASURED_JOINT_STATE_SIZE = 3 * NUM_ACTUATORS
 
 
 class ActuatorCommandError(ValueError):
     """A command that must not reach the motors (NaN, infinite, negative or mismatched gains)."""
+
+
+def default_gains(scenario):
+    """(kp, kd) per actuator from the scenario's ``actuators`` section, in actuator order (the
+    controller's gains: the simulated and the hardware station take them from here)."""
+    a = scenario.actuators
+    is_winch = np.array([name.startswith("winch") for name in ACTUATED_JOINTS])
+    return (np.where(is_winch, a.winch_kp, a.leg_kp), np.where(is_winch, a.winch_kd, a.leg_kd))
 
 
 def pack_command(q_des, dq_des, kp, kd, tau_ff) -> np.ndarray:

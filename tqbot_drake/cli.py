@@ -15,13 +15,15 @@ import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from tqbot_drake.atomic import write_text_atomic  # noqa: E402
-from tqbot_drake.errors import UserError  # noqa: E402
-from tqbot_drake.scenario import ScenarioError, load_scenario  # noqa: E402
+
+# Drake-free imports only at module level: `tqbot bridge` runs on the robot, without pydrake.
+from tqbot_drake.errors import ScenarioError, UserError  # noqa: E402
 
 DIAGRAMS_DIR = Path(__file__).resolve().parent.parent / "diagrams"
 
 
 def _scenario(args):
+    from tqbot_drake.scenario import load_scenario
     return load_scenario(args.scenario) if args.scenario else load_scenario()
 
 
@@ -372,6 +374,63 @@ def cmd_model(args) -> int:
     return 0
 
 
+def _scenario_path(args):
+    """The --scenario file for the Drake-free hardware commands (a preset name resolves to
+    its file under tqbot_drake/scenarios)."""
+    if not args.scenario:
+        return None
+    path = Path(args.scenario)
+    preset = Path(__file__).resolve().parent / "scenarios" / f"{args.scenario}.yaml"
+    return preset if not path.exists() and preset.is_file() else path
+
+
+def cmd_bridge(args) -> int:
+    import time as _time
+
+    from tqbot_drake.hardware.bridge import run_bridge
+    log = args.log or f"out/bridge/bridge_{_time.strftime('%Y%m%d_%H%M%S')}.lcmlog"
+    summary = run_bridge(args.driver, _scenario_path(args), args.lcm_url, args.duration, log,
+                         args.summary)
+    summary["log"] = log
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        for key in ("wall_s", "statuses", "commands_applied", "commands_clamped",
+                    "rejected_total", "watchdog_trips", "overruns", "mode", "latency_ms_p50",
+                    "latency_ms_p99", "log", "error"):
+            print(f"{key:>18}: {summary[key]}")
+    return 1 if summary["error"] else 0
+
+
+def cmd_control(args) -> int:
+    from tqbot_drake.hardware.control import run_control
+    scenario = _scenario(args)
+    if args.lcm_url:
+        scenario.hardware.lcm_url = args.lcm_url
+    summary = run_control(scenario, args.gait, args.policy, args.speed_command, args.duration,
+                          first_status_timeout=args.wait, rearm=args.rearm)
+    _print_summary(summary, args.json, 18, ".6g")
+    return 0
+
+
+def cmd_replay_log(args) -> int:
+    from tqbot_drake.hardware.replay import replay_log
+    summary = replay_log(args.file, args.out, _scenario_path(args), args.html)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        for key, value in summary.items():
+            print(f"{key:>20}: {value}")
+    return 0
+
+
+def cmd_lcm_demo(args) -> int:
+    from tqbot_drake.hardware.demo import run_demo
+    report = run_demo(args.duration, args.out, _scenario_path(args))
+    _print_summary(report, args.json, 24, "")
+    return 0
+
+
 # Top-level modules of the `[rl]` extras: without them `train`, `evaluate` and `--policy` say
 # how to install them instead of a traceback.
 _LEARNING_MODULES = ("torch", "gymnasium", "rsl_rl", "tensordict", "tensorboard", "ray")
@@ -463,7 +522,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "the gait is then the policy's")
     p.add_argument("--command", type=float, default=None, dest="speed_command",
                    help="[m/s] a spine policy's forward-speed command (default: mid-range)")
-    from tqbot_drake.rl.tasks import TASK_NAMES
+    try:
+        from tqbot_drake.rl.tasks import TASK_NAMES
+    except ImportError:  # no pydrake (the robot's computer): only `tqbot bridge` can run
+        TASK_NAMES = None
     p = add("train", cmd_train, "train a learned-feedback policy with PPO (rsl-rl-lib)")
     p.add_argument("--task", required=True, choices=TASK_NAMES)
     p.add_argument("--envs", type=_positive_int, default=8, help="parallel environments")
@@ -539,6 +601,42 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--locking-analysis", action="store_true",
                    help="also: predicted vs measured locking rates per topology and coupling "
                    "weight, and whether the patterns are equilibria (README, CPG topologies)")
+    p = add("bridge", cmd_bridge, "the on-robot process: LCM ⇄ the motors, with the safety "
+            "supervisor (runs without pydrake but for --driver sim)")
+    p.add_argument("--driver", choices=("sim", "a1"), required=True,
+                   help="sim: the simulated robot in real time; a1: the A1 motors' serial buses")
+    p.add_argument("--duration", type=_positive_float, default=None,
+                   help="[s] stop after this long (default: until SIGINT/SIGTERM)")
+    p.add_argument("--lcm-url", help="LCM bus (default: the scenario's hardware.lcm_url)")
+    p.add_argument("--log", help="LCM event log of the run (default out/bridge/bridge_<time>"
+                   ".lcmlog)")
+    p.add_argument("--summary", help="write the run's summary JSON here")
+    p.add_argument("--json", action="store_true")
+    p = add("control", cmd_control, "the walking controller against the robot over LCM, "
+            "one command per status")
+    p.add_argument("--gait", default="trot")
+    p.add_argument("--policy", help="a trained policy in the loop (its gait)")
+    p.add_argument("--command", type=float, default=None, dest="speed_command",
+                   help="[m/s] a spine policy's speed command")
+    p.add_argument("--duration", type=_positive_float, default=None,
+                   help="[s] of robot time (default: until the bridge stops answering)")
+    p.add_argument("--lcm-url", help="LCM bus (default: the scenario's hardware.lcm_url)")
+    p.add_argument("--wait", type=_positive_float, default=10.0,
+                   help="[s] to wait for the first status")
+    p.add_argument("--rearm", action="store_true",
+                   help="re-arm a bridge found in damping, passive or e-stop")
+    p.add_argument("--json", action="store_true")
+    p = add("replay-log", cmd_replay_log, "plot a bridge's LCM event log (commands vs measured, "
+            "IMU, modes) and optionally replay it in Meshcat")
+    p.add_argument("file", help="an LCM event log (the bridge's, or lcm-logger's)")
+    p.add_argument("--out", default="out/replay_log", help="directory for the plots")
+    p.add_argument("--html", help="save a Meshcat replay of the measured joints here")
+    p.add_argument("--json", action="store_true")
+    p = add("lcm-demo", cmd_lcm_demo, "tqbot bridge --driver sim and tqbot control as two "
+            "processes in a private network namespace, walking the trot")
+    p.add_argument("--duration", type=_positive_float, default=5.0, help="[s] of walking")
+    p.add_argument("--out", default="out/lcm_demo")
+    p.add_argument("--json", action="store_true")
     return parser
 
 

@@ -25,10 +25,10 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import AffineSystem, MatrixGain
 
+from tqbot_drake.actuators import default_gains
 from tqbot_drake.cpg import FEEDBACK_SIZE, NUM_OUTPUTS, add_cpg
 from tqbot_drake.leg_kinematics import CONTROLLER_SIGN, ControllerJointMap
 from tqbot_drake.spine_drive import LEG_COMMAND_SIZE, command_merge_matrix, make_spine_drive
-from tqbot_drake.station import default_gains
 
 # The thesis's roll set-point has the opposite sign to our roll (R_x, positive lifts the left
 # side): with its trot lags as printed, our robot walks backward (measured, 4 s of trot with

@@ -10,4 +10,10 @@ class UserError(ValueError):
     """Something the user gave cannot be used; the message says what and why."""
 
 
-__all__ = ["UserError"]
+class ScenarioError(ValueError):
+    """A scenario value that cannot describe a real robot or simulation (`tqbot` prints it as
+    one ``tqbot: scenario error:`` line and exits 2). Defined here, without Drake, so that the
+    Drake-free on-robot bridge raises the same error for its part of the scenario."""
+
+
+__all__ = ["UserError", "ScenarioError"]

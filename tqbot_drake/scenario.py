@@ -25,6 +25,9 @@ import yaml
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
+from tqbot_drake.errors import ScenarioError
+from tqbot_drake.hardware.config import HardwareConfig, validate_hardware_config
+
 
 def _check(kind: str, default, **extra):
     """A dataclass field whose value is checked by :func:`validate_scenario`.
@@ -322,10 +325,9 @@ class Scenario:
     terrain: Terrain = _sub(Terrain)
     randomization: DomainRandomization = _sub(DomainRandomization)
     stand: Stand = _sub(Stand)
-
-
-class ScenarioError(ValueError):
-    """A scenario value that cannot describe a real robot or simulation."""
+    # The real robot: LCM bus, the bridge's limits and safety, the motor buses
+    # (tqbot_drake.hardware.config; the Drake-free bridge reads this section on its own).
+    hardware: HardwareConfig = _sub(HardwareConfig)
 
 
 def _validate(obj, path: str) -> None:
@@ -391,6 +393,7 @@ def validate_scenario(scenario: Scenario) -> Scenario:
         if getattr(r, low) > getattr(r, high):
             raise ScenarioError(f"randomization.{low} = {getattr(r, low)} exceeds "
                                 f"randomization.{high} = {getattr(r, high)}")
+    validate_hardware_config(scenario.hardware)
     return scenario
 
 

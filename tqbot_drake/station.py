@@ -46,9 +46,11 @@ from pydrake.visualization import ApplyVisualizationConfig, VisualizationConfig
 
 from tqbot_drake.actuators import (
     COMMAND_SIZE,
+    MEASURED_JOINT_STATE_SIZE,
     A1Actuator,
     CommandValidator,
     builtin_pd_selectors,
+    default_gains,
     pack_command,
 )
 from tqbot_drake.cable_visual import add_cable_visualizer
@@ -150,13 +152,6 @@ def actuated_state_indices(plant, instance):
     return np.array(q_index), np.array(v_index)
 
 
-def default_gains(scenario):
-    """(kp, kd) per actuator from the scenario, in actuator order."""
-    a = scenario.actuators
-    is_winch = np.array([name.startswith("winch") for name in ACTUATED_JOINTS])
-    return (np.where(is_winch, a.winch_kp, a.leg_kp), np.where(is_winch, a.winch_kd, a.leg_kd))
-
-
 def neutral_winch_command(scenario) -> np.ndarray:
     """(ψ, τ_ff) (4 each) holding the cable spine straight with its pretension (SPEC §2.3)."""
     # At the neutral posture the passive springs exert nothing: no load term needed.
@@ -189,8 +184,11 @@ def standing_command(scenario, total_mass: float) -> np.ndarray:
 
 
 def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuilder | None = None,
-                 gantry_height: float | None = None, visual: bool = True):
-    """The simulated TQbot station.
+                 gantry_height: float | None = None, visual: bool = True, *,
+                 hardware: bool = False, lcm=None):
+    """The simulated TQbot station, or with ``hardware=True`` the real robot behind the same
+    ports over LCM (`tqbot_drake.hardware.station.make_hardware_station`: no plant; ``lcm``
+    is its bus, default the scenario's ``hardware.lcm_url``; the plant-only ports are absent).
 
     Args:
         scenario: a validated `Scenario`.
@@ -205,6 +203,11 @@ def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuild
     Returns:
         The station Diagram named ``tqbot_station`` with the ports in the module docstring.
     """
+    if hardware:
+        if meshcat is not None or builder is not None or gantry_height is not None:
+            raise ValueError("make_station(hardware=True) takes only the scenario and lcm")
+        from tqbot_drake.hardware.station import make_hardware_station
+        return make_hardware_station(scenario, lcm)
     own_builder = builder is None
     builder = DiagramBuilder() if own_builder else builder
     plant, scene_graph, instance = add_plant(builder, scenario, gantry_height,
@@ -295,8 +298,6 @@ def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuild
     diagram.set_name("tqbot_station")
     return diagram
 
-
-MEASURED_JOINT_STATE_SIZE = 3 * NUM_ACTUATORS
 
 
 def add_measured_joint_state(builder, plant, instance, hold_output, a1_torque=None,

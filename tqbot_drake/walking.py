@@ -124,13 +124,28 @@ def make_walking_diagram(scenario, schedule=None, meshcat=None, topology: str = 
     ``parts`` holds ``station``, ``controller``, ``policy`` (or None) and with loggers
     ``state_log``, ``setpoint_log``, ``stance_log`` and ``contact_monitor``.
     """
+    builder = DiagramBuilder()
+    station = builder.AddNamedSystem("station", make_station(scenario, meshcat, visual=visual))
+    parts = add_controller(builder, station, scenario, schedule, topology, initial_phases,
+                           policy, command)
+    if loggers:
+        parts.update(_add_loggers(builder, station, parts["controller"]))
+    diagram = builder.Build()
+    diagram.set_name("tqbot_walking")
+    return diagram, parts
+
+
+def add_controller(builder, station, scenario, schedule=None, topology: str = "divergent_2",
+                   initial_phases=None, policy=None, command: float | None = None) -> dict:
+    """Adds the controller (and the policy) around a station already in ``builder``: the
+    simulated one or the hardware one (`make_station(hardware=True)`) alike, through the
+    ports both have (``tqbot.command`` in; ``imu.*`` and ``tqbot.measured_joint_state`` out).
+    Arguments as `make_walking_diagram`'s. Returns {station, controller, policy}."""
     policy = policy_system(policy, scenario)
     if schedule is None:
         if policy is None:
-            raise ValueError("make_walking_diagram needs a gait schedule or a policy")
+            raise ValueError("the controller needs a gait schedule or a policy")
         schedule = policy.task.gait_schedule()
-    builder = DiagramBuilder()
-    station = builder.AddNamedSystem("station", make_station(scenario, meshcat, visual=visual))
     controller = builder.AddNamedSystem("controller", make_controller(
         scenario, schedule, topology, initial_phases))
     builder.Connect(controller.GetOutputPort("tqbot.command"),
@@ -143,11 +158,7 @@ def make_walking_diagram(scenario, schedule=None, meshcat=None, topology: str = 
     parts = dict(station=station, controller=controller, policy=None)
     if policy is not None:
         parts["policy"] = _add_policy(builder, policy, station, controller, command)
-    if loggers:
-        parts.update(_add_loggers(builder, station, controller))
-    diagram = builder.Build()
-    diagram.set_name("tqbot_walking")
-    return diagram, parts
+    return parts
 
 
 def _add_loggers(builder, station, controller) -> dict:
@@ -340,5 +351,6 @@ def _result(scenario, schedule, parts, context, simulated, wall) -> WalkResult:
         joint_positions=x[:, 7:nq])
 
 
-__all__ = ["run_walk", "make_walking_diagram", "prepare_walk", "policy_system", "gait_schedule",
+__all__ = ["run_walk", "make_walking_diagram", "add_controller", "prepare_walk", "policy_system",
+           "gait_schedule",
            "WalkResult", "BodyContactMonitor", "GroundContacts", "LOG_RATE_HZ"]

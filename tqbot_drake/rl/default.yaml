@@ -74,7 +74,9 @@ ppo:                            # rsl-rl-lib's OnPolicyRunner configuration (SPE
     hidden_dims: [512, 256, 128]    # (thesis)
     activation: elu                 # (thesis)
     obs_normalization: true
-    distribution_cfg: {class_name: GaussianDistribution, init_std: 1.0, std_type: scalar}
+    # init_std 0.5 (thesis: 1.0): measured, with 1.0 on actions bounded to [-1, 1] the policy's
+    # std was still 1.01 after 387 iterations (the exploratory feedback_offset run) — mostly noise.
+    distribution_cfg: {class_name: GaussianDistribution, init_std: 0.5, std_type: scalar}
   critic:
     class_name: MLPModel
     hidden_dims: [512, 256, 128]
@@ -89,8 +91,12 @@ ppo:                            # rsl-rl-lib's OnPolicyRunner configuration (SPE
     lam: 0.95                       # (thesis)
     value_loss_coef: 1.0
     entropy_coef: 0.01              # (thesis)
-    learning_rate: 0.001
+    learning_rate: 0.0003          # (assumed; the thesis's adaptive schedule starts at 1e-3)
     max_grad_norm: 1.0
     use_clipped_value_loss: true
-    schedule: adaptive              # (thesis)
+    # fixed (thesis: adaptive). Measured: with batches of 16 envs x 24 steps the adaptive rule
+    # drove the rate to its 1e-5 floor on the first iteration and kept it there for all 387
+    # iterations of the exploratory run (the KL between rollout and update stays above
+    # desired_kl/2 even at 1e-5: the observation normalizer moves between the two).
+    schedule: fixed
     desired_kl: 0.01                # (thesis)

@@ -23,11 +23,11 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from tqbot_drake.actuators import MEASURED_JOINT_STATE_SIZE
 from tqbot_drake.controller import roll_pitch_yaw
 from tqbot_drake.cpg import FEEDBACK_SIZE, NUM_OSCILLATORS
 from tqbot_drake.model import NUM_ACTUATORS
 from tqbot_drake.rl.tasks import ConfigError
-from tqbot_drake.station import MEASURED_JOINT_STATE_SIZE
 
 HIP_OSCILLATORS = np.arange(8, 12)  # SPEC §4.1: 8-11 are the hips, LF, LR, RF, RR
 

@@ -1,0 +1,423 @@
+"""The bridge's safety supervisor, the A1 protocol and driver, the hardware config (Drake-free
+parts: nothing here needs pydrake but the model-limit check)."""
+
+import math
+import struct
+
+import numpy as np
+import pytest
+
+from tqbot_drake.errors import ScenarioError
+from tqbot_drake.hardware import a1_protocol as proto
+from tqbot_drake.hardware.config import HardwareConfig, load_hardware_config
+from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
+from tqbot_drake.hardware.messages import make_command
+from tqbot_drake.hardware.safety import DAMPING, ESTOP, HOLD, PASSIVE, RUN, Supervisor
+
+N = 16
+
+
+def _config(**changes):
+    config = HardwareConfig()
+    for k, v in changes.items():
+        setattr(config, k, v)
+    return config
+
+
+KP = np.r_[np.full(12, 150.0), np.full(4, 20.0)]  # the controller's gains
+KD = np.r_[np.full(12, 4.5), np.full(4, 0.5)]
+
+
+def _vector(q=None, kp=KP, kd=KD, tau=0.0, dq=0.0):
+    q = np.zeros(N) if q is None else np.asarray(q, float)
+    return np.concatenate([q, np.broadcast_to(dq, N), np.broadcast_to(kp, N),
+                           np.broadcast_to(kd, N), np.broadcast_to(tau, N)])
+
+
+def _cmd(utime, seq, vector=None, mode=tqbot_command_t.MODE_RUN):
+    return make_command(utime, seq, _vector() if vector is None and mode ==
+                        tqbot_command_t.MODE_RUN else vector, mode).encode()
+
+
+LEVEL = np.array([1.0, 0.0, 0.0, 0.0])
+
+
+def _started(config=None, q=None):
+    s = Supervisor(config or _config())
+    s.observe(0, np.zeros(N) if q is None else q, LEVEL)
+    return s
+
+
+def test_lcm_types_are_generated_from_the_lcm_files():
+    from tqbot_drake.hardware.lcmgen import stale_files
+    assert stale_files() == []
+
+
+def test_holds_the_measured_pose_until_the_first_valid_command():
+    q0 = np.linspace(-0.5, 0.5, N)
+    s = _started(q=q0)
+    out = s.tick(now=0.0)
+    assert s.mode == HOLD
+    np.testing.assert_allclose(out.q, q0)
+    assert (out.kp == s.config.hold_kp).all() and (out.kd == s.config.hold_kd).all()
+    assert (out.tau == 0).all()
+    assert s.receive(_cmd(0, 0), now=0.0) is None
+    assert s.mode == RUN
+    np.testing.assert_array_equal(s.tick(now=0.0).kp, KP)
+
+
+def test_refuses_a_command_before_the_first_status():
+    s = Supervisor(_config())
+    assert s.receive(_cmd(0, 0), now=0.0) == "early"
+    assert s.counters["rejected_early"] == 1
+    assert s.mode == HOLD
+
+
+def test_rejects_future_and_non_increasing_timestamps_and_sequences():
+    s = _started()
+    s.observe(1000, np.zeros(N), LEVEL)
+    assert s.receive(_cmd(2000, 0), now=0.0) == "future"  # answers no status of this run
+    assert s.receive(_cmd(1000, 5), now=0.0) is None
+    assert s.receive(_cmd(1000, 6), now=0.0) == "order"   # same utime
+    s.observe(2000, np.zeros(N), LEVEL)
+    assert s.receive(_cmd(2000, 5), now=0.0) == "order"   # same sequence
+    assert s.receive(_cmd(2000, 4), now=0.0) == "order"
+    assert s.receive(_cmd(2000, 7), now=0.0) is None
+    fields = s.status_fields()
+    assert fields["rejected_future"] == 1 and fields["rejected_order"] == 3
+    assert fields["rejected_total"] == 4 and fields["last_command_sequence"] == 7
+
+
+@pytest.mark.parametrize("bad", ["nan", "inf", "size", "fingerprint", "random", "truncated",
+                                 "mode"])
+def test_rejects_malformed_messages_and_counts_them(bad):
+    s = _started()
+    msg = make_command(0, 0, _vector())
+    if bad == "nan":
+        msg.kp[3] = float("nan")
+    elif bad == "inf":
+        msg.tau_ff[15] = float("-inf")
+    elif bad == "size":
+        msg.num_motors = 12
+        for name in ("q", "dq", "kp", "kd", "tau_ff"):
+            setattr(msg, name, getattr(msg, name)[:12])
+    elif bad == "mode":
+        msg.mode = 7
+    data = msg.encode()
+    if bad == "fingerprint":
+        status = tqbot_status_t()
+        status.num_motors = 0
+        data = status.encode()  # another type on the command channel
+    elif bad == "random":
+        data = np.random.default_rng(0).bytes(120)
+    elif bad == "truncated":
+        data = data[:40]
+    kind = s.receive(data, now=0.0)
+    expected = {"nan": "nonfinite", "inf": "nonfinite", "size": "size", "mode": "mode",
+                "fingerprint": "decode", "random": "decode", "truncated": "decode"}[bad]
+    assert kind == expected
+    assert s.counters[f"rejected_{expected}"] == 1 and s.mode == HOLD
+    assert s.tick(now=0.0).within(s.config)
+
+
+def test_watchdog_damps_after_three_silent_periods_then_goes_passive_and_needs_rearm():
+    config = _config(passive_after_s=0.05)
+    P = 1.0 / config.control_rate_hz
+    s = _started(config)
+    s.receive(_cmd(0, 0), now=0.0)
+    for k in (1, 2):
+        assert s.tick(now=k * P).kp[0] == 150.0 and s.mode == RUN
+    assert s.watchdog_deadline == pytest.approx(3 * P)
+    assert not s.check_watchdog(now=3 * P - 1e-4)
+    assert s.check_watchdog(now=3 * P)  # 3 periods without a valid command
+    assert s.mode == DAMPING and s.counters["watchdog_trips"] == 1
+    out = s.tick(now=3.5 * P)  # the next tick, within one period, damps the motors
+    assert (out.kp == 0).all() and (out.kd == config.damping_kd).all() and (out.tau == 0).all()
+    s.observe(3333, np.zeros(N), LEVEL)
+    assert s.receive(_cmd(3333, 1), now=4 * P) == "mode"  # RUN while stopped: refused
+    assert not s.tick(now=3 * P + config.passive_after_s - 1e-3).passive
+    out = s.tick(now=3 * P + config.passive_after_s)
+    assert s.mode == PASSIVE and out.passive
+    # A new controller re-arms with a sequence of its own (lower than the old one's).
+    assert s.receive(_cmd(3333, 0, mode=tqbot_command_t.MODE_REARM), now=1.0) is None
+    assert s.mode == HOLD
+    s.observe(6666, np.zeros(N), LEVEL)
+    assert s.receive(_cmd(6666, 1), now=1.0) is None
+    assert s.mode == RUN
+
+
+def test_clamps_to_joint_limits_torque_gains_and_the_winch_rate():
+    config = _config()
+    s = _started(config)
+    q = np.full(N, 10.0)
+    vector = _vector(q=q, kp=1e4, kd=-1.0, tau=100.0, dq=50.0)
+    assert s.receive(_cmd(0, 0, vector), now=0.0) is None
+    out = s.tick(now=0.0)
+    assert s.counters["commands_clamped"] == 1
+    assert out.within(config)
+    np.testing.assert_allclose(out.q[:12], config.joint_upper[:12])
+    np.testing.assert_allclose(out.tau, config.effort_limit)
+    np.testing.assert_allclose(out.kp, config.kp_max)
+    assert (out.kd == 0).all()
+    # Winch targets move at most winch_rate_limit per period from the measured angle.
+    step = config.winch_rate_limit / config.control_rate_hz
+    np.testing.assert_allclose(out.q[12:], step)
+    assert (np.abs(out.dq[12:]) <= config.winch_rate_limit).all()
+    s.observe(3333, np.zeros(N), LEVEL)
+    s.receive(_cmd(3333, 1, vector), now=0.0)
+    np.testing.assert_allclose(s.tick(now=0.0).q[12:], 2 * step)
+    # A command inside every limit passes unchanged.
+    s.observe(6666, np.zeros(N), LEVEL)
+    s.receive(_cmd(6666, 2, _vector(q=np.r_[np.zeros(12), np.full(4, 2 * step)])), now=0.0)
+    assert s.counters["commands_clamped"] == 2
+
+
+def test_tilt_estop_is_sticky_until_rearm():
+    s = _started()
+    s.receive(_cmd(0, 0), now=0.0)
+    roll = 1.05
+    tilted = np.array([math.cos(roll / 2), math.sin(roll / 2), 0.0, 0.0])
+    s.observe(3333, np.zeros(N), tilted)
+    assert s.mode == ESTOP
+    out = s.tick(now=0.0)
+    assert (out.kp == 0).all() and (out.kd > 0).all()
+    s.observe(6666, np.zeros(N), LEVEL)  # upright again: still stopped
+    assert s.mode == ESTOP
+    assert s.receive(_cmd(6666, 1), now=0.0) == "mode"
+    pitch = -1.0  # exactly the limit trips too
+    s2 = _started()
+    s2.observe(1, np.zeros(N), [math.cos(pitch / 2), 0.0, math.sin(pitch / 2), 0.0])
+    assert s2.mode == ESTOP
+    assert s.receive(_cmd(6666, 2, mode=tqbot_command_t.MODE_REARM), now=0.0) is None
+    assert s.mode == HOLD
+
+
+def test_damp_command_damps():
+    s = _started()
+    s.receive(_cmd(0, 0), now=0.0)
+    same_utime = _cmd(0, 1, mode=tqbot_command_t.MODE_DAMP)
+    assert s.receive(same_utime, now=0.0) == "order"
+    s.observe(3333, np.zeros(N), LEVEL)
+    assert s.receive(_cmd(3333, 1, mode=tqbot_command_t.MODE_DAMP), now=0.0) is None
+    assert s.mode == DAMPING and (s.tick(now=0.0).kp == 0).all()
+
+
+# -- configuration -------------------------------------------------------------------------
+
+def test_default_limits_are_the_models(scenario):
+    leg = scenario.robot.leg
+    config = scenario.hardware
+    lower = [-leg.shoulder_limit, -leg.hip_limit, leg.knee_lower_limit] * 4
+    upper = [leg.shoulder_limit, leg.hip_limit, leg.knee_upper_limit] * 4
+    np.testing.assert_allclose(config.joint_lower[:12], lower)
+    np.testing.assert_allclose(config.joint_upper[:12], upper)
+    assert config.effort_limit == scenario.actuators.effort_limit
+    assert config.gear_ratio == scenario.actuators.gear_ratio
+
+
+def test_winch_rate_limit_is_the_spines_one_radian_per_second(scenario):
+    from tqbot_drake.spine_statics import SpineGeometry, solve_spine_statics
+    cables = scenario.robot.spine.cables
+    geometry = SpineGeometry.from_scenario(scenario)
+
+    def winch(posture):
+        return solve_spine_statics(np.asarray(posture, float), geometry, cables.stiffness,
+                                   cables.pretension_ratio,
+                                   scenario.robot.spine.winch_radius).winch_angles
+    h = 1e-4
+    jacobian = np.stack([(winch(np.eye(3)[i] * h) - winch(-np.eye(3)[i] * h)) / (2 * h)
+                         for i in range(3)], axis=1)
+    assert np.abs(jacobian).max() == pytest.approx(scenario.hardware.winch_rate_limit, rel=0.05)
+
+
+@pytest.mark.parametrize("text, field", [
+    ("hardware: {tilt_limt: 1}", "hardware.tilt_limt"),
+    ("hardware: {tilt_limit: -1}", "hardware.tilt_limit"),
+    ("hardware: {kp_max: [1, 2]}", "hardware.kp_max"),
+    ("hardware: {chains: [{port: /dev/x, ids: [0, 1, 2, 3], actuators: [0, 1, 2, 3]}]}",
+     "hardware.chains[0]"),
+    ("hardware: {joint_lower: [" + ", ".join(["5"] * 16) + "]}", "hardware.joint_lower[0]"),
+])
+def test_bad_hardware_config_names_the_field(text, field):
+    with pytest.raises(ScenarioError, match=field.replace("[", r"\[").replace("]", r"\]")):
+        load_hardware_config(data=text)
+
+
+# -- the A1 protocol ------------------------------------------------------------------------
+
+def _crc32_mpeg2(data: bytes) -> int:
+    """CRC-32/MPEG-2 bytewise (an independent implementation of the same polynomial)."""
+    crc = 0xFFFFFFFF
+    for byte in data:
+        crc ^= byte << 24
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x04C11DB7) if crc & 0x80000000 else crc << 1
+            crc &= 0xFFFFFFFF
+    return crc
+
+
+def test_crc_is_mpeg2_over_the_words_most_significant_byte_first():
+    data = bytes(range(28))
+    swapped = b"".join(data[i:i + 4][::-1] for i in range(0, 28, 4))
+    assert proto.crc32_words(data) == _crc32_mpeg2(swapped)
+    assert _crc32_mpeg2(b"123456789") == 0x0376E6E7  # the catalogue's check value
+
+
+def test_packets_round_trip_with_gear_ratio_conversions():
+    rotor = proto.to_rotor(0.5, -2.0, 150.0, 4.5, 10.0, 9.1)
+    assert rotor.q == pytest.approx(4.55) and rotor.tau == pytest.approx(10.0 / 9.1)
+    assert rotor.kp == pytest.approx(150 / 9.1 ** 2 / 26.07)
+    packet = proto.encode_command(2, rotor)
+    assert len(packet) == 34 and packet[:2] == b"\xfe\xee" and packet[2] == 2
+    motor_id, back = proto.decode_command(packet)
+    assert motor_id == 2
+    assert back.q == pytest.approx(rotor.q, abs=2 * math.pi / 16384)
+    assert back.tau == pytest.approx(rotor.tau, abs=1 / 256)
+    reply = proto.decode_reply(proto.encode_reply(2, 10, 40, 0, 1.0, 9.1, 4.55))
+    q, dq, tau = proto.from_rotor(reply, 9.1)
+    assert (q, dq, tau) == pytest.approx((0.5, 1.0, 9.1), abs=1e-3)
+    assert reply.temperature == 40
+    corrupt = bytearray(packet)
+    corrupt[10] ^= 0x01
+    with pytest.raises(proto.ProtocolError, match="CRC"):
+        proto.decode_command(bytes(corrupt))
+    with pytest.raises(proto.ProtocolError, match="34"):
+        proto.decode_command(packet[:20])
+    with pytest.raises(proto.ProtocolError, match="fit"):
+        proto.encode_command(1, proto.to_rotor(0, 0, 0, 0, 1e4, 9.1))
+
+
+def _emulators_and_config(initial=None):
+    from tqbot_drake.hardware.a1_emulator import MotorEmulator
+    config = HardwareConfig()
+    config.reply_timeout_s = 0.1  # the emulator is a Python thread, not a motor's 0.2 ms
+    emulators = []
+    for chain in config.chains:
+        start = None if initial is None else [initial[a] for a in chain.actuators]
+        emulator = MotorEmulator(chain.ids, config.gear_ratio, initial_q=start)
+        chain.port = emulator.port
+        emulators.append(emulator)
+    return emulators, config
+
+
+def test_a1_driver_drives_emulated_motors_over_ptys():
+    from tqbot_drake.hardware.drivers import A1Driver
+    from tqbot_drake.hardware.safety import MotorCommand
+    start = np.linspace(-0.3, 0.3, N)
+    emulators, config = _emulators_and_config(start)
+    try:
+        driver = A1Driver(config)
+        state = driver.read()
+        np.testing.assert_allclose(state.q, start, atol=1e-3)
+        target = np.full(N, 0.2)
+        zeros = np.zeros(N)
+        for _ in range(300):
+            state = driver.exchange(MotorCommand(target, zeros, np.full(N, 20.0),
+                                                 np.full(N, 1.0), zeros))
+        assert np.abs(state.q - target).max() < 0.05
+        assert (state.temperature == 35).all()
+        commands = [c for e in emulators for c in e.output_commands()]
+        assert commands[-1][3] == pytest.approx(20.0, rel=0.01)  # kp back on the output side
+        driver.close()
+    finally:
+        for e in emulators:
+            e.close()
+
+
+def test_a1_driver_says_which_motor_does_not_answer():
+    from tqbot_drake.hardware.drivers import A1Driver, DriverError
+    emulators, config = _emulators_and_config()
+    emulators[2].ids = [0, 1]  # the knee of leg 3 is gone
+    try:
+        with pytest.raises(DriverError, match=f"motor 2 on {config.chains[2].port}"):
+            A1Driver(config).read()
+    finally:
+        for e in emulators:
+            e.close()
+
+
+def test_fuzzed_bridge_keeps_running_rejects_and_never_passes_a_command_out_of_limits():
+    """Malformed, out-of-range, stale and random-byte messages at the bridge (a1 driver on
+    emulated motors), between valid commands with wild values: it keeps running, rejects
+    each bad one, clamps the wild ones, and every packet the motors got is within limits."""
+    import lcm as lcm_module
+
+    from tqbot_drake.hardware.bridge import Bridge
+    from tqbot_drake.hardware.drivers import A1Driver
+    emulators, config = _emulators_and_config()
+    rng = np.random.default_rng(7)
+    steps = [0]
+    try:
+        lc = lcm_module.LCM("memq://")
+        # The watchdog on the steps' own clock: one control period per step.
+        bridge = Bridge(config, A1Driver(config), lc,
+                        clock=lambda: steps[0] / config.control_rate_hz)
+        bridge.start()
+        utime, kinds = 0, {}
+        for k in range(240):
+            kind = ("random", "nan", "inf", "stale", "future", "old_sequence", "size",
+                    "fingerprint")[k % 8]
+            if kind == "random":
+                bad = rng.bytes(int(rng.integers(0, 300)))
+            elif kind in ("nan", "inf"):
+                msg = make_command(utime, 10 ** 6 + k, _vector())
+                getattr(msg, ("q", "dq", "kp", "kd", "tau_ff")[k % 5])[int(
+                    rng.integers(0, N))] = float("nan" if kind == "nan" else "inf")
+                bad = msg.encode()
+            elif kind == "stale":
+                bad = make_command(utime - 1, 10 ** 6 + k, _vector()).encode()
+            elif kind == "future":
+                bad = make_command(utime + 10 ** 6, 10 ** 6 + k, _vector()).encode()
+            elif kind == "old_sequence":
+                bad = _cmd(utime, 5)
+            elif kind == "size":
+                msg = make_command(utime, 10 ** 6 + k, _vector())
+                msg.num_motors = 15
+                for name in ("q", "dq", "kp", "kd", "tau_ff"):
+                    setattr(msg, name, getattr(msg, name)[:15])
+                bad = msg.encode()
+            else:
+                bad = tqbot_status_t().encode()
+            wild = rng.normal(0, 100, 5 * N)
+            wild[2 * N:4 * N] = np.abs(wild[2 * N:4 * N])
+            good = make_command(utime, 10 ** 6 + k, wild).encode()
+            lc.publish(config.command_channel, good)
+            lc.publish(config.command_channel, bad)
+            kinds[kind] = kinds.get(kind, 0) + 1
+            lc.handle_timeout(0)
+            lc.handle_timeout(0)
+            steps[0] += 1
+            bridge.step()
+            utime = bridge.status_utime
+        counters = bridge.supervisor.status_fields()
+        assert bridge.supervisor.mode == RUN  # kept running through all of it
+        assert counters["rejected_total"] == 240
+        assert counters["commands_applied"] == 240 and counters["commands_clamped"] == 240
+        assert counters["rejected_decode"] == kinds["random"] + kinds["fingerprint"]
+        assert counters["rejected_nonfinite"] == kinds["nan"] + kinds["inf"]
+        assert counters["rejected_size"] == kinds["size"]
+        assert counters["rejected_order"] == kinds["stale"] + kinds["old_sequence"]
+        assert counters["rejected_future"] == kinds["future"]
+        lower, upper = np.array(config.joint_lower), np.array(config.joint_upper)
+        quantum = 2 * math.pi / 16384 / config.gear_ratio  # the Pos field's resolution
+        received = 0
+        for e, chain in zip(emulators, config.chains):
+            for motor_id, q, dq, kp, kd, tau, mode in e.output_commands():
+                a = chain.actuators[chain.ids.index(motor_id)]
+                assert lower[a] - quantum <= q <= upper[a] + quantum
+                assert abs(tau) <= config.effort_limit + config.gear_ratio / 256
+                assert 0 <= kp <= config.kp_max[a] * 1.01
+                assert 0 <= kd <= config.kd_max[a] * 1.01
+                assert abs(dq) <= config.speed_limit + 128 / config.gear_ratio / 128
+                received += 1
+        assert received == 241 * N
+        assert all(e.bad_packets == 0 for e in emulators)
+    finally:
+        for e in emulators:
+            e.close()
+
+
+def test_status_message_layout_is_stable():
+    # The fingerprints the robot's side and the controller's side must agree on.
+    assert struct.unpack(">q", tqbot_command_t._get_packed_fingerprint())[0] != \
+        struct.unpack(">q", tqbot_status_t._get_packed_fingerprint())[0]

@@ -1,0 +1,258 @@
+"""``tqbot bridge``: the on-robot process between LCM and the motors (Drake-free).
+
+Every control period (300 Hz, paced on the monotonic clock) the bridge
+
+1. asks the `Supervisor` for this period's `MotorCommand` (watchdog, mode) and sends it
+   through the driver, which returns the motors' replies and the IMU;
+2. lets the supervisor check the tilt, and publishes one ``tqbot_status_t`` on the status
+   channel (utime = the robot's clock, sequence + 1);
+3. until the next period, hands every message on the command channel to the supervisor,
+   which checks, counts and applies it.
+
+Every message received and every status published goes into an LCM event log (readable by
+``lcm-logplayer``; `tqbot replay-log` plots it). On exit (duration, SIGINT, SIGTERM, a driver
+fault) the motors get one damping command and, on the real robot, the passive mode, and the
+bridge writes a JSON summary: counters, mode changes (with monotonic times), the
+status→command latencies and the overruns of the period.
+"""
+
+import json
+import select
+import signal
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tqbot_drake.hardware.config import NUM_MOTORS, HardwareConfig
+from tqbot_drake.hardware.messages import MODE_NAMES, tqbot_status_t
+from tqbot_drake.hardware.safety import MotorCommand, Supervisor
+
+
+class Bridge:
+    """The loop above, over one ``lcm.LCM`` instance and one driver."""
+
+    def __init__(self, config: HardwareConfig, driver, lc, log_path=None, clock=None):
+        """``clock`` (seconds, default the monotonic clock) times the watchdog and latencies;
+        lock-step tests pass the robot's clock."""
+        self.clock = time.monotonic if clock is None else clock
+        self.config = config
+        self.driver = driver
+        self.lc = lc
+        self.period = 1.0 / config.control_rate_hz
+        self.supervisor = Supervisor(config)
+        self.sequence = -1
+        self.status_utime = None  # [us] of the latest status
+        self.log = None
+        if log_path is not None:
+            import lcm
+            Path(log_path).parent.mkdir(parents=True, exist_ok=True)
+            self.log = lcm.EventLog(str(log_path), "w", overwrite=True)
+        self._status_sent = {}  # status utime → monotonic time it was published
+        self.latencies = []     # [s] status published → its command received
+        self.overruns = 0
+        self.mode_times = []    # (monotonic time, mode name)
+        self.command_times = []  # monotonic times of the applied commands (first and last kept)
+        self._stop = False
+        self._subscription = lc.subscribe(config.command_channel, self._on_command)
+
+    def _on_command(self, channel, data) -> None:
+        now = self.clock()
+        if self.log is not None:
+            self.log.write_event(int(time.time() * 1e6), channel, data)
+        applied_before = self.supervisor.counters["commands_applied"]
+        mode_before = self.supervisor.mode
+        self.supervisor.receive(data, now)
+        self._note_mode(mode_before)
+        if self.supervisor.counters["commands_applied"] > applied_before:
+            from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t
+            sent = self._status_sent.pop(tqbot_command_t.decode(data).utime, None)
+            if sent is not None:
+                self.latencies.append(now - sent)
+            if len(self.command_times) < 2:
+                self.command_times.append(now)
+            else:
+                self.command_times[1] = now
+
+    def _publish(self, state) -> None:
+        s = self.supervisor
+        msg = tqbot_status_t()
+        self.sequence += 1
+        msg.utime, msg.sequence, msg.num_motors = self.status_utime, self.sequence, NUM_MOTORS
+        msg.q, msg.dq, msg.tau_est = state.q.tolist(), state.dq.tolist(), state.tau.tolist()
+        msg.temperature = state.temperature.tolist()
+        msg.error_code = [int(e) for e in state.error]
+        msg.imu_valid = state.quaternion is not None
+        if msg.imu_valid:
+            msg.imu_quaternion = list(map(float, state.quaternion))
+            msg.imu_angular_velocity = list(map(float, state.angular_velocity))
+            msg.imu_acceleration = list(map(float, state.acceleration))
+        for key, value in s.status_fields().items():
+            setattr(msg, key, value)
+        data = msg.encode()
+        self._status_sent[msg.utime] = self.clock()
+        if len(self._status_sent) > 64:  # unanswered statuses: keep the recent ones only
+            for key in sorted(self._status_sent)[:-64]:
+                del self._status_sent[key]
+        self.lc.publish(self.config.status_channel, data)
+        if self.log is not None:
+            self.log.write_event(int(time.time() * 1e6), self.config.status_channel, data)
+
+    def _observe(self, state) -> None:
+        before = self.supervisor.mode
+        self.status_utime = self.driver.time_us()  # this period's status time
+        self.supervisor.observe(self.status_utime, state.q, state.quaternion)
+        self._note_mode(before)
+
+    def _note_mode(self, before) -> None:
+        if self.supervisor.mode != before or not self.mode_times:
+            self.mode_times.append((self.clock(), MODE_NAMES[self.supervisor.mode]))
+
+    def stop(self, *_):
+        self._stop = True
+
+    def start(self) -> None:
+        """Reads the motors (passive) and publishes the first status."""
+        state = self.driver.read()
+        self._observe(state)
+        self._publish(state)
+
+    def step(self) -> None:
+        """One control period: the supervisor's command to the driver, the status out."""
+        before = self.supervisor.mode
+        command = self.supervisor.tick(self.clock())
+        self._note_mode(before)
+        state = self.driver.exchange(command)
+        self._observe(state)
+        self._publish(state)
+
+    def run(self, duration: float | None = None) -> dict:
+        """`start`, then one `step` per period, handling commands in between, until
+        ``duration`` [s] (None: until stopped); returns the summary."""
+        if self.clock is not time.monotonic:
+            raise ValueError("Bridge.run paces on the monotonic clock: build it without clock")
+        self.start()
+        start = next_tick = time.monotonic()
+        error = None
+        fileno = self.lc.fileno()
+        try:
+            while not self._stop and (duration is None or next_tick - start < duration):
+                next_tick += self.period
+                while True:
+                    now = time.monotonic()
+                    remaining = next_tick - now
+                    if remaining <= 0:
+                        break
+                    deadline = self.supervisor.watchdog_deadline
+                    if deadline is not None and deadline <= now:
+                        before = self.supervisor.mode
+                        self.supervisor.check_watchdog(now)  # trips now, damps next tick
+                        self._note_mode(before)
+                        continue
+                    wait = remaining if deadline is None else min(remaining, deadline - now)
+                    if fileno is None:
+                        self.lc.handle_timeout(max(1, int(wait * 1000)))
+                        continue
+                    ready, _, _ = select.select([fileno], [], [], wait)
+                    if ready:
+                        self.lc.handle_timeout(0)
+                if -remaining > self.period:
+                    self.overruns += 1
+                    next_tick = time.monotonic()  # late by a whole period: do not catch up
+                self.step()
+        except Exception as e:  # noqa: BLE001 — a driver fault: stop the motors, then report
+            error = f"{type(e).__name__}: {e}"
+        finally:
+            self._shutdown()
+        return self.summary(time.monotonic() - start, error)
+
+    def _shutdown(self) -> None:
+        zeros = np.zeros(NUM_MOTORS)
+        try:
+            q = self.supervisor._measured_q if self.supervisor._measured_q is not None else zeros
+            self.driver.exchange(MotorCommand(q, zeros, zeros, np.full(
+                NUM_MOTORS, self.config.damping_kd), zeros))
+        except Exception:  # noqa: BLE001 — the driver may be what failed
+            pass
+        try:
+            self.lc.unsubscribe(self._subscription)
+        except Exception:  # noqa: BLE001 — a bus without unsubscribe
+            pass
+
+    def summary(self, wall: float, error=None) -> dict:
+        latencies = np.array(self.latencies) * 1e3
+        result = dict(wall_s=wall, statuses=self.sequence + 1, overruns=self.overruns,
+                      **{k: v for k, v in self.supervisor.status_fields().items()
+                         if k != "mode"},
+                      mode=MODE_NAMES[self.supervisor.mode],
+                      mode_changes=[dict(monotonic_s=t, mode=m) for t, m in self.mode_times],
+                      latency_ms_p50=float(np.percentile(latencies, 50)) if len(latencies)
+                      else None,
+                      latency_ms_p99=float(np.percentile(latencies, 99)) if len(latencies)
+                      else None, error=error,
+                      first_command_monotonic_s=self.command_times[0] if self.command_times
+                      else None,
+                      last_command_monotonic_s=self.command_times[-1] if self.command_times
+                      else None)
+        if hasattr(self.driver, "summary"):
+            result["driver"] = self.driver.summary()
+        return result
+
+
+class DrakeLcmBus:
+    """A `pydrake.lcm.DrakeLcm` seen through the part of ``lcm.LCM``'s interface the bridge
+    uses, so in-process tests run the bridge and `tqbot control` on one ``memq://`` bus."""
+
+    def __init__(self, drake_lcm):
+        self._lcm = drake_lcm
+
+    def subscribe(self, channel, handler):
+        return self._lcm.Subscribe(channel, lambda data: handler(channel, data))
+
+    def unsubscribe(self, subscription):
+        pass
+
+    def publish(self, channel, data):
+        self._lcm.Publish(channel, data)
+
+    def handle_timeout(self, timeout_ms):
+        return self._lcm.HandleSubscriptions(int(timeout_ms))
+
+    def fileno(self):
+        return None
+
+
+def run_bridge(driver_name: str, scenario_file=None, lcm_url=None, duration=None,
+               log_path=None, summary_path=None, lc=None) -> dict:
+    """`tqbot bridge`: builds the driver and the LCM instance, runs, writes the summary."""
+    import lcm
+
+    from tqbot_drake.hardware.config import load_hardware_config
+    from tqbot_drake.hardware.drivers import make_driver
+    config = load_hardware_config(scenario_file)
+    driver = make_driver(driver_name, config, scenario_file)
+    if not driver.has_imu:
+        print("tqbot bridge: warning: no IMU on this driver: the tilt e-stop is unavailable",
+              file=sys.stderr)
+    lc = lc if lc is not None else lcm.LCM(lcm_url or config.lcm_url)
+    bridge = Bridge(config, driver, lc, log_path)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, bridge.stop)
+    import gc
+    gc.collect()
+    gc.freeze()  # no collector pauses in the 300 Hz loop (see tqbot_drake.hardware.control)
+    gc.disable()
+    try:
+        summary = bridge.run(duration)
+    finally:
+        gc.enable()
+        driver.close()
+    if summary_path is not None:
+        from tqbot_drake.atomic import write_text_atomic
+        Path(summary_path).parent.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(Path(summary_path), json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+__all__ = ["Bridge", "run_bridge", "DrakeLcmBus"]

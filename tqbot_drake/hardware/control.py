@@ -1,0 +1,182 @@
+"""``tqbot control``: the walking controller as its own process against the robot over LCM.
+
+The diagram is the hardware station (`make_station(scenario, hardware=True)`) with the same
+controller (and optional policy) `tqbot walk` runs on the simulated one (`add_controller`).
+The loop is message-driven — the robot is the clock (Drake's iiwa_controller pattern):
+
+1. wait (at most ``first_status_timeout`` s) for a status; its utime becomes controller time 0;
+2. for each new status: advance the controller's Simulator to the status time (its 300 Hz
+   CPG and spine drive tick up to it), then force-publish one command answering that status;
+3. a gap of more than ``status_timeout`` s between statuses ends the run with an error naming
+   the channel: the bridge (or robot) stopped answering.
+
+A bridge found stopped (damping, passive, e-stop) gets no command unless ``rearm`` is set,
+which first sends one MODE_REARM message (the explicit re-arm the bridge requires).
+"""
+
+import time
+
+import numpy as np
+from pydrake.lcm import DrakeLcm
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from tqbot_drake.errors import UserError
+from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t
+from tqbot_drake.hardware.messages import MODE_NAMES, make_command
+from tqbot_drake.hardware.safety import STOPPED
+from tqbot_drake.hardware.station import COMMAND_PUBLISHER, STATUS_SUBSCRIBER
+
+
+class NoRobotError(UserError):
+    """No status arrived in time: no bridge is running, or it stopped."""
+
+
+def make_control_diagram(scenario, gait="trot", policy=None, command=None, lcm=None):
+    """(diagram, parts): hardware station + controller (+ policy) on ``lcm``."""
+    from tqbot_drake.station import make_station
+    from tqbot_drake.walking import add_controller, gait_schedule
+    builder = DiagramBuilder()
+    station = builder.AddNamedSystem("station", make_station(scenario, hardware=True, lcm=lcm))
+    schedule = None if policy is not None else gait_schedule(gait)
+    parts = add_controller(builder, station, scenario, schedule, policy=policy, command=command)
+    diagram = builder.Build()
+    diagram.set_name("tqbot_control")
+    return diagram, parts
+
+
+class _LatestStatus:
+    """The latest status's header, from a subscription of our own beside the station's
+    subscriber (whose Context copy updates only when the Simulator advances)."""
+
+    def __init__(self, lcm, channel: str):
+        self.count, self.utime, self.sequence, self.mode = 0, None, None, None
+        lcm.Subscribe(channel, self._handle)
+
+    def _handle(self, data: bytes) -> None:
+        from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_status_t
+        msg = tqbot_status_t.decode(data)
+        self.count += 1
+        self.utime, self.sequence, self.mode = msg.utime, msg.sequence, msg.mode
+
+
+def _wait_for_status(lcm, latest: _LatestStatus, count: int, timeout: float, what: str,
+                     channel: str) -> int:
+    deadline = time.monotonic() + timeout
+    while latest.count <= count:
+        remaining = deadline - time.monotonic()
+        if remaining <= 0:
+            raise NoRobotError(f"no status on {channel} within {timeout:g} s ({what})")
+        lcm.HandleSubscriptions(max(1, int(remaining * 1000)))
+    return latest.count
+
+
+class ControlLoop:
+    """The controller process's pieces: the diagram, its Simulator, the latest status."""
+
+    def __init__(self, scenario, gait="trot", policy=None, command=None, lcm=None):
+        self.scenario = scenario
+        self.hw = scenario.hardware
+        self.lcm = lcm if lcm is not None else DrakeLcm(self.hw.lcm_url)
+        self.diagram, self.parts = make_control_diagram(scenario, gait, policy, command,
+                                                        self.lcm)
+        station = self.parts["station"]
+        self.publisher = station.GetSubsystemByName(COMMAND_PUBLISHER)
+        encoder = station.GetSubsystemByName("command_encoder")
+        self.latest = _LatestStatus(self.lcm, self.hw.status_channel)
+        self.simulator = Simulator(self.diagram)
+        self.context = self.simulator.get_mutable_context()
+        cpg = self.parts["controller"].GetSubsystemByName("cpg")
+        cpg.SetSoftStart(cpg.GetMyMutableContextFromRoot(self.context))
+        self._status_port = encoder.GetInputPort("status")
+        self._encoder_context = encoder.GetMyContextFromRoot(self.context)
+        self._pub_context = self.publisher.GetMyContextFromRoot(self.context)
+        self.subscriber = station.GetSubsystemByName(STATUS_SUBSCRIBER)
+        self._subscriber_context = self.subscriber.GetMyMutableContextFromRoot(self.context)
+        self._warm_up()
+        self.t0 = None
+        self.answered = 0
+        self._answered_count = 0
+        self.compute = []
+
+    def _warm_up(self, duration: float = 0.1) -> None:
+        """Runs the controller for ``duration`` on a scratch Context before the first status,
+        so first-call costs (compilation, caches) do not stall the first commands: measured,
+        without it the first commands took up to 109 ms and the bridge's watchdog damped the
+        robot 14 commands in. Nothing is published (the publisher is forced-only)."""
+        scratch = Simulator(self.diagram)
+        scratch.AdvanceTo(duration)
+        cmd = self.parts["controller"].GetOutputPort("tqbot.command")
+        cmd.Eval(self.parts["controller"].GetMyContextFromRoot(scratch.get_context()))
+
+    def wait(self, timeout: float, what: str) -> None:
+        """Handles the bus until a status newer than the last answered one arrives."""
+        self._answered_count = _wait_for_status(self.lcm, self.latest, self._answered_count,
+                                                timeout, what, self.hw.status_channel)
+
+    def arm(self, rearm: bool = False) -> None:
+        """After the first status: refuses (or re-arms) a stopped bridge; starts the clock."""
+        if self.latest.mode in STOPPED:
+            if not rearm:
+                raise UserError(f"the bridge is in {MODE_NAMES[self.latest.mode]} mode: it "
+                                f"takes no command until re-armed (tqbot control --rearm)")
+            self.lcm.Publish(self.hw.command_channel, make_command(
+                self.latest.utime, self.latest.sequence, None,
+                tqbot_command_t.MODE_REARM).encode())
+        self.t0 = self.latest.utime
+        self.simulator.Initialize()  # copies the received status into the Context
+
+    def answer(self) -> float:
+        """Advances the controller to the latest status's time and publishes its command;
+        returns that time [s]."""
+        t = (self.latest.utime - self.t0) * 1e-6
+        started = time.perf_counter()
+        # Copy the received status into the Context now (the subscriber's forced update):
+        # left to the Simulator, a message that arrived after its last event-time calculation
+        # reached the Context one step late (measured: once in 807 statuses, at 2.7 s).
+        self.subscriber.ExecuteForcedEvents(self._subscriber_context, publish=False)
+        self.simulator.AdvanceTo(max(t, self.context.get_time()))
+        if self._status_port.Eval(self._encoder_context).utime != self.latest.utime:
+            raise RuntimeError("the station's status lags the bus: the subscriber did not "
+                               "update before the controller ticked")
+        self.publisher.ForcedPublish(self._pub_context)
+        self.compute.append(time.perf_counter() - started)
+        self.answered += 1
+        self._answered_count = self.latest.count
+        return t
+
+    def summary(self) -> dict:
+        compute_ms = np.array(self.compute) * 1e3 if self.compute else np.zeros(1)
+        return dict(statuses_answered=self.answered,
+                    controller_time_s=float(self.context.get_time()),
+                    compute_ms_p50=float(np.percentile(compute_ms, 50)),
+                    compute_ms_p99=float(np.percentile(compute_ms, 99)),
+                    compute_ms_max=float(compute_ms.max()),
+                    skipped_statuses=int(self.latest.count - self.answered))
+
+
+def run_control(scenario, gait="trot", policy=None, command=None, duration=None, lcm=None,
+                first_status_timeout: float = 10.0, status_timeout: float = 0.5,
+                rearm: bool = False) -> dict:
+    """Runs the loop of the module docstring; returns `ControlLoop.summary`."""
+    import gc
+    loop = ControlLoop(scenario, gait, policy, command, lcm)
+    # No garbage-collector pauses inside the loop (a full collection can outlast the bridge's
+    # 3-period watchdog); what the set-up allocated is frozen out of later collections.
+    gc.collect()
+    gc.freeze()
+    gc.disable()
+    try:
+        loop.wait(first_status_timeout, "is the bridge running?")
+        loop.arm(rearm)
+        while True:
+            t = loop.answer()
+            if duration is not None and t >= duration:
+                break
+            loop.wait(status_timeout, "the bridge stopped answering")
+    finally:
+        gc.enable()
+    return loop.summary()
+
+
+__all__ = ["run_control", "ControlLoop", "make_control_diagram", "NoRobotError"]

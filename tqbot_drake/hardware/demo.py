@@ -1,0 +1,184 @@
+"""``tqbot lcm-demo``: the bridge (sim driver) and the controller as two processes over UDP
+multicast in a private network namespace, walking the trot.
+
+The namespace (``unshare -rn``: a user and network namespace, no root needed) has only a
+loopback interface with multicast on and a route for 224.0.0.0/4, so nothing leaves it. Inside,
+the demo starts ``tqbot bridge --driver sim`` and ``tqbot control``, watches the statuses, kills
+the controller (SIGKILL) once the robot has walked ``duration`` seconds, lets the bridge run on
+so its watchdog acts, then stops it and reads its summary and log. Then it walks the same trot
+(same scenario, the sim driver's ``a1`` actuator model) in one process for the same time.
+
+Reported (``--json`` keys): ``distance_m`` (the middle segment's travel until the kill),
+``in_process_distance_m``, ``commands_per_s`` (applied by the bridge, first to last),
+``latency_ms_p50`` / ``latency_ms_p99`` (status published → its command received, in the
+bridge), ``rejected`` (messages the bridge refused), ``watchdog_damping_periods`` (control
+periods from the kill to the bridge's switch to damping), and the paths of the log and
+summaries.
+"""
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tqbot_drake.errors import UserError
+
+DEMO_URL = "udpm://239.255.76.67:7671?ttl=0"
+NETNS_SETUP = ("ip link set lo up && ip link set lo multicast on && "
+               "ip route add 224.0.0.0/4 dev lo && exec \"$@\"")
+
+
+def netns_prefix() -> list[str]:
+    """The command prefix running what follows in a fresh loopback-only network namespace."""
+    return ["unshare", "-rn", "sh", "-c", NETNS_SETUP, "sh"]
+
+
+def netns_available() -> str | None:
+    """None when private network namespaces work here, else why not."""
+    if shutil.which("unshare") is None or shutil.which("ip") is None:
+        return "unshare or ip (util-linux, iproute2) not installed"
+    try:
+        result = subprocess.run([*netns_prefix(), "true"], capture_output=True, timeout=10)
+    except (OSError, subprocess.TimeoutExpired) as e:
+        return f"unshare failed: {e}"
+    if result.returncode != 0:
+        return f"unshare -rn refused: {result.stderr.decode().strip()}"
+    return None
+
+
+def _tqbot(*args) -> list[str]:
+    return [sys.executable, "-m", "tqbot_drake.cli", *args]
+
+
+def run_inner(duration: float, out: Path, scenario_file=None, url: str = DEMO_URL) -> dict:
+    """Inside the namespace: the two processes, the kill, the watchdog."""
+    import lcm
+
+    from tqbot_drake.hardware.config import load_hardware_config
+    from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_status_t
+    hw = load_hardware_config(scenario_file)
+    period = 1.0 / hw.control_rate_hz
+    out.mkdir(parents=True, exist_ok=True)
+    scenario_args = ["--scenario", str(scenario_file)] if scenario_file else []
+    log_path, summary_path = out / "bridge.lcmlog", out / "bridge_summary.json"
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    control_log = open(out / "control.log", "w")
+    bridge_log = open(out / "bridge.log", "w")
+    control = subprocess.Popen(_tqbot("control", "--lcm-url", url, "--gait", "trot",
+                                      *scenario_args), stdout=control_log,
+                               stderr=subprocess.STDOUT, env=env)
+    bridge = subprocess.Popen(_tqbot("bridge", "--driver", "sim", "--lcm-url", url,
+                                     "--log", str(log_path), "--summary", str(summary_path),
+                                     *scenario_args), stdout=bridge_log,
+                              stderr=subprocess.STDOUT, env=env)
+    lc = lcm.LCM(url)
+    latest = {}
+
+    def on_status(channel, data):
+        msg = tqbot_status_t.decode(data)
+        latest.update(utime=msg.utime, mode=msg.mode, t=time.monotonic())
+
+    lc.subscribe(hw.status_channel, on_status)
+    kill_time = kill_utime = None
+    deadline = time.monotonic() + 60.0 + 5.0 * duration
+    try:
+        while time.monotonic() < deadline:
+            lc.handle_timeout(100)
+            if bridge.poll() is not None or control.poll() is not None:
+                raise UserError(f"a demo process ended early (bridge rc {bridge.poll()}, "
+                                f"control rc {control.poll()}); see {out}/*.log")
+            if latest.get("utime", 0) * 1e-6 >= duration:
+                kill_time, kill_utime = time.monotonic(), latest["utime"]
+                control.send_signal(signal.SIGKILL)
+                break
+        else:
+            raise UserError(f"the robot did not reach {duration} s within the demo's time")
+        control.wait(timeout=10)
+        damping_seen = None
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:  # the watchdog, and a little damping after it
+            lc.handle_timeout(50)
+            if damping_seen is None and latest.get("mode") == tqbot_status_t.MODE_DAMPING:
+                damping_seen = latest["t"]
+        bridge.send_signal(signal.SIGTERM)
+        bridge.wait(timeout=30)
+    finally:
+        for p in (control, bridge):
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+        control_log.close()
+        bridge_log.close()
+    summary = json.loads(summary_path.read_text())
+    damping = [c["monotonic_s"] for c in summary["mode_changes"] if c["mode"] == "damping"]
+    from tqbot_drake import metrics
+    driver = summary["driver"]
+    times, positions = np.array(driver["times_s"]), np.array(driver["positions_m"])
+    walked = positions[times <= kill_utime * 1e-6 + 1e-9]
+    first, last = summary["first_command_monotonic_s"], summary["last_command_monotonic_s"]
+    return dict(duration_s=kill_utime * 1e-6,
+                distance_m=float(metrics.travel_distance(walked)),
+                commands_per_s=(summary["commands_applied"] - 1) / (last - first),
+                latency_ms_p50=summary["latency_ms_p50"], latency_ms_p99=summary["latency_ms_p99"],
+                rejected=summary["rejected_total"], overruns=summary["overruns"],
+                watchdog_damping_periods=(damping[0] - kill_time) / period if damping else None,
+                log=str(log_path), bridge_summary=str(summary_path))
+
+
+def run_demo(duration: float = 5.0, out="out/lcm_demo", scenario_file=None,
+             in_process: bool = True) -> dict:
+    """`tqbot lcm-demo`: re-runs itself inside a private namespace, then the one-process
+    reference; returns the report."""
+    if not duration > 0:
+        raise UserError(f"--duration must be positive, got {duration}")
+    why = netns_available()
+    if why is not None:
+        raise UserError(f"the demo needs a private network namespace: {why}")
+    out = Path(out).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile("r", suffix=".json", dir=out, delete=False) as f:
+        report_path = Path(f.name)
+    args = ["--duration", str(duration), "--out", str(out), "--report", str(report_path)]
+    if scenario_file:
+        args += ["--scenario", str(scenario_file)]
+    result = subprocess.run([*netns_prefix(), sys.executable, "-m", "tqbot_drake.hardware.demo",
+                             *args], capture_output=True, text=True)
+    if result.returncode != 0:
+        raise UserError(f"the demo failed inside its namespace: {result.stderr.strip()[-2000:]}")
+    report = json.loads(report_path.read_text())
+    report_path.unlink()
+    if in_process:
+        from tqbot_drake.scenario import load_scenario
+        from tqbot_drake.walking import run_walk
+        scenario = load_scenario(scenario_file) if scenario_file else load_scenario()
+        scenario.actuators.driver = "a1"  # the sim driver's motors
+        walk = run_walk(scenario, "trot", report["duration_s"])
+        report["in_process_distance_m"] = walk.travel_distance_m
+        report["distance_ratio"] = report["distance_m"] / walk.travel_distance_m
+    from tqbot_drake.atomic import write_text_atomic
+    write_text_atomic(out / "lcm_demo.json", json.dumps(report, indent=2) + "\n")
+    return report
+
+
+def main(argv=None) -> int:
+    import argparse
+    parser = argparse.ArgumentParser(description="the demo's part inside the namespace")
+    parser.add_argument("--duration", type=float, required=True)
+    parser.add_argument("--out", required=True)
+    parser.add_argument("--report", required=True)
+    parser.add_argument("--scenario")
+    args = parser.parse_args(argv)
+    report = run_inner(args.duration, Path(args.out), args.scenario)
+    Path(args.report).write_text(json.dumps(report))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

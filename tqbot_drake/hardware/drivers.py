@@ -1,0 +1,126 @@
+"""The bridge's motor drivers: one interface, the real A1 buses or a simulated robot.
+
+A driver has ``read()`` (the state without actuating: the first status), ``exchange(command)``
+(send one period's `MotorCommand`, return the `RobotState` it produced), ``time_us()`` (the
+robot's clock), ``has_imu`` and ``close()``. This module is Drake-free; the ``sim`` driver lives
+in `tqbot_drake.hardware.sim_driver` (it runs the Drake station) and is imported only when
+chosen.
+"""
+
+import dataclasses
+import time
+
+import numpy as np
+
+from tqbot_drake.errors import UserError
+from tqbot_drake.hardware import a1_protocol as proto
+from tqbot_drake.hardware.config import NUM_MOTORS, HardwareConfig
+
+
+class DriverError(UserError):
+    """A driver that cannot reach its motors (no port, no reply, a bad packet)."""
+
+
+@dataclasses.dataclass
+class RobotState:
+    """One period's measurements, output side, actuator order."""
+
+    q: np.ndarray
+    dq: np.ndarray
+    tau: np.ndarray
+    temperature: np.ndarray
+    error: np.ndarray
+    quaternion: np.ndarray | None = None  # IMU, None without one
+    angular_velocity: np.ndarray | None = None
+    acceleration: np.ndarray | None = None
+
+
+class A1Driver:
+    """The 16 A1 motors on their RS-485 chains (``hardware.chains``), one serial port each.
+
+    Per period each motor gets one command packet and answers with one reply; a missing or
+    corrupt reply is retried once, then the driver raises `DriverError` (the bridge then
+    stops). Calibration (``direction``, ``zero_offset``) maps joint angles to motor angles.
+    The HFI-A9 IMU is not read here (its protocol is not in SPEC): ``has_imu`` is False and the
+    tilt e-stop is then unavailable, which the bridge says at start-up.
+    """
+
+    has_imu = False
+
+    def __init__(self, config: HardwareConfig, serial_factory=None):
+        self.config = config
+        self._start = time.monotonic()
+        if serial_factory is None:
+            try:
+                import serial
+            except ModuleNotFoundError as e:
+                raise DriverError("the a1 driver needs pyserial (pip install pyserial)") from e
+
+            def serial_factory(port):
+                return serial.Serial(port, config.baud_rate, timeout=config.reply_timeout_s)
+        self._ports = []
+        for chain in config.chains:
+            try:
+                self._ports.append(serial_factory(chain.port))
+            except OSError as e:
+                raise DriverError(f"cannot open the motor chain {chain.port!r}: {e}") from e
+        self.direction = np.asarray(config.direction, dtype=float)
+        self.offset = np.asarray(config.zero_offset, dtype=float)
+        self.state = RobotState(*(np.zeros(NUM_MOTORS) for _ in range(5)))
+        self.failed_replies = 0
+
+    def time_us(self) -> int:
+        return int((time.monotonic() - self._start) * 1e6)
+
+    def read(self) -> RobotState:
+        zeros = np.zeros(NUM_MOTORS)
+        from tqbot_drake.hardware.safety import MotorCommand
+        return self.exchange(MotorCommand(zeros, zeros, zeros, zeros, zeros, passive=True))
+
+    def exchange(self, command) -> RobotState:
+        d, n = self.direction, self.config.gear_ratio
+        q_motor = d * command.q + self.offset
+        for port, chain in zip(self._ports, self.config.chains):
+            for motor_id, a in zip(chain.ids, chain.actuators):
+                rotor = proto.to_rotor(q_motor[a], d[a] * command.dq[a], command.kp[a],
+                                       command.kd[a], d[a] * command.tau[a], n, command.passive)
+                packet = proto.encode_command(motor_id, rotor)
+                reply = self._transact(port, packet, motor_id, chain.port)
+                q, dq, tau = proto.from_rotor(reply, n)
+                s = self.state
+                s.q[a], s.dq[a], s.tau[a] = d[a] * (q - self.offset[a]), d[a] * dq, d[a] * tau
+                s.temperature[a], s.error[a] = reply.temperature, reply.error
+        return dataclasses.replace(self.state, **{f: getattr(self.state, f).copy() for f in
+                                                  ("q", "dq", "tau", "temperature", "error")})
+
+    def _transact(self, port, packet: bytes, motor_id: int, name: str):
+        for _ in range(2):
+            port.write(packet)
+            data = port.read(proto.REPLY_SIZE)
+            try:
+                reply = proto.decode_reply(data)
+                if reply.motor_id == motor_id:
+                    return reply
+            except proto.ProtocolError:
+                pass
+            self.failed_replies += 1
+            if hasattr(port, "reset_input_buffer"):
+                port.reset_input_buffer()
+        raise DriverError(f"motor {motor_id} on {name} did not answer (two tries)")
+
+    def close(self) -> None:
+        for port in self._ports:
+            port.close()
+
+
+def make_driver(name: str, config: HardwareConfig, scenario_file=None, **kwargs):
+    """``sim`` or ``a1``."""
+    if name == "a1":
+        return A1Driver(config, **kwargs)
+    if name == "sim":
+        from tqbot_drake.hardware.sim_driver import SimDriver
+        return SimDriver(scenario_file, **kwargs)
+    raise UserError(f"unknown driver {name!r} (sim, a1)")
+
+
+__all__ = ["A1Driver", "RobotState", "DriverError", "make_driver"]

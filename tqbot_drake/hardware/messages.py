@@ -1,0 +1,54 @@
+"""numpy ⇄ LCM message helpers for the command and status types (Drake-free).
+
+Arrays are in actuator order (`tqbot_drake.hardware.config`), output side.
+"""
+
+import numpy as np
+
+from tqbot_drake.hardware.config import NUM_MOTORS
+from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
+
+COMMAND_FIELDS = ("q", "dq", "kp", "kd", "tau_ff")  # the blocks of the 80-vector command
+MODE_NAMES = {tqbot_status_t.MODE_HOLD: "hold", tqbot_status_t.MODE_RUN: "run",
+              tqbot_status_t.MODE_DAMPING: "damping", tqbot_status_t.MODE_PASSIVE: "passive",
+              tqbot_status_t.MODE_ESTOP: "estop"}
+REJECTION_KINDS = ("decode", "size", "nonfinite", "order", "early", "future", "mode")
+
+
+def make_command(utime: int, sequence: int, command80=None, mode: int = tqbot_command_t.MODE_RUN
+                 ) -> tqbot_command_t:
+    """A command message from the stations' 80-vector [q | dq | kp | kd | τ_ff] (zeros when
+    None, e.g. for a MODE_DAMP or MODE_REARM message)."""
+    msg = tqbot_command_t()
+    msg.utime, msg.sequence, msg.mode = int(utime), int(sequence), int(mode)
+    msg.num_motors = NUM_MOTORS
+    blocks = np.zeros((5, NUM_MOTORS)) if command80 is None else \
+        np.asarray(command80, dtype=float).reshape(5, NUM_MOTORS)
+    for name, row in zip(COMMAND_FIELDS, blocks):
+        setattr(msg, name, row.tolist())
+    return msg
+
+
+def command_blocks(msg: tqbot_command_t) -> np.ndarray:
+    """(5, num_motors) rows q, dq, kp, kd, τ_ff (raises ValueError on ragged fields)."""
+    rows = [np.asarray(getattr(msg, name), dtype=float) for name in COMMAND_FIELDS]
+    if any(r.shape != (msg.num_motors,) for r in rows):
+        raise ValueError("command fields of unequal length")
+    return np.stack(rows)
+
+
+def status_measured_joint_state(msg: tqbot_status_t) -> np.ndarray:
+    """The stations' 48-vector [q | dq | τ] from a status."""
+    return np.concatenate([msg.q, msg.dq, msg.tau_est]).astype(float)
+
+
+def roll_pitch(quaternion_wxyz) -> tuple[float, float]:
+    """Roll and pitch [rad] (Z-Y-X convention) of a unit quaternion (w, x, y, z)."""
+    w, x, y, z = np.asarray(quaternion_wxyz, dtype=float) / np.linalg.norm(quaternion_wxyz)
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    return float(roll), float(pitch)
+
+
+__all__ = ["make_command", "command_blocks", "status_measured_joint_state", "roll_pitch",
+           "MODE_NAMES", "REJECTION_KINDS", "COMMAND_FIELDS", "tqbot_command_t", "tqbot_status_t"]

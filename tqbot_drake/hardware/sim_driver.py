@@ -1,0 +1,98 @@
+"""The ``sim`` driver: the simulated station behind the bridge's driver interface (uses Drake).
+
+The robot stands in its standing pose at t = 0 holding the standing command; each
+``exchange`` feeds the command to the station's ``tqbot.command`` input and advances the
+simulation by one control period (its C++ zero-order hold samples the command at the period's
+start, as the motors latch a packet). The motors are the station's explicit ``a1`` actuator
+model whatever the scenario says, because the bridge sends gains the scenario does not hold
+(hold, damping) and the builtin PD refuses those. Status times are the simulated time; the
+bridge paces the periods in real time, so a controller cannot tell this from the robot.
+"""
+
+import copy
+
+import numpy as np
+
+from tqbot_drake.hardware.config import NUM_MOTORS
+from tqbot_drake.hardware.drivers import RobotState
+
+LOG_EVERY = 6  # middle-segment position samples every 6 periods (50 Hz at 300 Hz)
+
+
+class SimDriver:
+    has_imu = True
+
+    def __init__(self, scenario_file=None, scenario=None):
+        from pydrake.systems.analysis import Simulator
+
+        from tqbot_drake.scenario import load_scenario
+        from tqbot_drake.station import get_plant, make_station, set_standing_state
+        scenario = copy.deepcopy(scenario) if scenario is not None else (
+            load_scenario(scenario_file) if scenario_file else load_scenario())
+        scenario.actuators.driver = "a1"
+        if scenario.robot.spine.model != "cables":
+            from tqbot_drake.errors import UserError
+            raise UserError("the sim driver simulates the real robot: the cable spine "
+                            "(robot.spine.model = cables)")
+        self.scenario = scenario
+        self.period = 1.0 / scenario.hardware.control_rate_hz
+        self.station = make_station(scenario, visual=False)
+        self.simulator = Simulator(self.station)
+        self.context = self.simulator.get_mutable_context()
+        set_standing_state(self.station, self.context, scenario)
+        self._command = self.station.GetInputPort("tqbot.command")
+        self._command.FixValue(self.context, np.asarray(
+            self.station.GetSubsystemByName("command_hold").get_output_port().Eval(
+                self.station.GetSubsystemByName("command_hold").GetMyContextFromRoot(
+                    self.context))))
+        self._joint_state = self.station.GetOutputPort("tqbot.measured_joint_state")
+        self._imu = [self.station.GetOutputPort(f"imu.{n}")
+                     for n in ("attitude", "angular_velocity", "acceleration")]
+        self._state = self.station.GetOutputPort("tqbot.state")
+        self.simulator.Initialize()
+        self.plant = get_plant(self.station)
+        self.ticks = 0
+        self.positions = [self._middle_position()]
+        self.times = [0.0]
+
+    def time_us(self) -> int:
+        return int(round(self.context.get_time() * 1e6))
+
+    def _middle_position(self):
+        return np.asarray(self._state.Eval(self.context))[4:7].copy()
+
+    def read(self) -> RobotState:
+        x = np.asarray(self._joint_state.Eval(self.context))
+        n = NUM_MOTORS
+        q, dq, tau = x[:n].copy(), x[n:2 * n].copy(), x[2 * n:].copy()
+        quat, rate, acc = (np.asarray(p.Eval(self.context)).copy() for p in self._imu)
+        return RobotState(q, dq, tau, np.full(n, 35.0), np.zeros(n, dtype=int), quat, rate, acc)
+
+    def exchange(self, command) -> RobotState:
+        zeros = np.zeros(NUM_MOTORS)
+        if command.passive:  # the motors' idle mode: no torque
+            vector = np.concatenate([command.q, zeros, zeros, zeros, zeros])
+        else:
+            vector = np.concatenate([command.q, command.dq, command.kp, command.kd, command.tau])
+        self._command.FixValue(self.context, vector)
+        self.ticks += 1
+        self.simulator.AdvanceTo(self.ticks * self.period)
+        if self.ticks % LOG_EVERY == 0:
+            self.positions.append(self._middle_position())
+            self.times.append(self.context.get_time())
+        return self.read()
+
+    def summary(self) -> dict:
+        """Where the simulated robot went (the demo compares it with one process)."""
+        from tqbot_drake import metrics
+        xyz = np.array(self.positions)
+        return dict(simulated_s=float(self.context.get_time()),
+                    distance_m=float(metrics.travel_distance(xyz)),
+                    final_position_m=xyz[-1].tolist(), times_s=list(map(float, self.times)),
+                    positions_m=xyz.tolist())
+
+    def close(self) -> None:
+        pass
+
+
+__all__ = ["SimDriver"]
