@@ -383,3 +383,23 @@ def test_shipped_policy_walks_2_s_in_the_walking_diagram(checkpoint, small_scena
                       stop_on_fall=False)
     assert result.duration_s == pytest.approx(2.0)
     assert np.all(np.isfinite(result.base_positions))
+
+
+@pytest.mark.parametrize("terrain", ["flat", "rough"])
+@pytest.mark.parametrize("spine", ["cables", "joints"])
+def test_every_shipped_policy_runs_on_both_grounds_and_both_spines(terrain, spine,
+                                                                  small_scenario):
+    """Each shipped checkpoint in the walking diagram (the FeedbackPolicy / SpinePolicy
+    LeafSystem in the loop), on flat and rough ground, with either spine model: 0.5 s each."""
+    import copy
+
+    from tqbot_drake.walking import run_walk
+    if not SHIPPED:
+        pytest.skip("no shipped policies")
+    scenario = copy.deepcopy(small_scenario)
+    scenario.terrain.kind = terrain
+    for checkpoint in SHIPPED:
+        result = run_walk(scenario, policy=checkpoint.parent, duration=0.5,
+                          spine_model=spine, stop_on_fall=False)
+        assert result.duration_s == pytest.approx(0.5), checkpoint.parent.name
+        assert np.all(np.isfinite(result.base_positions)), checkpoint.parent.name

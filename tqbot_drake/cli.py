@@ -259,11 +259,25 @@ def cmd_train(args) -> int:
     from tqbot_drake.rl.training import train
     scenario_yaml = Path(args.scenario).read_text() if args.scenario else None
     out = Path(args.out or f"out/train/{args.task}")
+    config, config_path, seed = None, args.config, args.seed
+    if args.config:
+        import yaml
+        path = Path(args.config)
+        if not path.is_file():
+            raise UserError(f"--config {args.config!r}: no such file")
+        run = yaml.safe_load(path.read_text())
+        if isinstance(run, dict) and {"task", "seed", "config"} <= set(run):
+            # A run's resolved config.yaml (e.g. policies/<name>/config.yaml): repeat that run.
+            if run["task"] != args.task:
+                raise UserError(f"--config {args.config} is a {run['task']} run, not "
+                                f"{args.task}")
+            config, config_path = run["config"], None
+            seed = run["seed"] if args.seed is None else args.seed
     summary = train(args.task, out, envs=args.envs, workers=args.workers,
-                    iterations=args.iterations, config_path=args.config, resume=args.resume,
-                    backend=args.backend, address=args.address, seed=args.seed,
-                    scenario_yaml=scenario_yaml, progress=not args.json,
-                    max_wall_s=args.max_wall)
+                    iterations=args.iterations, config=config, config_path=config_path,
+                    resume=args.resume, backend=args.backend, address=args.address,
+                    seed=0 if seed is None else seed, scenario_yaml=scenario_yaml,
+                    progress=not args.json, max_wall_s=args.max_wall)
     _print_summary(summary, args.json, 18)
     return 0
 
@@ -431,6 +445,33 @@ def cmd_lcm_demo(args) -> int:
     return 0
 
 
+def cmd_experiment(args) -> int:
+    from tqbot_drake.experiments.learning import run_experiment
+    kwargs = {}
+    if args.episodes is not None:
+        kwargs["episodes" if args.kind == "feedback" else "episodes_per_speed"] = args.episodes
+    report = run_experiment(args.kind, args.evaluate_only, args.out, args.workers,
+                            args.max_wall, **kwargs)
+    if args.json:
+        print(json.dumps(report if args.kind == "feedback" else {
+            k: v if k != "gaits" else {g: {"summary": d["summary"], "per_speed": d["per_speed"]}
+                                       for g, d in v.items()} for k, v in report.items()}))
+    elif args.kind == "feedback":
+        print(f"{'arm':>20} {'distance [m]':>16} {'forward [m]':>12} {'falls':>6} "
+              f"{'stability':>9}")
+        for name, arm in report["arms"].items():
+            print(f"{name:>20} {arm['mean_distance_m']:8.2f} ± {arm['std_distance_m']:5.2f} "
+                  f"{arm['mean_forward_m']:12.2f} {arm['falls']:>6} "
+                  f"{arm['mean_stability_value']:9.3f}")
+    else:
+        print(f"{'gait':>12} {'arm':>16} {'rmse [m/s]':>10} {'speed':>7} {'falls':>6}")
+        for name, gait in report["gaits"].items():
+            for arm, row in gait["summary"].items():
+                print(f"{name:>12} {arm:>16} {row['tracking_rmse_mps']:10.3f} "
+                      f"{row['mean_speed_mps']:7.3f} {row['falls']:>6}")
+    return 0
+
+
 # Top-level modules of the `[rl]` extras: without them `train`, `evaluate` and `--policy` say
 # how to install them instead of a traceback.
 _LEARNING_MODULES = ("torch", "gymnasium", "rsl_rl", "tensordict", "tensorboard", "ray")
@@ -532,12 +573,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=_positive_int, default=2,
                    help="worker processes (or Ray actors)")
     p.add_argument("--iterations", type=_positive_int, default=100, help="PPO iterations to run")
-    p.add_argument("--config", help="learning configuration YAML layered over the defaults")
+    p.add_argument("--config", help="learning configuration YAML layered over the defaults, "
+                   "or a run's config.yaml (policies/NAME/config.yaml) to repeat that run")
     p.add_argument("--out", help="run directory (default out/train/TASK)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     p.add_argument("--backend", choices=("local", "ray"), default="local")
     p.add_argument("--address", help="Ray cluster address (ray backend; default: a local Ray)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=None,
+                   help="default 0, or the seed of a run's config.yaml given as --config")
     p.add_argument("--max-wall", type=_positive_float, default=None,
                    help="[s] stop after the iteration that passes this wall time")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -601,6 +644,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--locking-analysis", action="store_true",
                    help="also: predicted vs measured locking rates per topology and coupling "
                    "weight, and whether the patterns are equilibria (README, CPG topologies)")
+    p = add("experiment", cmd_experiment, "the learning studies: feedback (experiment 3, "
+            "rough ground) or spine (experiment 2, speed command); trains, then evaluates")
+    p.add_argument("kind", choices=("feedback", "spine"))
+    p.add_argument("--evaluate-only", action="store_true",
+                   help="evaluate the shipped policies/ instead of training new ones")
+    p.add_argument("--episodes", type=_positive_int, default=None,
+                   help="feedback: held-out episodes per arm (20); spine: episodes per speed (2)")
+    p.add_argument("--workers", type=_positive_int, default=2)
+    p.add_argument("--max-wall", type=_positive_float, default=None,
+                   help="[s] training budget per policy (shipped: feedback 900, spine 540)")
+    p.add_argument("--out", help="default out/experiment_KIND")
+    p.add_argument("--json", action="store_true")
     p = add("bridge", cmd_bridge, "the on-robot process: LCM ⇄ the motors, with the safety "
             "supervisor (runs without pydrake but for --driver sim)")
     p.add_argument("--driver", choices=("sim", "a1"), required=True,

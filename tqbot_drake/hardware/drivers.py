@@ -78,14 +78,26 @@ class A1Driver:
         return self.exchange(MotorCommand(zeros, zeros, zeros, zeros, zeros, passive=True))
 
     def exchange(self, command) -> RobotState:
+        """One packet to every motor, the chains in parallel: slot by slot (at most 3 motors
+        a chain), the packet goes out on every chain before any reply is read — sequentially,
+        16 transactions of 112 bytes at 4.8 Mbit/s would take 3.7 ms, beyond the 3.3 ms
+        period; in three slots they take 0.7 ms."""
         d, n = self.direction, self.config.gear_ratio
         q_motor = d * command.q + self.offset
-        for port, chain in zip(self._ports, self.config.chains):
-            for motor_id, a in zip(chain.ids, chain.actuators):
+        slots = max(len(chain.ids) for chain in self.config.chains)
+        for slot in range(slots):
+            pending = []
+            for port, chain in zip(self._ports, self.config.chains):
+                if slot >= len(chain.ids):
+                    continue
+                motor_id, a = chain.ids[slot], chain.actuators[slot]
                 rotor = proto.to_rotor(q_motor[a], d[a] * command.dq[a], command.kp[a],
                                        command.kd[a], d[a] * command.tau[a], n, command.passive)
                 packet = proto.encode_command(motor_id, rotor)
-                reply = self._transact(port, packet, motor_id, chain.port)
+                port.write(packet)
+                pending.append((port, chain, motor_id, a, packet))
+            for port, chain, motor_id, a, packet in pending:
+                reply = self._reply(port, packet, motor_id, chain.port)
                 q, dq, tau = proto.from_rotor(reply, n)
                 s = self.state
                 s.q[a], s.dq[a], s.tau[a] = d[a] * (q - self.offset[a]), d[a] * dq, d[a] * tau
@@ -93,9 +105,13 @@ class A1Driver:
         return dataclasses.replace(self.state, **{f: getattr(self.state, f).copy() for f in
                                                   ("q", "dq", "tau", "temperature", "error")})
 
-    def _transact(self, port, packet: bytes, motor_id: int, name: str):
-        for _ in range(2):
-            port.write(packet)
+    def _reply(self, port, packet: bytes, motor_id: int, name: str):
+        """The reply to ``packet`` (already written); one retry, then DriverError."""
+        for attempt in range(2):
+            if attempt:
+                if hasattr(port, "reset_input_buffer"):
+                    port.reset_input_buffer()
+                port.write(packet)
             data = port.read(proto.REPLY_SIZE)
             try:
                 reply = proto.decode_reply(data)
@@ -104,8 +120,6 @@ class A1Driver:
             except proto.ProtocolError:
                 pass
             self.failed_replies += 1
-            if hasattr(port, "reset_input_buffer"):
-                port.reset_input_buffer()
         raise DriverError(f"motor {motor_id} on {name} did not answer (two tries)")
 
     def close(self) -> None:

@@ -90,7 +90,11 @@ ppo:                            # rsl-rl-lib's OnPolicyRunner configuration (SPE
     gamma: 0.99                     # (thesis)
     lam: 0.95                       # (thesis)
     value_loss_coef: 1.0
-    entropy_coef: 0.01              # (thesis)
+    # 0.001 (thesis: 0.01). Measured: with 0.01 the policy's std grew from 0.50 to 0.71 over
+    # 272 iterations of feedback-offset while the mean reward stalled at -0.45 from iteration
+    # 150 on (the advantages are normalized, so with a weak reward signal the entropy term
+    # dominates the update of the std).
+    entropy_coef: 0.001
     learning_rate: 0.0003          # (assumed; the thesis's adaptive schedule starts at 1e-3)
     max_grad_norm: 1.0
     use_clipped_value_loss: true

@@ -1,0 +1,72 @@
+"""`tqbot experiment feedback|spine` on small grids (the full runs are commands: README)."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("torch")
+
+ROOT = Path(__file__).resolve().parent.parent
+POLICIES = ROOT / "policies"
+
+
+def _shipped(names):
+    missing = [n for n in names if not (POLICIES / n / "model_latest.pt").is_file()]
+    if missing:
+        pytest.skip(f"not shipped: {missing}")
+
+
+def test_feedback_experiment_small_grid(tmp_path):
+    from tqbot_drake.experiments.learning import run_feedback_experiment
+    _shipped(["feedback_offset"])
+    report = run_feedback_experiment(tmp_path, episodes=2, duration=1.0, workers=1,
+                                     search_episodes=1, search_duration=0.5,
+                                     policies=("feedback_offset",),
+                                     search_groups=("front_knees",))
+    arms = report["arms"]
+    assert set(arms) == {"no_feedback", "constant_offset", "feedback_offset"}
+    assert all(a["episodes"] == 2 for a in arms.values())
+    trials = report["constant_search"]["trials"]
+    assert [t["group"] for t in trials] == ["none"] + ["front_knees"] * 4
+    best = max(t["mean_distance_m"] for t in trials)
+    assert report["constant_search"]["mean_distance_m"] == pytest.approx(best)
+    assert len(report["mean_actions"]["feedback_offset"]) == 15
+    # The same episodes in every arm: the same starts (tile, heading).
+    cells = {p.stem: json.loads(p.read_text()) for p in (tmp_path / "cells").glob("*.json")}
+    headings = [[e["heading"] for e in cells[n]["episodes"]] for n in arms]
+    assert all(h == headings[0] for h in headings)
+    for figure in ("feedback_distance.png", "feedback_offsets.png"):
+        assert (tmp_path / figure).stat().st_size > 1000
+    # A second run reuses every cell (resumable): nothing is re-simulated.
+    before = {p: p.stat().st_mtime_ns for p in (tmp_path / "cells").glob("*.json")}
+    again = run_feedback_experiment(tmp_path, episodes=2, duration=1.0, workers=1,
+                                    search_episodes=1, search_duration=0.5,
+                                    policies=("feedback_offset",),
+                                    search_groups=("front_knees",))
+    assert again["arms"] == report["arms"]
+    assert {p: p.stat().st_mtime_ns for p in before} == before
+
+
+def test_spine_experiment_small_grid(tmp_path):
+    from tqbot_drake.experiments.learning import run_spine_experiment
+    _shipped(["spine_trot"])
+    report = run_spine_experiment(tmp_path, speeds=2, episodes_per_speed=1, duration=1.0,
+                                  workers=1, policies=("spine_trot",))
+    gait = report["gaits"]["spine_trot"]
+    assert set(gait["summary"]) == {"policy", "no_spine_motion"}
+    commands = [p["command_mps"] for p in gait["per_speed"]]
+    assert commands == sorted(commands) and len(commands) == 2
+    assert all(len(p["spine_action"]) == 9 for p in gait["per_speed"])
+    assert np.isfinite(gait["summary"]["policy"]["tracking_rmse_mps"])
+    assert (tmp_path / "spine_speed.png").is_file()
+
+
+def test_experiment_names_a_missing_policy(tmp_path, capsys):
+    from tqbot_drake.errors import UserError
+    from tqbot_drake.experiments.learning import run_feedback_experiment
+    with pytest.raises(UserError, match="no shipped policy 'feedback_nothing'"):
+        run_feedback_experiment(tmp_path, episodes=1, duration=0.2, workers=1,
+                                search_episodes=1, search_duration=0.2,
+                                policies=("feedback_nothing",), search_groups=())

@@ -1,0 +1,210 @@
+"""The hardware interface with Drake: the hardware station's ports, the controller against the
+bridge on one memq:// bus, the Drake-free bridge process, and the two-process tests over
+udpm:// inside a private network namespace (skipped where namespaces are unavailable)."""
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tqbot_drake.hardware.demo import netns_available, netns_prefix
+
+ROOT = Path(__file__).resolve().parent.parent
+NO_NETNS = netns_available()
+
+
+def _lcm():
+    from pydrake.lcm import DrakeLcm
+    return DrakeLcm("memq://")
+
+
+def test_hardware_station_has_the_simulated_stations_robot_ports(scenario):
+    from tqbot_drake.station import make_station
+    hardware = make_station(scenario, hardware=True, lcm=_lcm())
+    simulated = make_station(scenario, visual=False)
+
+    def names(system, kind):
+        ports = (system.get_input_port(i) for i in range(system.num_input_ports())) \
+            if kind == "in" else (system.get_output_port(i)
+                                  for i in range(system.num_output_ports()))
+        return {p.get_name(): p.size() for p in ports}
+    hw_out, sim_out = names(hardware, "out"), names(simulated, "out")
+    assert names(hardware, "in") == {"tqbot.command": 80}
+    for name in ("tqbot.measured_joint_state", "imu.attitude", "imu.angular_velocity",
+                 "imu.acceleration"):
+        assert hw_out[name] == sim_out[name]
+    assert not any(n.startswith("plant.") or n == "tqbot.state" for n in hw_out)
+    assert set(hw_out) - set(sim_out) == {"hardware.status_time", "hardware.bridge_mode"}
+
+
+def test_controller_side_imports_nothing_of_the_simulated_station():
+    code = ("import sys; import tqbot_drake.controller, tqbot_drake.rl.policy, "
+            "tqbot_drake.hardware.control; print('tqbot_drake.station' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=ROOT, check=True).stdout.strip()
+    assert out == "False"
+
+
+def _lockstep(scenario, seconds, policy=None, gait="trot"):
+    from tqbot_drake.hardware.bridge import Bridge, DrakeLcmBus
+    from tqbot_drake.hardware.control import ControlLoop
+    from tqbot_drake.hardware.sim_driver import SimDriver
+    lcm = _lcm()
+    driver = SimDriver(scenario=scenario)
+    bridge = Bridge(scenario.hardware, driver, DrakeLcmBus(lcm),
+                    clock=lambda: driver.time_us() * 1e-6)
+    control = ControlLoop(scenario, gait, policy=policy, lcm=lcm)
+    bridge.start()
+    control.wait(1.0, "first status")
+    control.arm()
+    for _ in range(int(round(seconds * scenario.hardware.control_rate_hz))):
+        control.answer()
+        lcm.HandleSubscriptions(0)
+        bridge.step()
+        control.wait(1.0, "next status")
+    return bridge, control, driver
+
+
+def test_controller_walks_the_sim_bridge_on_one_memq_bus_as_in_one_process(scenario):
+    """The trot through the hardware station, the LCM messages and the bridge's supervisor
+    (lock-step on one memq:// bus) goes where the same trot goes in one diagram."""
+    import copy
+
+    from tqbot_drake.walking import run_walk
+    bridge, control, driver = _lockstep(scenario, 2.0)
+    summary = bridge.summary(0.0)
+    assert summary["rejected_total"] == 0 and summary["watchdog_trips"] == 0
+    assert summary["commands_applied"] == 600 and summary["mode"] == "run"
+    a1 = copy.deepcopy(scenario)
+    a1.actuators.driver = "a1"
+    reference = run_walk(a1, "trot", 2.0)
+    lcm_distance = driver.summary()["distance_m"]
+    assert lcm_distance == pytest.approx(reference.travel_distance_m, rel=0.05)
+    assert lcm_distance > 0.1
+
+
+def test_a_shipped_policy_runs_against_the_bridge(scenario):
+    policies = sorted((ROOT / "policies").glob("feedback_*/model_latest.pt"))
+    if not policies:
+        pytest.skip("no shipped feedback policy")
+    bridge, control, _ = _lockstep(scenario, 0.5, policy=str(policies[0].parent))
+    assert bridge.supervisor.counters["commands_applied"] == 150
+    assert control.parts["policy"] is not None
+
+
+def test_control_says_when_no_robot_answers(capsys):
+    from tqbot_drake.cli import main
+    rc = main(["control", "--lcm-url", "memq://", "--wait", "0.3"])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert "tqbot: error: no status on TQBOT_STATUS within 0.3 s" in err
+
+
+BLOCK_PYDRAKE = textwrap.dedent("""
+    import builtins, sys
+    _real = builtins.__import__
+    def _guard(name, *args, **kwargs):
+        if name == "pydrake" or name.startswith("pydrake."):
+            raise ModuleNotFoundError(f"No module named {name!r} (blocked)", name=name)
+        return _real(name, *args, **kwargs)
+    builtins.__import__ = _guard
+""")
+
+
+def test_bridge_runs_without_pydrake_on_emulated_a1_motors(tmp_path):
+    """`tqbot bridge --driver a1` with pydrake unimportable: it runs, holds (no controller),
+    logs, and reports; its log replays."""
+    from tqbot_drake.hardware.a1_emulator import MotorEmulator
+    from tqbot_drake.hardware.config import HardwareConfig
+    config = HardwareConfig()
+    emulators = [MotorEmulator(c.ids, initial_q=[0.1] * len(c.ids)) for c in config.chains]
+    chains = [dict(port=e.port, ids=c.ids, actuators=c.actuators)
+              for e, c in zip(emulators, config.chains)]
+    scenario_file = tmp_path / "robot.yaml"
+    scenario_file.write_text(json.dumps(dict(hardware=dict(chains=chains,
+                                                           reply_timeout_s=0.1))))
+    log = tmp_path / "bridge.lcmlog"
+    code = BLOCK_PYDRAKE + textwrap.dedent(f"""
+        from tqbot_drake.cli import main
+        rc = main(["bridge", "--driver", "a1", "--duration", "0.5", "--lcm-url", "memq://",
+                   "--scenario", {str(scenario_file)!r}, "--log", {str(log)!r}, "--json"])
+        print("PYDRAKE", any(m.startswith("pydrake") for m in sys.modules))
+        sys.exit(rc)
+    """)
+    try:
+        result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                cwd=ROOT, timeout=60)
+    finally:
+        for e in emulators:
+            e.close()
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.strip().splitlines()
+    summary = json.loads(lines[0])
+    assert lines[-1] == "PYDRAKE False"
+    assert "tilt e-stop is unavailable" in result.stderr
+    assert summary["mode"] == "hold" and summary["error"] is None
+    assert summary["statuses"] >= 40  # 0.5 s at 300 Hz, or the emulator threads' own pace
+    from tqbot_drake.hardware.replay import read_log
+    data = read_log(log)
+    assert len(data["status"]["t"]) == summary["statuses"]
+    np.testing.assert_allclose(data["status"]["q"][-1], 0.1, atol=0.01)  # held its pose
+
+
+@pytest.mark.skipif(NO_NETNS is not None, reason=f"no private network namespace: {NO_NETNS}")
+def test_lcm_demo_two_processes_in_a_network_namespace(tmp_path):
+    """`tqbot lcm-demo`: bridge and controller as two processes over udpm:// in a private
+    namespace walk the trot as one process does; the watchdog damps a killed controller."""
+    from tqbot_drake.cli import main
+    out = tmp_path / "demo"
+    rc = main(["lcm-demo", "--duration", "2", "--out", str(out), "--json"])
+    assert rc == 0
+    report = json.loads((out / "lcm_demo.json").read_text())
+    assert report["distance_m"] == pytest.approx(report["in_process_distance_m"], rel=0.15)
+    assert report["rejected"] == 0
+    assert report["commands_per_s"] >= 285  # the issue's 295 at a quiet machine (README)
+    assert 0 < report["watchdog_damping_periods"] <= 3.0 + 0.5
+    assert report["latency_ms_p99"] < 10
+    # The bridge's log replays into plots.
+    from tqbot_drake.hardware.replay import replay_log
+    summary = replay_log(report["log"], tmp_path / "plots")
+    assert {"run", "damping"} <= set(summary["modes_seen"])
+    assert all(Path(p).is_file() for p in summary["plots"])
+
+
+@pytest.mark.skipif(NO_NETNS is not None, reason=f"no private network namespace: {NO_NETNS}")
+def test_lcm_logger_records_and_logplayer_replays_into_replay_log(tmp_path):
+    """lcm-logger records a bridge run over udpm://; lcm-logplayer plays it back onto the bus,
+    where a second lcm-logger records it; tqbot replay-log reads both alike."""
+    import lcm
+    # The lcm wheel's own executables (its bin/ wrappers run them as child processes, which
+    # a signal to the wrapper would not stop).
+    bin_dir = Path(lcm.__file__).resolve().parent.parent / "bin"
+    url = "udpm://239.255.76.67:7672?ttl=0"
+    first, second = tmp_path / "first.lcmlog", tmp_path / "second.lcmlog"
+    script = textwrap.dedent(f"""
+        set -e
+        {bin_dir}/lcm-logger --lcm-url='{url}' -q {first} & L1=$!
+        sleep 0.5
+        {sys.executable} -m tqbot_drake.cli bridge --driver sim --duration 1 --lcm-url '{url}' \\
+            --log {tmp_path}/bridge.lcmlog > /dev/null
+        sleep 0.3; kill -TERM $L1; wait $L1 || true
+        {bin_dir}/lcm-logger --lcm-url='{url}' -q {second} & L2=$!
+        sleep 0.5
+        {bin_dir}/lcm-logplayer --lcm-url='{url}' {first}
+        sleep 0.5; kill -TERM $L2; wait $L2 || true
+    """)
+    subprocess.run([*netns_prefix(), "sh", "-c", script], check=True, timeout=120, cwd=ROOT,
+                   env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    from tqbot_drake.hardware.replay import read_log, replay_log
+    recorded, replayed = read_log(first), read_log(second)
+    n = len(recorded["status"]["t"])
+    assert n >= 250  # 1 s at 300 Hz
+    assert len(replayed["status"]["t"]) >= 0.95 * n
+    np.testing.assert_allclose(replayed["status"]["q"][:50], recorded["status"]["q"][:50])
+    summary = replay_log(second, tmp_path / "plots")
+    assert summary["final_mode"] == "hold"  # no controller ran: the bridge held the pose

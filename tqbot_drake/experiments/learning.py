@@ -1,0 +1,374 @@
+"""The thesis's two learning studies (SPEC §6.2 experiments 2 and 3) on the shipped policies.
+
+``tqbot experiment feedback`` — experiment 3, learned feedback on rough ground: the trot with
+``offset``, ``amplitude`` and ``all`` feedback (``policies/feedback_*``), the trot without
+feedback, and the trot with the best *constant* offset vector, over the same episodes on rough
+tiles no training or search ever saw (`EVAL_TERRAIN_SEED`): travel distance, net forward
+displacement, stability value and falls; plus the offsets each policy applied per joint.
+
+The constant offsets come from a small grouped coordinate search (`constant_offset_search`) on
+tiles of their own (`SEARCH_TERRAIN_SEED`): the 15 offsets in 6 symmetric groups (spine pitch;
+the 4 shoulders; front hips; rear hips; front knees; rear knees — roll and yaw offsets would
+only turn the robot), each group tried at -1, -0.5, +0.5, +1 of the action scale (0.15 rad)
+in turn, keeping a value only if it raises the mean travel distance over the search episodes.
+
+``tqbot experiment spine`` — experiment 2, learned spine motion: for walk, trot, pace and bound
+the spine policy (``policies/spine_*``) at commanded speeds across its range against the same
+gait with no spine motion, on flat ground: commanded vs achieved speed, tracking error,
+stability, falls, and the spine offsets, amplitudes and phases the policy chose per speed.
+
+Without ``--evaluate-only`` both first train their policies afresh (`train_policies`: each
+shipped ``config.yaml``'s configuration, seed and env count, the shipped wall-time budget) into
+``<out>/policies/`` and evaluate those; with it they evaluate the shipped ``policies/``. Every
+evaluated cell is written as it finishes (``cells/*.json`` under the output folder), so a
+killed run resumes.
+"""
+
+import copy
+import json
+from pathlib import Path
+
+import numpy as np
+
+from tqbot_drake.atomic import write_text_atomic
+from tqbot_drake.errors import UserError
+
+ROOT = Path(__file__).resolve().parent.parent.parent
+POLICIES = ROOT / "policies"
+FEEDBACK_POLICIES = ("feedback_offset", "feedback_amplitude", "feedback_all")
+SPINE_POLICIES = ("spine_walk", "spine_trot", "spine_pace", "spine_bound")
+SEARCH_TERRAIN_SEED = 5 * 10 ** 8  # neither training (1000·seed + i) nor evaluation (1e9)
+OFFSET_GROUPS = {"spine_pitch": [1], "shoulders": [3, 4, 5, 6], "front_hips": [7, 9],
+                 "rear_hips": [8, 10], "front_knees": [11, 13], "rear_knees": [12, 14]}
+SEARCH_VALUES = (-1.0, -0.5, 0.5, 1.0)
+OSCILLATOR_NAMES = ("spine roll", "spine pitch", "spine yaw", *(
+    f"{leg} {joint}" for joint in ("shoulder", "hip", "knee") for leg in ("LF", "LR", "RF", "RR")))
+
+_ENVS = {}  # per worker process: (task, terrain seed, policy, duration) → TqbotEnv
+
+
+def _env(task, terrain_seed, policy, duration, terrain=None):
+    from tqbot_drake.rl.env import TqbotEnv
+    from tqbot_drake.rl.policy import TorchActor, load_checkpoint
+    from tqbot_drake.rl.tasks import load_config
+    key = (task, terrain_seed, policy, duration, terrain)
+    if key not in _ENVS:
+        if policy is not None:
+            checkpoint = load_checkpoint(policy)
+            config = copy.deepcopy(checkpoint["infos"]["config"])
+            actor = TorchActor(checkpoint)
+        else:
+            config, actor = load_config(), None
+        config["env"]["episode_s"] = float(duration)
+        _ENVS[key] = TqbotEnv(task=task, config=config, terrain=terrain,
+                              terrain_seed=terrain_seed, actor=actor)
+    return _ENVS[key]
+
+
+def run_episodes(cell: dict) -> dict:
+    """One evaluation cell: ``episodes`` episodes of ``task`` with the policy at ``policy``
+    (a folder), or a constant action ``constant`` (None: zero, no feedback), from episode
+    seeds ``1000·seed + i``; ``commands`` fixes the spine task's speed per episode."""
+    env = _env(cell["task"], cell["terrain_seed"], cell.get("policy"), cell["duration"],
+               cell.get("terrain"))
+    constant = np.zeros(env.task.num_actions) if cell.get("constant") is None else \
+        np.asarray(cell["constant"], dtype=float)
+    commands = cell.get("commands")
+    episodes = []
+    for i in range(cell["episodes"]):
+        options = None if commands is None else {"command": commands[i]}
+        env.reset(seed=1000 * cell["seed"] + i, options=options)
+        actions = []
+        while True:
+            _, _, terminated, truncated, info = env.step(
+                None if cell.get("policy") else constant)
+            actions.append(info["action"])
+            if terminated or truncated:
+                summary = info["episode"]
+                summary["mean_action"] = np.mean(actions, axis=0).tolist()
+                summary["std_action"] = np.std(actions, axis=0).tolist()
+                episodes.append(summary)
+                break
+    return dict(name=cell["name"], episodes=episodes)
+
+
+def _cells_run(cells, out: Path, workers: int) -> dict:
+    """Runs the cells not yet in ``out/cells``; returns {name: result} for all."""
+    from tqbot_drake.experiments.cells import run_cells
+    folder = out / "cells"
+    folder.mkdir(parents=True, exist_ok=True)
+    results = {}
+    todo = []
+    for cell in cells:
+        path = folder / f"{cell['name']}.json"
+        if path.exists() and json.loads(path.read_text()).get("cell") == cell:
+            results[cell["name"]] = json.loads(path.read_text())
+        else:
+            todo.append(cell)
+
+    def keep(row):
+        row["cell"] = next(c for c in todo if c["name"] == row["name"])
+        write_text_atomic(folder / f"{row['name']}.json", json.dumps(row) + "\n")
+        results[row["name"]] = row
+    if todo:
+        run_cells(run_episodes, todo, workers=min(workers, len(todo)), on_result=keep)
+    return results
+
+
+def _policy_folder(name: str, root: Path = POLICIES) -> Path:
+    folder = Path(root) / name
+    if not (folder / "model_latest.pt").is_file():
+        raise UserError(f"no shipped policy {name!r} (policies/{name}/model_latest.pt): "
+                        f"train it with `tqbot experiment ...` without --evaluate-only")
+    return folder
+
+
+def _summary(episodes) -> dict:
+    from tqbot_drake.rl.evaluate import aggregate
+    result = aggregate(episodes)
+    distance = np.array([e["distance_m"] for e in episodes])
+    result.update(std_forward_m=float(np.std([e["forward_m"] for e in episodes])),
+                  mean_duration_s=float(np.mean([e["duration_s"] for e in episodes])),
+                  median_distance_m=float(np.median(distance)))
+    return result
+
+
+# -- experiment 3 ---------------------------------------------------------------------------
+
+def constant_offset_search(out: Path, episodes: int = 4, duration: float = 10.0,
+                           workers: int = 2, groups=tuple(OFFSET_GROUPS)) -> dict:
+    """The grouped coordinate search of the module docstring; returns {"action", "trials"}."""
+    task, action = "feedback-offset", np.zeros(15)
+
+    def cell(name, a):
+        return dict(name=name, task=task, terrain_seed=SEARCH_TERRAIN_SEED, seed=7,
+                    episodes=episodes, duration=duration, constant=[float(x) for x in a])
+
+    def score(result):
+        return float(np.mean([e["distance_m"] for e in result["episodes"]]))
+    best = score(_cells_run([cell("search_zero", action)], out, workers)["search_zero"])
+    trials = [dict(group="none", value=0.0, mean_distance_m=best)]
+    for group in groups:
+        indices = OFFSET_GROUPS[group]
+        candidates = {}
+        for value in SEARCH_VALUES:
+            a = action.copy()
+            a[indices] = value
+            candidates[f"search_{group}_{value:+.1f}"] = (value, a)
+        results = _cells_run([cell(n, a) for n, (_, a) in candidates.items()], out, workers)
+        for name, (value, a) in candidates.items():
+            s = score(results[name])
+            trials.append(dict(group=group, value=value, mean_distance_m=s))
+            if s > best:
+                best, action = s, a
+    return dict(action=action.tolist(), offsets_rad=(0.15 * action).tolist(),
+                mean_distance_m=best, trials=trials)
+
+
+def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 20,
+                            duration: float = 20.0, workers: int = 2, search_episodes: int = 4,
+                            policies=FEEDBACK_POLICIES, root: Path = POLICIES,
+                            search_duration: float = 10.0,
+                            search_groups=tuple(OFFSET_GROUPS)) -> dict:
+    """Experiment 3 on the shipped policies (see the module docstring); writes
+    ``feedback.json``, ``feedback_distance.png`` and ``feedback_offsets.png``."""
+    out = Path(out)
+    search = constant_offset_search(out, search_episodes, search_duration, workers,
+                                    search_groups)
+    from tqbot_drake.rl.evaluate import EVAL_TERRAIN_SEED
+    base = dict(task="feedback-offset", terrain_seed=EVAL_TERRAIN_SEED, seed=0,
+                episodes=episodes, duration=duration)
+    cells = [dict(base, name="no_feedback"), dict(base, name="constant_offset",
+                                                  constant=search["action"])]
+    for name in policies:
+        folder = _policy_folder(name, root)
+        cells.append(dict(base, name=name, task="feedback-" + name.split("_", 1)[1],
+                          policy=str(folder)))
+    results = _cells_run(cells, out, workers)
+    arms = {name: _summary(results[name]["episodes"]) for name in
+            ["no_feedback", "constant_offset", *policies]}
+    baseline = np.array([e["distance_m"] for e in results["no_feedback"]["episodes"]])
+    for name in ["constant_offset", *policies]:
+        d = np.array([e["distance_m"] for e in results[name]["episodes"]]) - baseline
+        arms[name]["distance_margin_m"] = float(d.mean())
+        arms[name]["distance_margin_std_m"] = float(d.std())
+        arms[name]["episodes_farther"] = int((d > 0).sum())
+    offsets = {}
+    for name in policies:
+        mean = np.mean([e["mean_action"] for e in results[name]["episodes"]], axis=0)
+        offsets[name] = mean.tolist()
+    report = dict(episodes=episodes, duration_s=duration, arms=arms, constant_search=search,
+                  mean_actions=offsets)
+    out.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out / "feedback.json", json.dumps(report, indent=2) + "\n")
+    _plot_feedback(report, results, out)
+    return report
+
+
+def _plot_feedback(report, results, out: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    names = list(report["arms"])
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    data = [[e["distance_m"] for e in results[n]["episodes"]] for n in names]
+    ax.boxplot(data, showmeans=True)
+    ax.set_xticks(range(1, len(names) + 1), [n.replace("_", "\n") for n in names])
+    ax.set(ylabel="travel distance per episode [m]",
+           title=f"rough ground, {report['episodes']} held-out episodes of ≤ "
+                 f"{report['duration_s']:.0f} s")
+    ax.grid(True, axis="y")
+    fig.tight_layout()
+    fig.savefig(out / "feedback_distance.png", dpi=100)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(9, 3.5))
+    x = np.arange(15)
+    width = 0.8 / (len(report["mean_actions"]) + 1)
+    for k, (name, mean) in enumerate(report["mean_actions"].items()):
+        ax.bar(x + k * width, 0.15 * np.asarray(mean)[:15], width, label=f"{name} (F^x)")
+    ax.bar(x + len(report["mean_actions"]) * width, report["constant_search"]["offsets_rad"],
+           width, label="best constant")
+    ax.set_xticks(x + 0.4, OSCILLATOR_NAMES, rotation=60, ha="right", fontsize=8)
+    ax.set(ylabel="mean offset [rad]")
+    ax.legend(fontsize=8)
+    ax.grid(True, axis="y")
+    fig.tight_layout()
+    fig.savefig(out / "feedback_offsets.png", dpi=100)
+    plt.close(fig)
+
+
+# -- experiment 2 ---------------------------------------------------------------------------
+
+def run_spine_experiment(out="out/experiment_spine", speeds: int = 5, episodes_per_speed: int = 2,
+                         duration: float = 10.0, workers: int = 2,
+                         policies=SPINE_POLICIES, root: Path = POLICIES) -> dict:
+    """Experiment 2 on the shipped spine policies; writes ``spine.json``, ``spine_speed.png``
+    and ``spine_actions.png``."""
+    from tqbot_drake.rl.evaluate import EVAL_TERRAIN_SEED
+    out = Path(out)
+    cells, plan = [], {}
+    for name in policies:
+        folder = _policy_folder(name, root)
+        from tqbot_drake.rl.policy import load_checkpoint
+        info = load_checkpoint(folder)["infos"]
+        task = info["task"]
+        low, high = info["config"]["env"]["commands"][task.split("-")[1]]
+        commands = np.repeat(np.linspace(low, high, speeds), episodes_per_speed).tolist()
+        plan[name] = dict(task=task, commands=commands)
+        base = dict(task=task, terrain="flat", terrain_seed=EVAL_TERRAIN_SEED, seed=0,
+                    episodes=len(commands), duration=duration, commands=commands)
+        cells += [dict(base, name=name, policy=str(folder)),
+                  dict(base, name=f"{name}_no_spine_motion")]
+    results = _cells_run(cells, out, workers)
+    report = dict(speeds=speeds, episodes_per_speed=episodes_per_speed, duration_s=duration,
+                  gaits={})
+    for name in policies:
+        rows = []
+        for arm in (name, f"{name}_no_spine_motion"):
+            for e in results[arm]["episodes"]:
+                rows.append(dict(arm="policy" if arm == name else "no_spine_motion",
+                                 command=e["command"], achieved=e["mean_speed_mps"],
+                                 fell=e["fell"], stability=e["stability_value"],
+                                 action=e["mean_action"]))
+        summary = {}
+        for arm in ("policy", "no_spine_motion"):
+            r = [x for x in rows if x["arm"] == arm]
+            err = np.array([x["achieved"] - x["command"] for x in r])
+            summary[arm] = dict(tracking_rmse_mps=float(np.sqrt(np.mean(err ** 2))),
+                                mean_abs_error_mps=float(np.mean(np.abs(err))),
+                                mean_speed_mps=float(np.mean([x["achieved"] for x in r])),
+                                falls=int(sum(x["fell"] for x in r)),
+                                mean_stability_value=float(np.nanmean(
+                                    [x["stability"] for x in r])))
+        per_speed = []
+        for c in sorted({x["command"] for x in rows}):
+            r = [x for x in rows if x["command"] == c and x["arm"] == "policy"]
+            b = [x for x in rows if x["command"] == c and x["arm"] == "no_spine_motion"]
+            action = np.mean([x["action"] for x in r], axis=0)
+            per_speed.append(dict(command_mps=c,
+                                  achieved_mps=float(np.mean([x["achieved"] for x in r])),
+                                  no_spine_motion_mps=float(np.mean([x["achieved"] for x in b])),
+                                  spine_action=action.tolist()))
+        report["gaits"][name] = dict(summary=summary, per_speed=per_speed, rows=rows)
+    out.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out / "spine.json", json.dumps(report, indent=2) + "\n")
+    _plot_spine(report, out)
+    return report
+
+
+def _plot_spine(report, out: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    names = list(report["gaits"])
+    fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.2), squeeze=False)
+    for ax, name in zip(axes[0], names):
+        per = report["gaits"][name]["per_speed"]
+        c = [p["command_mps"] for p in per]
+        ax.plot(c, [p["achieved_mps"] for p in per], "o-", label="learned spine")
+        ax.plot(c, [p["no_spine_motion_mps"] for p in per], "s--", label="no spine motion")
+        ax.plot(c, c, "k:", label="commanded")
+        ax.set(title=name.replace("spine_", ""), xlabel="commanded [m/s]")
+        ax.grid(True)
+    axes[0][0].set(ylabel="achieved forward speed [m/s]")
+    axes[0][0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "spine_speed.png", dpi=100)
+    plt.close(fig)
+    labels = [f"{f} {a}" for f in ("offset", "amplitude", "phase")
+              for a in ("roll", "pitch", "yaw")]
+    fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.4), squeeze=False,
+                             sharey=True)
+    for ax, name in zip(axes[0], names):
+        per = report["gaits"][name]["per_speed"]
+        actions = np.array([p["spine_action"] for p in per])
+        image = ax.imshow(actions.T, cmap="coolwarm", vmin=-1, vmax=1, aspect="auto")
+        ax.set_xticks(range(len(per)), [f"{p['command_mps']:.2f}" for p in per], fontsize=7)
+        ax.set(title=name.replace("spine_", ""), xlabel="commanded [m/s]")
+    axes[0][0].set_yticks(range(9), labels, fontsize=7)
+    fig.colorbar(image, ax=axes[0].tolist(), label="mean action (× scale)")
+    fig.savefig(out / "spine_actions.png", dpi=100)
+    plt.close(fig)
+
+
+TRAIN_BUDGET_S = {"feedback": 900.0, "spine": 540.0}  # the shipped policies' wall budgets
+
+
+def train_policies(names, root: Path, max_wall_s: float, workers: int = 2) -> list[dict]:
+    """Trains each named policy afresh from its shipped ``config.yaml`` (its config, seed and
+    env count) into ``root/<name>`` for ``max_wall_s`` each; a killed run resumes."""
+    import yaml
+
+    from tqbot_drake.rl.training import CHECKPOINT, train
+    done = []
+    for name in names:
+        config = POLICIES / name / "config.yaml"
+        if not config.is_file():
+            raise UserError(f"{config} missing: a shipped policy's config is what it re-trains")
+        saved = yaml.safe_load(config.read_text())
+        folder = Path(root) / name
+        resume = (folder / CHECKPOINT).exists()
+        done.append(train(saved["task"], folder, envs=saved["envs"], workers=workers,
+                          iterations=10 ** 6, config=None if resume else saved["config"],
+                          seed=saved["seed"], resume=resume, max_wall_s=max_wall_s))
+    return done
+
+
+def run_experiment(kind: str, evaluate_only: bool = False, out=None, workers: int = 2,
+                   max_wall_s: float | None = None, **kwargs) -> dict:
+    """`tqbot experiment feedback|spine`: train (unless ``evaluate_only``), then evaluate."""
+    if kind not in ("feedback", "spine"):
+        raise UserError(f"unknown experiment {kind!r} (feedback, spine)")
+    out = Path(out or f"out/experiment_{kind}")
+    names = FEEDBACK_POLICIES if kind == "feedback" else SPINE_POLICIES
+    root = POLICIES
+    if not evaluate_only:
+        root = out / "policies"
+        train_policies(names, root, max_wall_s or TRAIN_BUDGET_S[kind], workers)
+    run = run_feedback_experiment if kind == "feedback" else run_spine_experiment
+    return run(out=out, workers=workers, policies=names, root=root, **kwargs)
+
+
+__all__ = ["run_experiment", "run_feedback_experiment", "run_spine_experiment",
+           "constant_offset_search", "train_policies", "run_episodes", "FEEDBACK_POLICIES",
+           "SPINE_POLICIES"]
