@@ -120,30 +120,49 @@ def test_rejects_malformed_messages_and_counts_them(bad):
     assert s.tick(now=0.0).within(s.config)
 
 
-def test_watchdog_damps_after_three_silent_periods_then_goes_passive_and_needs_rearm():
+def test_watchdog_damps_three_periods_after_the_last_command_then_goes_passive():
     config = _config(passive_after_s=0.05)
     P = 1.0 / config.control_rate_hz
+    lat = 0.8e-3  # the controller's answer latency
     s = _started(config)
-    s.receive(_cmd(0, 0), now=0.0)
+    s.published(0, 0.0)
+    s.receive(_cmd(0, 0), now=lat)          # answers status 0; then the controller dies
+    assert s.watchdog_deadline is None      # nothing unanswered
     for k in (1, 2):
         assert s.tick(now=k * P).kp[0] == 150.0 and s.mode == RUN
-    assert s.watchdog_deadline == pytest.approx(3 * P)
-    assert not s.check_watchdog(now=3 * P - 1e-4)
-    assert s.check_watchdog(now=3 * P)  # 3 periods without a valid command
+        s.observe(k * 3333, np.zeros(N), LEVEL)
+        s.published(k * 3333, k * P)
+    assert s.watchdog_deadline == pytest.approx(lat + 3 * P)  # 3 periods after the command
+    assert not s.check_watchdog(now=lat + 3 * P - 1e-4)
+    assert s.check_watchdog(now=lat + 3 * P)  # the bridge wakes at the deadline: damping
     assert s.mode == DAMPING and s.counters["watchdog_trips"] == 1
-    out = s.tick(now=3.5 * P)  # the next tick, within one period, damps the motors
+    out = s.tick(now=4 * P)  # the next tick, within one period, sends it
     assert (out.kp == 0).all() and (out.kd == config.damping_kd).all() and (out.tau == 0).all()
-    s.observe(3333, np.zeros(N), LEVEL)
-    assert s.receive(_cmd(3333, 1), now=4 * P) == "mode"  # RUN while stopped: refused
-    assert not s.tick(now=3 * P + config.passive_after_s - 1e-3).passive
-    out = s.tick(now=3 * P + config.passive_after_s)
+    assert s.receive(_cmd(6666, 1), now=4.1 * P) == "mode"  # RUN while stopped: refused
+    assert not s.tick(now=lat + 3 * P + config.passive_after_s - 1e-3).passive
+    out = s.tick(now=lat + 3 * P + config.passive_after_s)
     assert s.mode == PASSIVE and out.passive
     # A new controller re-arms with a sequence of its own (lower than the old one's).
-    assert s.receive(_cmd(3333, 0, mode=tqbot_command_t.MODE_REARM), now=1.0) is None
+    s.observe(9999, np.zeros(N), LEVEL)
+    assert s.receive(_cmd(9999, 0, mode=tqbot_command_t.MODE_REARM), now=1.0) is None
     assert s.mode == HOLD
-    s.observe(6666, np.zeros(N), LEVEL)
-    assert s.receive(_cmd(6666, 1), now=1.0) is None
+    s.observe(13332, np.zeros(N), LEVEL)
+    assert s.receive(_cmd(13332, 1), now=1.0) is None
     assert s.mode == RUN
+
+
+def test_watchdog_does_not_blame_the_controller_for_a_late_bridge():
+    config = _config()
+    P = 1.0 / config.control_rate_hz
+    s = _started(config)
+    s.published(0, 0.0)
+    s.receive(_cmd(0, 0), now=0.001)
+    # The bridge stalls 20 ms before its next status; the controller answers it promptly.
+    s.tick(now=0.020)
+    s.observe(3333, np.zeros(N), LEVEL)
+    s.published(3333, 0.021)
+    assert s.receive(_cmd(3333, 1), now=0.022) is None
+    assert s.tick(now=0.021 + P).kp[0] == 150.0 and s.mode == RUN
 
 
 def test_clamps_to_joint_limits_torque_gains_and_the_winch_rate():

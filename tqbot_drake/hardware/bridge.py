@@ -54,6 +54,8 @@ class Bridge:
         self.overruns = 0
         self.mode_times = []    # (monotonic time, mode name)
         self.command_times = []  # monotonic times of the applied commands (first and last kept)
+        self.sent_mode_times = []  # (time, mode) of the ticks whose motor command changed mode
+        self._sent_mode = None
         self._stop = False
         self._subscription = lc.subscribe(config.command_channel, self._on_command)
 
@@ -91,7 +93,9 @@ class Bridge:
         for key, value in s.status_fields().items():
             setattr(msg, key, value)
         data = msg.encode()
-        self._status_sent[msg.utime] = self.clock()
+        now = self.clock()
+        self._status_sent[msg.utime] = now
+        s.published(msg.utime, now)
         if len(self._status_sent) > 64:  # unanswered statuses: keep the recent ones only
             for key in sorted(self._status_sent)[:-64]:
                 del self._status_sent[key]
@@ -112,6 +116,15 @@ class Bridge:
     def stop(self, *_):
         self._stop = True
 
+    def _drain(self, fileno) -> None:
+        """Handles every message already waiting on the bus."""
+        if fileno is None:
+            while self.lc.handle_timeout(0) > 0:
+                pass
+            return
+        while select.select([fileno], [], [], 0)[0]:
+            self.lc.handle_timeout(0)
+
     def start(self) -> None:
         """Reads the motors (passive) and publishes the first status."""
         state = self.driver.read()
@@ -121,8 +134,12 @@ class Bridge:
     def step(self) -> None:
         """One control period: the supervisor's command to the driver, the status out."""
         before = self.supervisor.mode
-        command = self.supervisor.tick(self.clock())
+        now = self.clock()
+        command = self.supervisor.tick(now)
         self._note_mode(before)
+        if self.supervisor.mode != self._sent_mode:  # what the motors get changes this tick
+            self._sent_mode = self.supervisor.mode
+            self.sent_mode_times.append((now, MODE_NAMES[self._sent_mode]))
         state = self.driver.exchange(command)
         self._observe(state)
         self._publish(state)
@@ -140,7 +157,8 @@ class Bridge:
             while not self._stop and (duration is None or next_tick - start < duration):
                 next_tick += self.period
                 while True:
-                    now = time.monotonic()
+                    self._drain(fileno)  # commands that queued up first: never blame the
+                    now = time.monotonic()  # controller for a period the bridge was late
                     remaining = next_tick - now
                     if remaining <= 0:
                         break
@@ -160,6 +178,7 @@ class Bridge:
                 if -remaining > self.period:
                     self.overruns += 1
                     next_tick = time.monotonic()  # late by a whole period: do not catch up
+                self._drain(fileno)
                 self.step()
         except Exception as e:  # noqa: BLE001 — a driver fault: stop the motors, then report
             error = f"{type(e).__name__}: {e}"
@@ -187,6 +206,8 @@ class Bridge:
                          if k != "mode"},
                       mode=MODE_NAMES[self.supervisor.mode],
                       mode_changes=[dict(monotonic_s=t, mode=m) for t, m in self.mode_times],
+                      motor_mode_changes=[dict(monotonic_s=t, mode=m)
+                                          for t, m in self.sent_mode_times],
                       latency_ms_p50=float(np.percentile(latencies, 50)) if len(latencies)
                       else None,
                       latency_ms_p99=float(np.percentile(latencies, 99)) if len(latencies)

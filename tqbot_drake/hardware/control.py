@@ -50,14 +50,14 @@ class _LatestStatus:
     subscriber (whose Context copy updates only when the Simulator advances)."""
 
     def __init__(self, lcm, channel: str):
-        self.count, self.utime, self.sequence, self.mode = 0, None, None, None
+        self.count, self.utime, self.sequence, self.mode, self.msg = 0, None, None, None, None
         lcm.Subscribe(channel, self._handle)
 
     def _handle(self, data: bytes) -> None:
         from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_status_t
         msg = tqbot_status_t.decode(data)
         self.count += 1
-        self.utime, self.sequence, self.mode = msg.utime, msg.sequence, msg.mode
+        self.utime, self.sequence, self.mode, self.msg = msg.utime, msg.sequence, msg.mode, msg
 
 
 def _wait_for_status(lcm, latest: _LatestStatus, count: int, timeout: float, what: str,
@@ -68,6 +68,8 @@ def _wait_for_status(lcm, latest: _LatestStatus, count: int, timeout: float, wha
         if remaining <= 0:
             raise NoRobotError(f"no status on {channel} within {timeout:g} s ({what})")
         lcm.HandleSubscriptions(max(1, int(remaining * 1000)))
+    while lcm.HandleSubscriptions(0) > 0:  # statuses queued behind it: answer the newest
+        pass
     return latest.count
 
 
@@ -94,6 +96,7 @@ class ControlLoop:
         self.subscriber = station.GetSubsystemByName(STATUS_SUBSCRIBER)
         self._subscriber_context = self.subscriber.GetMyMutableContextFromRoot(self.context)
         self._warm_up()
+        self.simulator.Initialize()  # before any status: arming must not stall
         self.t0 = None
         self.answered = 0
         self._answered_count = 0
@@ -115,7 +118,10 @@ class ControlLoop:
                                                 timeout, what, self.hw.status_channel)
 
     def arm(self, rearm: bool = False) -> None:
-        """After the first status: refuses (or re-arms) a stopped bridge; starts the clock."""
+        """After the first status: refuses (or re-arms) a stopped bridge; starts the clock
+        at the newest status."""
+        while self.lcm.HandleSubscriptions(0) > 0:
+            pass
         if self.latest.mode in STOPPED:
             if not rearm:
                 raise UserError(f"the bridge is in {MODE_NAMES[self.latest.mode]} mode: it "
@@ -124,17 +130,20 @@ class ControlLoop:
                 self.latest.utime, self.latest.sequence, None,
                 tqbot_command_t.MODE_REARM).encode())
         self.t0 = self.latest.utime
-        self.simulator.Initialize()  # copies the received status into the Context
+        self._answered_count = self.latest.count - 1
 
     def answer(self) -> float:
         """Advances the controller to the latest status's time and publishes its command;
         returns that time [s]."""
         t = (self.latest.utime - self.t0) * 1e-6
         started = time.perf_counter()
-        # Copy the received status into the Context now (the subscriber's forced update):
-        # left to the Simulator, a message that arrived after its last event-time calculation
-        # reached the Context one step late (measured: once in 807 statuses, at 2.7 s).
+        # The newest status into the Context now. The subscriber's forced update syncs its
+        # message count (so it schedules no update of its own inside AdvanceTo); its stored
+        # message is then replaced by ours, because over udpm it was sometimes older than the
+        # newest one handled (measured: the check below failed about once in 1000 statuses;
+        # DrakeLcm keeps one message per subscription, drake#15234).
         self.subscriber.ExecuteForcedEvents(self._subscriber_context, publish=False)
+        self._subscriber_context.SetAbstractState(0, self.latest.msg)
         self.simulator.AdvanceTo(max(t, self.context.get_time()))
         if self._status_port.Eval(self._encoder_context).utime != self.latest.utime:
             raise RuntimeError("the station's status lags the bus: the subscriber did not "

@@ -12,7 +12,8 @@ Reported (``--json`` keys): ``distance_m`` (the middle segment's travel until th
 ``in_process_distance_m``, ``commands_per_s`` (applied by the bridge, first to last),
 ``latency_ms_p50`` / ``latency_ms_p99`` (status published → its command received, in the
 bridge), ``rejected`` (messages the bridge refused), ``watchdog_damping_periods`` (control
-periods from the kill to the bridge's switch to damping), and the paths of the log and
+periods from the kill to the bridge's switch to damping; the motors get the damping command at
+the next tick: ``watchdog_damping_command_periods``), and the paths of the log and
 summaries.
 """
 
@@ -101,12 +102,9 @@ def run_inner(duration: float, out: Path, scenario_file=None, url: str = DEMO_UR
         else:
             raise UserError(f"the robot did not reach {duration} s within the demo's time")
         control.wait(timeout=10)
-        damping_seen = None
         end = time.monotonic() + 1.0
         while time.monotonic() < end:  # the watchdog, and a little damping after it
             lc.handle_timeout(50)
-            if damping_seen is None and latest.get("mode") == tqbot_status_t.MODE_DAMPING:
-                damping_seen = latest["t"]
         bridge.send_signal(signal.SIGTERM)
         bridge.wait(timeout=30)
     finally:
@@ -118,6 +116,9 @@ def run_inner(duration: float, out: Path, scenario_file=None, url: str = DEMO_UR
         bridge_log.close()
     summary = json.loads(summary_path.read_text())
     damping = [c["monotonic_s"] for c in summary["mode_changes"] if c["mode"] == "damping"]
+    # The tick that first sent the motors damping.
+    sent = [c["monotonic_s"] for c in summary["motor_mode_changes"] if c["mode"] == "damping"]
+    damping_status = sent[0] if sent else None
     from tqbot_drake import metrics
     driver = summary["driver"]
     times, positions = np.array(driver["times_s"]), np.array(driver["positions_m"])
@@ -129,6 +130,9 @@ def run_inner(duration: float, out: Path, scenario_file=None, url: str = DEMO_UR
                 latency_ms_p50=summary["latency_ms_p50"], latency_ms_p99=summary["latency_ms_p99"],
                 rejected=summary["rejected_total"], overruns=summary["overruns"],
                 watchdog_damping_periods=(damping[0] - kill_time) / period if damping else None,
+                watchdog_damping_command_periods=(damping_status - kill_time) / period
+                if damping_status else None,
+                watchdog_trips=summary["watchdog_trips"],
                 log=str(log_path), bridge_summary=str(summary_path))
 
 

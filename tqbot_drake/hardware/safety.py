@@ -26,12 +26,18 @@ to the joint limits, |dq| ≤ speed_limit, 0 ≤ kp ≤ kp_max, 0 ≤ kd ≤ kd_
 effort_limit, and the winch targets move at most winch_rate_limit per second (the spine's 1
 rad/s); a command with anything clamped is counted in ``clamped``.
 
-The watchdog is a clock: in RUN, when ``watchdog_periods`` control periods (10 ms at 300 Hz)
-have passed since the last valid command, the mode becomes DAMPING at that instant (the bridge
-wakes for it, `check_watchdog`), and the next tick — within one period — sends the damping
-command. Times come from the caller (the bridge's monotonic clock; tests pass their own).
+The watchdog: in RUN, ``watchdog_periods`` control periods (10 ms at 300 Hz) after the last
+valid command the mode becomes DAMPING at that instant (the bridge wakes for it), and the next
+tick — within one period — sends the damping command: the bridge switches to damping at most
+3 periods after a controller dies, and the motors get it at most one period later. A bridge
+that is itself late (an overrun) does not count against the controller: the deadline is never
+earlier than ``watchdog_periods`` − 1 periods after the oldest status the controller has not
+answered yet (a command answers every status up to its utime), and with no unanswered status
+there is no deadline. Times come from the caller (the bridge's monotonic clock; tests pass
+their own).
 """
 
+import collections
 import dataclasses
 import time
 
@@ -93,6 +99,7 @@ class Supervisor:
         self._measured_q = None
         self._hold_q = None
         self._applied = None  # the last applied (clamped) command, (5, 16)
+        self._unanswered = collections.deque()  # (utime, publish time) of unanswered statuses
         self._last_accept_time = None
         self._stopped_since = None
         self._now = None
@@ -154,6 +161,8 @@ class Supervisor:
         if msg.mode == tqbot_command_t.MODE_RUN and self.mode in STOPPED:
             return "mode"
         self._last_utime, self._last_sequence = msg.utime, msg.sequence
+        while self._unanswered and self._unanswered[0][0] <= msg.utime:
+            self._unanswered.popleft()
         self._last_accept_time = self._now
         if msg.mode == tqbot_command_t.MODE_DAMP:
             if self.mode != PASSIVE:
@@ -200,12 +209,20 @@ class Supervisor:
             self._stopped_since = self._now
             self.mode_changes.append((self._tick, int(mode)))
 
+    def published(self, utime: int, now: float) -> None:
+        """The bridge published the status with ``utime`` at ``now``."""
+        self._unanswered.append((int(utime), now))
+        if len(self._unanswered) > 1000:
+            self._unanswered.popleft()
+
     @property
     def watchdog_deadline(self) -> float | None:
         """When the watchdog trips unless a valid command comes first (None: not armed)."""
-        if self.mode != RUN or self._last_accept_time is None:
+        if self.mode != RUN or not self._unanswered or self._last_accept_time is None:
             return None
-        return self._last_accept_time + self.config.watchdog_periods * self.period
+        w = self.config.watchdog_periods
+        return max(self._last_accept_time + w * self.period,
+                   self._unanswered[0][1] + (w - 1) * self.period)
 
     def check_watchdog(self, now: float | None = None) -> bool:
         """Trips the watchdog (RUN → DAMPING) if its deadline has passed; True if it did."""
