@@ -78,15 +78,20 @@ def run_episodes(cell: dict) -> dict:
     for i in range(cell["episodes"]):
         options = None if commands is None else {"command": commands[i]}
         env.reset(seed=1000 * cell["seed"] + i, options=options)
-        actions = []
+        actions, trace = [], []
         while True:
             _, _, terminated, truncated, info = env.step(
                 None if cell.get("policy") else constant)
             actions.append(info["action"])
+            if i == 0:
+                trace.append((float(info["time_s"]),
+                              np.asarray(info["joint_positions"])[:12].tolist()))
             if terminated or truncated:
                 summary = info["episode"]
                 summary["mean_action"] = np.mean(actions, axis=0).tolist()
                 summary["std_action"] = np.std(actions, axis=0).tolist()
+                if i == 0:
+                    summary["joint_trace"] = trace
                 episodes.append(summary)
                 break
     return dict(name=cell["name"], episodes=episodes)
@@ -121,6 +126,26 @@ def _policy_folder(name: str, root: Path = POLICIES) -> Path:
         raise UserError(f"no shipped policy {name!r} (policies/{name}/model_latest.pt): "
                         f"train it with `tqbot experiment ...` without --evaluate-only")
     return folder
+
+
+def _write_policy_evaluation(folder: Path, task: str, terrain: str, policy_episodes,
+                             baseline_episodes) -> None:
+    """``evaluation.json`` (the keys of `tqbot evaluate --json`), ``learning_curve.png``,
+    ``reward_terms.png`` and ``joint_trajectories.png`` (first episode) in the policy's folder,
+    from the experiment's episodes."""
+    from tqbot_drake.rl.evaluate import aggregate, plot_evaluation
+    traces = [[(t, np.asarray(q)) for t, q in eps[0].get("joint_trace", [])]
+              for eps in (policy_episodes, baseline_episodes)]
+
+    def strip(episodes):
+        return [{k: v for k, v in e.items() if k != "joint_trace"} for e in episodes]
+    policy_episodes, baseline_episodes = strip(policy_episodes), strip(baseline_episodes)
+    result = dict(policy=aggregate(policy_episodes), baseline=aggregate(baseline_episodes),
+                  episodes=[dict(policy=a, baseline=b)
+                            for a, b in zip(policy_episodes, baseline_episodes)],
+                  checkpoint=str(Path(folder) / "model_latest.pt"), task=task, terrain=terrain)
+    write_text_atomic(Path(folder) / "evaluation.json", json.dumps(result, indent=2) + "\n")
+    plot_evaluation(result, Path(folder), *traces, Path(folder))
 
 
 def _summary(episodes) -> dict:
@@ -197,6 +222,10 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 20,
     for name in policies:
         mean = np.mean([e["mean_action"] for e in results[name]["episodes"]], axis=0)
         offsets[name] = mean.tolist()
+    for name in policies:
+        _write_policy_evaluation(_policy_folder(name, root), "feedback-" + name.split("_", 1)[1],
+                                 "rough", results[name]["episodes"],
+                                 results["no_feedback"]["episodes"])
     report = dict(episodes=episodes, duration_s=duration, arms=arms, constant_search=search,
                   mean_actions=offsets)
     out.mkdir(parents=True, exist_ok=True)
@@ -290,6 +319,9 @@ def run_spine_experiment(out="out/experiment_spine", speeds: int = 5, episodes_p
                                   no_spine_motion_mps=float(np.mean([x["achieved"] for x in b])),
                                   spine_action=action.tolist()))
         report["gaits"][name] = dict(summary=summary, per_speed=per_speed, rows=rows)
+        _write_policy_evaluation(_policy_folder(name, root), plan[name]["task"], "flat",
+                                 results[name]["episodes"],
+                                 results[f"{name}_no_spine_motion"]["episodes"])
     out.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / "spine.json", json.dumps(report, indent=2) + "\n")
     _plot_spine(report, out)
