@@ -403,3 +403,23 @@ def test_every_shipped_policy_runs_on_both_grounds_and_both_spines(terrain, spin
                           spine_model=spine, stop_on_fall=False)
         assert result.duration_s == pytest.approx(0.5), checkpoint.parent.name
         assert np.all(np.isfinite(result.base_positions)), checkpoint.parent.name
+
+
+def test_a_runs_config_yaml_repeats_that_run(trained, tmp_path):
+    """`tqbot train --config RUN/config.yaml` takes that run's configuration and seed."""
+    import yaml
+
+    from tqbot_drake.cli import main
+    out = trained[0]
+    again = tmp_path / "again"
+    scenario = tmp_path / "small.yaml"
+    scenario.write_text(SMALL_TILE)
+    assert main(["train", "--task", "feedback-offset", "--config", str(out / "config.yaml"),
+                 "--envs", "2", "--workers", "1", "--iterations", "1", "--out", str(again),
+                 "--scenario", str(scenario), "--json"]) == 0
+    original, repeated = (yaml.safe_load((d / "config.yaml").read_text()) for d in (out, again))
+    assert repeated["config"] == original["config"] and repeated["seed"] == original["seed"]
+    checkpoint = torch.load(again / "model_latest.pt", weights_only=False)
+    assert checkpoint["infos"]["config"] == original["config"]
+    assert main(["train", "--task", "spine-walk", "--config", str(out / "config.yaml"),
+                 "--out", str(tmp_path / "wrong")]) == 2

@@ -205,10 +205,12 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 20,
                 episodes=episodes, duration=duration)
     cells = [dict(base, name="no_feedback"), dict(base, name="constant_offset",
                                                   constant=search["action"])]
+    from tqbot_drake.rl.policy import load_checkpoint
+    tasks = {}
     for name in policies:
         folder = _policy_folder(name, root)
-        cells.append(dict(base, name=name, task="feedback-" + name.split("_", 1)[1],
-                          policy=str(folder)))
+        tasks[name] = load_checkpoint(folder)["infos"]["task"]
+        cells.append(dict(base, name=name, task=tasks[name], policy=str(folder)))
     results = _cells_run(cells, out, workers)
     arms = {name: _summary(results[name]["episodes"]) for name in
             ["no_feedback", "constant_offset", *policies]}
@@ -223,7 +225,7 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 20,
         mean = np.mean([e["mean_action"] for e in results[name]["episodes"]], axis=0)
         offsets[name] = mean.tolist()
     for name in policies:
-        _write_policy_evaluation(_policy_folder(name, root), "feedback-" + name.split("_", 1)[1],
+        _write_policy_evaluation(_policy_folder(name, root), tasks[name],
                                  "rough", results[name]["episodes"],
                                  results["no_feedback"]["episodes"])
     report = dict(episodes=episodes, duration_s=duration, arms=arms, constant_search=search,
