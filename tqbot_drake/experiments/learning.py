@@ -120,6 +120,12 @@ def _cells_run(cells, out: Path, workers: int) -> dict:
     return results
 
 
+def _checkpoint_id(folder: Path) -> str:
+    """A content hash of the folder's checkpoint: a cell of another checkpoint is not reused."""
+    import hashlib
+    return hashlib.sha256((Path(folder) / "model_latest.pt").read_bytes()).hexdigest()[:16]
+
+
 def _policy_folder(name: str, root: Path = POLICIES) -> Path:
     folder = Path(root) / name
     if not (folder / "model_latest.pt").is_file():
@@ -210,7 +216,8 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 20,
     for name in policies:
         folder = _policy_folder(name, root)
         tasks[name] = load_checkpoint(folder)["infos"]["task"]
-        cells.append(dict(base, name=name, task=tasks[name], policy=str(folder)))
+        cells.append(dict(base, name=name, task=tasks[name], policy=str(folder),
+                          checkpoint=_checkpoint_id(folder)))
     results = _cells_run(cells, out, workers)
     arms = {name: _summary(results[name]["episodes"]) for name in
             ["no_feedback", "constant_offset", *policies]}
@@ -288,7 +295,7 @@ def run_spine_experiment(out="out/experiment_spine", speeds: int = 5, episodes_p
         plan[name] = dict(task=task, commands=commands)
         base = dict(task=task, terrain="flat", terrain_seed=EVAL_TERRAIN_SEED, seed=0,
                     episodes=len(commands), duration=duration, commands=commands)
-        cells += [dict(base, name=name, policy=str(folder)),
+        cells += [dict(base, name=name, policy=str(folder), checkpoint=_checkpoint_id(folder)),
                   dict(base, name=f"{name}_no_spine_motion")]
     results = _cells_run(cells, out, workers)
     report = dict(speeds=speeds, episodes_per_speed=episodes_per_speed, duration_s=duration,
@@ -351,8 +358,8 @@ def _plot_spine(report, out: Path) -> None:
     plt.close(fig)
     labels = [f"{f} {a}" for f in ("offset", "amplitude", "phase")
               for a in ("roll", "pitch", "yaw")]
-    fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.4), squeeze=False,
-                             sharey=True)
+    fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names) + 1.8, 3.4),
+                             squeeze=False, sharey=True, constrained_layout=True)
     for ax, name in zip(axes[0], names):
         per = report["gaits"][name]["per_speed"]
         actions = np.array([p["spine_action"] for p in per])
