@@ -236,7 +236,7 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 20,
                                  "rough", results[name]["episodes"],
                                  results["no_feedback"]["episodes"])
     report = dict(episodes=episodes, duration_s=duration, arms=arms, constant_search=search,
-                  mean_actions=offsets)
+                  mean_actions=offsets, tasks=tasks)
     out.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / "feedback.json", json.dumps(report, indent=2) + "\n")
     _plot_feedback(report, results, out)
@@ -259,17 +259,34 @@ def _plot_feedback(report, results, out: Path) -> None:
     fig.tight_layout()
     fig.savefig(out / "feedback_distance.png", dpi=100)
     plt.close(fig)
-    fig, ax = plt.subplots(figsize=(9, 3.5))
+    # Mean F^x (offsets) and F^r (amplitude changes) per oscillator, from each policy's
+    # actions in the order of its task (offset: F^x; amplitude: F^r; all: F^x, F^r, F^v).
+    families = {}
+    for name, mean in report["mean_actions"].items():
+        mean = 0.15 * np.asarray(mean)
+        variant = report["tasks"][name].split("-")[1]
+        if variant == "offset":
+            families.setdefault("offset", {})[name] = mean[:15]
+        elif variant == "amplitude":
+            families.setdefault("amplitude", {})[name] = mean[:15]
+        else:
+            families.setdefault("offset", {})[name] = mean[:15]
+            families.setdefault("amplitude", {})[name] = mean[15:30]
+    families.setdefault("offset", {})["best constant"] = np.asarray(
+        report["constant_search"]["offsets_rad"])
+    fig, axes = plt.subplots(len(families), 1, figsize=(9, 3.2 * len(families)), sharex=True,
+                             squeeze=False)
     x = np.arange(15)
-    width = 0.8 / (len(report["mean_actions"]) + 1)
-    for k, (name, mean) in enumerate(report["mean_actions"].items()):
-        ax.bar(x + k * width, 0.15 * np.asarray(mean)[:15], width, label=f"{name} (F^x)")
-    ax.bar(x + len(report["mean_actions"]) * width, report["constant_search"]["offsets_rad"],
-           width, label="best constant")
-    ax.set_xticks(x + 0.4, OSCILLATOR_NAMES, rotation=60, ha="right", fontsize=8)
-    ax.set(ylabel="mean offset [rad]")
-    ax.legend(fontsize=8)
-    ax.grid(True, axis="y")
+    for ax, family in zip(axes[:, 0], ("offset", "amplitude")):
+        bars = families.get(family, {})
+        width = 0.8 / max(len(bars), 1)
+        for k, (name, values) in enumerate(bars.items()):
+            ax.bar(x + k * width, values, width, label=name)
+        ax.set(ylabel=f"mean {'F^x, offset' if family == 'offset' else 'F^r, amplitude'} "
+                      "[rad]")
+        ax.legend(fontsize=8)
+        ax.grid(True, axis="y")
+    axes[-1, 0].set_xticks(x + 0.4, OSCILLATOR_NAMES, rotation=60, ha="right", fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "feedback_offsets.png", dpi=100)
     plt.close(fig)
