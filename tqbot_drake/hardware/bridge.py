@@ -27,7 +27,7 @@ import numpy as np
 
 from tqbot_drake.hardware.config import NUM_MOTORS, HardwareConfig
 from tqbot_drake.hardware.messages import MODE_NAMES, tqbot_status_t
-from tqbot_drake.hardware.safety import MotorCommand, Supervisor
+from tqbot_drake.hardware.safety import DAMPING, MotorCommand, Supervisor
 
 
 class Bridge:
@@ -191,7 +191,7 @@ class Bridge:
         try:
             q = self.supervisor._measured_q if self.supervisor._measured_q is not None else zeros
             self.driver.exchange(MotorCommand(q, zeros, zeros, np.full(
-                NUM_MOTORS, self.config.damping_kd), zeros))
+                NUM_MOTORS, self.config.damping_kd), zeros, mode=DAMPING))
         except Exception:  # noqa: BLE001 — the driver may be what failed
             pass
         try:

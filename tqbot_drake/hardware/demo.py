@@ -124,7 +124,8 @@ def run_inner(duration: float, out: Path, scenario_file=None, url: str = DEMO_UR
     times, positions = np.array(driver["times_s"]), np.array(driver["positions_m"])
     walked = positions[times <= kill_utime * 1e-6 + 1e-9]
     first, last = summary["first_command_monotonic_s"], summary["last_command_monotonic_s"]
-    return dict(duration_s=kill_utime * 1e-6,
+    return dict(duration_s=kill_utime * 1e-6, held_s=driver["held_s"],
+                walked_s=kill_utime * 1e-6 - driver["held_s"],
                 distance_m=float(metrics.travel_distance(walked)),
                 commands_per_s=(summary["commands_applied"] - 1) / (last - first),
                 latency_ms_p50=summary["latency_ms_p50"], latency_ms_p99=summary["latency_ms_p99"],
@@ -163,7 +164,7 @@ def run_demo(duration: float = 5.0, out="out/lcm_demo", scenario_file=None,
         from tqbot_drake.walking import run_walk
         scenario = load_scenario(scenario_file) if scenario_file else load_scenario()
         scenario.actuators.driver = "a1"  # the sim driver's motors
-        walk = run_walk(scenario, "trot", report["duration_s"])
+        walk = run_walk(scenario, "trot", report["walked_s"])  # the same simulated time
         report["in_process_distance_m"] = walk.travel_distance_m
         report["distance_ratio"] = report["distance_m"] / walk.travel_distance_m
     from tqbot_drake.atomic import write_text_atomic

@@ -74,8 +74,9 @@ class A1Driver:
 
     def read(self) -> RobotState:
         zeros = np.zeros(NUM_MOTORS)
-        from tqbot_drake.hardware.safety import MotorCommand
-        return self.exchange(MotorCommand(zeros, zeros, zeros, zeros, zeros, passive=True))
+        from tqbot_drake.hardware.safety import PASSIVE, MotorCommand
+        return self.exchange(MotorCommand(zeros, zeros, zeros, zeros, zeros, passive=True,
+                                          mode=PASSIVE))
 
     def exchange(self, command) -> RobotState:
         """One packet to every motor, the chains in parallel: slot by slot (at most 3 motors

@@ -63,6 +63,7 @@ class MotorCommand:
     kd: np.ndarray
     tau: np.ndarray
     passive: bool = False  # the motors' brake / idle mode (the other fields are then unused)
+    mode: int = HOLD  # the supervisor's mode that produced it
 
     def within(self, config: HardwareConfig, tolerance: float = 1e-9) -> bool:
         """Whether every field is finite and inside the configuration's limits."""
@@ -248,15 +249,15 @@ class Supervisor:
         if self.mode == HOLD:
             hold = self._hold_q if self._hold_q is not None else q
             return MotorCommand(hold.copy(), zeros, np.full(NUM_MOTORS, c.hold_kp),
-                                np.full(NUM_MOTORS, c.hold_kd), zeros.copy())
+                                np.full(NUM_MOTORS, c.hold_kd), zeros.copy(), mode=HOLD)
         if self.mode == RUN:
-            return MotorCommand(*(row.copy() for row in self._applied))
+            return MotorCommand(*(row.copy() for row in self._applied), mode=RUN)
         if self.mode == PASSIVE:
             return MotorCommand(q.copy(), zeros, zeros.copy(), zeros.copy(), zeros.copy(),
-                                passive=True)
+                                passive=True, mode=PASSIVE)
         return MotorCommand(q.copy(), zeros, zeros.copy(),  # DAMPING, ESTOP
                             np.minimum(np.full(NUM_MOTORS, c.damping_kd), self.kd_max),
-                            zeros.copy())
+                            zeros.copy(), mode=self.mode)
 
     def status_fields(self) -> dict:
         """The bridge's part of the status message."""

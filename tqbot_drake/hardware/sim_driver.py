@@ -5,8 +5,15 @@ The robot stands in its standing pose at t = 0 holding the standing command; eac
 simulation by one control period (its C++ zero-order hold samples the command at the period's
 start, as the motors latch a packet). The motors are the station's explicit ``a1`` actuator
 model whatever the scenario says, because the bridge sends gains the scenario does not hold
-(hold, damping) and the builtin PD refuses those. Status times are the simulated time; the
-bridge paces the periods in real time, so a controller cannot tell this from the robot.
+(hold, damping) and the builtin PD refuses those. The bridge paces the periods in real time,
+so a controller cannot tell this from the robot.
+
+Until the first RUN command the simulated robot is held on its stand, as an operator holds the
+real one until the controller is up: the physics waits (the periods and status times go on),
+so the controller takes over the standing robot of `tqbot walk` however long it took to start
+(measured without this: the bridge's soft hold let the robot sag for the few periods before
+the first command, and 2 of 5 two-process trots then fell at 2.4 s). Status times are the
+robot's clock, periods since start; `summary` logs positions on the same clock.
 """
 
 import copy
@@ -15,6 +22,7 @@ import numpy as np
 
 from tqbot_drake.hardware.config import NUM_MOTORS
 from tqbot_drake.hardware.drivers import RobotState
+from tqbot_drake.hardware.safety import RUN
 
 LOG_EVERY = 6  # middle-segment position samples every 6 periods (50 Hz at 300 Hz)
 
@@ -51,12 +59,17 @@ class SimDriver:
         self._state = self.station.GetOutputPort("tqbot.state")
         self.simulator.Initialize()
         self.plant = get_plant(self.station)
-        self.ticks = 0
+        # First-step costs (compilation, caches) on a scratch copy, not in the first RUN period
+        # (measured: the first step took 19 ms, and the bridge's watchdog then tripped).
+        scratch = Simulator(self.station, self.context.Clone())
+        scratch.AdvanceTo(10 * self.period)
+        self.ticks = 0  # periods since start (the robot's clock)
+        self.physics_ticks = 0  # periods simulated (the physics waits until the first RUN)
         self.positions = [self._middle_position()]
         self.times = [0.0]
 
     def time_us(self) -> int:
-        return int(round(self.context.get_time() * 1e6))
+        return int(round(self.ticks * self.period * 1e6))
 
     def _middle_position(self):
         return np.asarray(self._state.Eval(self.context))[4:7].copy()
@@ -74,12 +87,15 @@ class SimDriver:
             vector = np.concatenate([command.q, zeros, zeros, zeros, zeros])
         else:
             vector = np.concatenate([command.q, command.dq, command.kp, command.kd, command.tau])
-        self._command.FixValue(self.context, vector)
         self.ticks += 1
-        self.simulator.AdvanceTo(self.ticks * self.period)
+        if self.physics_ticks == 0 and command.mode != RUN:
+            return self.read()  # held on its stand: nothing moves yet
+        self._command.FixValue(self.context, vector)
+        self.physics_ticks += 1
+        self.simulator.AdvanceTo(self.physics_ticks * self.period)
         if self.ticks % LOG_EVERY == 0:
             self.positions.append(self._middle_position())
-            self.times.append(self.context.get_time())
+            self.times.append(self.ticks * self.period)
         return self.read()
 
     def summary(self) -> dict:
@@ -87,6 +103,7 @@ class SimDriver:
         from tqbot_drake import metrics
         xyz = np.array(self.positions)
         return dict(simulated_s=float(self.context.get_time()),
+                    held_s=float((self.ticks - self.physics_ticks) * self.period),
                     distance_m=float(metrics.travel_distance(xyz)),
                     final_position_m=xyz[-1].tolist(), times_s=list(map(float, self.times)),
                     positions_m=xyz.tolist())
