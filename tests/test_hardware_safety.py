@@ -2,7 +2,6 @@
 parts: nothing here needs pydrake but the model-limit check)."""
 
 import math
-import struct
 
 import numpy as np
 import pytest
@@ -434,9 +433,3 @@ def test_fuzzed_bridge_keeps_running_rejects_and_never_passes_a_command_out_of_l
     finally:
         for e in emulators:
             e.close()
-
-
-def test_status_message_layout_is_stable():
-    # The fingerprints the robot's side and the controller's side must agree on.
-    assert struct.unpack(">q", tqbot_command_t._get_packed_fingerprint())[0] != \
-        struct.unpack(">q", tqbot_status_t._get_packed_fingerprint())[0]

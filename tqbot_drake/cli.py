@@ -406,13 +406,11 @@ def cmd_bridge(args) -> int:
     summary = run_bridge(args.driver, _scenario_path(args), args.lcm_url, args.duration, log,
                          args.summary)
     summary["log"] = log
-    if args.json:
-        print(json.dumps(summary))
-    else:
-        for key in ("wall_s", "statuses", "commands_applied", "commands_clamped",
-                    "rejected_total", "watchdog_trips", "overruns", "mode", "latency_ms_p50",
-                    "latency_ms_p99", "log", "error"):
-            print(f"{key:>18}: {summary[key]}")
+    shown = summary if args.json else {k: summary[k] for k in (
+        "wall_s", "statuses", "commands_applied", "commands_clamped", "rejected_total",
+        "watchdog_trips", "overruns", "mode", "latency_ms_p50", "latency_ms_p99", "log",
+        "error")}
+    _print_summary(shown, args.json, 18)
     return 1 if summary["error"] else 0
 
 
@@ -430,11 +428,7 @@ def cmd_control(args) -> int:
 def cmd_replay_log(args) -> int:
     from tqbot_drake.hardware.replay import replay_log
     summary = replay_log(args.file, args.out, _scenario_path(args), args.html)
-    if args.json:
-        print(json.dumps(summary))
-    else:
-        for key, value in summary.items():
-            print(f"{key:>20}: {value}")
+    _print_summary(summary, args.json, 20)
     return 0
 
 

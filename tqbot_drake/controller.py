@@ -28,6 +28,7 @@ from pydrake.systems.primitives import AffineSystem, MatrixGain
 from tqbot_drake.actuators import default_gains
 from tqbot_drake.cpg import FEEDBACK_SIZE, NUM_OUTPUTS, add_cpg
 from tqbot_drake.leg_kinematics import CONTROLLER_SIGN, ControllerJointMap
+from tqbot_drake.metrics import roll_pitch_yaw  # noqa: F401 (re-exported)
 from tqbot_drake.spine_drive import LEG_COMMAND_SIZE, command_merge_matrix, make_spine_drive
 
 # The thesis's roll set-point has the opposite sign to our roll (R_x, positive lifts the left
@@ -97,17 +98,6 @@ class ImuAttitudeEstimate(LeafSystem):
 
     def CalcRollPitchYaw(self, context, output: BasicVector):
         output.SetFromVector(roll_pitch_yaw(self._attitude.Eval(context)))
-
-
-def roll_pitch_yaw(quaternion_wxyz) -> np.ndarray:
-    """Roll, pitch, yaw [rad] (R = R_z(yaw)·R_y(pitch)·R_x(roll)) of quaternions (..., 4)."""
-    q = np.asarray(quaternion_wxyz, dtype=float)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return np.stack([roll, pitch, yaw], axis=-1)
 
 
 def make_controller(scenario, schedule, topology: str = "divergent_2", initial_phases=None):

@@ -73,5 +73,16 @@ def turning_radius(xy) -> float:
     return radius if radius < 1e4 else float("inf")
 
 
-__all__ = ["stability_value", "travel_distance", "net_displacement", "mean_forward_speed",
-           "tilt", "detect_fall", "turning_radius", "FALL_TILT"]
+def roll_pitch_yaw(quaternion_wxyz) -> np.ndarray:
+    """Roll, pitch, yaw [rad] (R = R_z(yaw)·R_y(pitch)·R_x(roll)) of quaternions (..., 4)."""
+    q = np.asarray(quaternion_wxyz, dtype=float)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return np.stack([roll, pitch, yaw], axis=-1)
+
+
+__all__ = ["roll_pitch_yaw", "stability_value", "travel_distance", "net_displacement",
+           "mean_forward_speed", "tilt", "detect_fall", "turning_radius", "FALL_TILT"]

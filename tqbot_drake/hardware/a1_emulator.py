@@ -22,6 +22,8 @@ from tqbot_drake.hardware import a1_protocol as proto
 class MotorEmulator:
     """Emulated A1 motors with the given ids behind one pty (``port``)."""
 
+    # inertia [kg m²] and viscous friction [N m s/rad] at the output: a test load for the
+    # protocol (assumed), not a model of the leg.
     def __init__(self, motor_ids, gear_ratio: float = 9.1, inertia: float = 0.02,
                  friction: float = 0.5, initial_q=None, temperature: float = 35.0,
                  effort_limit: float = 33.5, speed_limit: float = 21.0):

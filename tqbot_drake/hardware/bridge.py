@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from tqbot_drake.hardware.config import NUM_MOTORS, HardwareConfig
-from tqbot_drake.hardware.messages import MODE_NAMES, tqbot_status_t
+from tqbot_drake.hardware.messages import MODE_NAMES, no_gc_pauses, tqbot_status_t
 from tqbot_drake.hardware.safety import DAMPING, MotorCommand, Supervisor
 
 
@@ -49,11 +49,10 @@ class Bridge:
             import lcm
             Path(log_path).parent.mkdir(parents=True, exist_ok=True)
             self.log = lcm.EventLog(str(log_path), "w", overwrite=True)
-        self._status_sent = {}  # status utime → monotonic time it was published
         self.latencies = []     # [s] status published → its command received
         self.overruns = 0
         self.mode_times = []    # (monotonic time, mode name)
-        self.command_times = []  # monotonic times of the applied commands (first and last kept)
+        self.first_command_time = self.last_command_time = None  # of the applied commands
         self.sent_mode_times = []  # (time, mode) of the ticks whose motor command changed mode
         self._sent_mode = None
         self._stop = False
@@ -68,14 +67,11 @@ class Bridge:
         self.supervisor.receive(data, now)
         self._note_mode(mode_before)
         if self.supervisor.counters["commands_applied"] > applied_before:
-            from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t
-            sent = self._status_sent.pop(tqbot_command_t.decode(data).utime, None)
-            if sent is not None:
-                self.latencies.append(now - sent)
-            if len(self.command_times) < 2:
-                self.command_times.append(now)
-            else:
-                self.command_times[1] = now
+            if self.supervisor.last_answer_latency is not None:
+                self.latencies.append(self.supervisor.last_answer_latency)
+            if self.first_command_time is None:
+                self.first_command_time = now
+            self.last_command_time = now
 
     def _publish(self, state) -> None:
         s = self.supervisor
@@ -93,12 +89,7 @@ class Bridge:
         for key, value in s.status_fields().items():
             setattr(msg, key, value)
         data = msg.encode()
-        now = self.clock()
-        self._status_sent[msg.utime] = now
-        s.published(msg.utime, now)
-        if len(self._status_sent) > 64:  # unanswered statuses: keep the recent ones only
-            for key in sorted(self._status_sent)[:-64]:
-                del self._status_sent[key]
+        s.published(msg.utime, self.clock())
         self.lc.publish(self.config.status_channel, data)
         if self.log is not None:
             self.log.write_event(int(time.time() * 1e6), self.config.status_channel, data)
@@ -201,6 +192,7 @@ class Bridge:
 
     def summary(self, wall: float, error=None) -> dict:
         latencies = np.array(self.latencies) * 1e3
+        p50, p99 = np.percentile(latencies, [50, 99]) if len(latencies) else (None, None)
         result = dict(wall_s=wall, statuses=self.sequence + 1, overruns=self.overruns,
                       **{k: v for k, v in self.supervisor.status_fields().items()
                          if k != "mode"},
@@ -208,14 +200,10 @@ class Bridge:
                       mode_changes=[dict(monotonic_s=t, mode=m) for t, m in self.mode_times],
                       motor_mode_changes=[dict(monotonic_s=t, mode=m)
                                           for t, m in self.sent_mode_times],
-                      latency_ms_p50=float(np.percentile(latencies, 50)) if len(latencies)
-                      else None,
-                      latency_ms_p99=float(np.percentile(latencies, 99)) if len(latencies)
-                      else None, error=error,
-                      first_command_monotonic_s=self.command_times[0] if self.command_times
-                      else None,
-                      last_command_monotonic_s=self.command_times[-1] if self.command_times
-                      else None)
+                      latency_ms_p50=None if p50 is None else float(p50),
+                      latency_ms_p99=None if p99 is None else float(p99), error=error,
+                      first_command_monotonic_s=self.first_command_time,
+                      last_command_monotonic_s=self.last_command_time)
         if hasattr(self.driver, "summary"):
             result["driver"] = self.driver.summary()
         return result
@@ -260,14 +248,10 @@ def run_bridge(driver_name: str, scenario_file=None, lcm_url=None, duration=None
     bridge = Bridge(config, driver, lc, log_path)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, bridge.stop)
-    import gc
-    gc.collect()
-    gc.freeze()  # no collector pauses in the 300 Hz loop (see tqbot_drake.hardware.control)
-    gc.disable()
     try:
-        summary = bridge.run(duration)
+        with no_gc_pauses():
+            summary = bridge.run(duration)
     finally:
-        gc.enable()
         driver.close()
     if summary_path is not None:
         from tqbot_drake.atomic import write_text_atomic

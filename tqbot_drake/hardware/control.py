@@ -23,7 +23,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from tqbot_drake.errors import UserError
 from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t
-from tqbot_drake.hardware.messages import MODE_NAMES, make_command
+from tqbot_drake.hardware.messages import MODE_NAMES, make_command, no_gc_pauses
 from tqbot_drake.hardware.safety import STOPPED
 from tqbot_drake.hardware.station import COMMAND_PUBLISHER, STATUS_SUBSCRIBER
 
@@ -46,18 +46,31 @@ def make_control_diagram(scenario, gait="trot", policy=None, command=None, lcm=N
 
 
 class _LatestStatus:
-    """The latest status's header, from a subscription of our own beside the station's
-    subscriber (whose Context copy updates only when the Simulator advances)."""
+    """The newest status (and how many arrived), from a subscription of our own beside the
+    station's subscriber (whose Context copy updates only when the Simulator advances)."""
 
     def __init__(self, lcm, channel: str):
-        self.count, self.utime, self.sequence, self.mode, self.msg = 0, None, None, None, None
+        self.count, self.msg = 0, None
         lcm.Subscribe(channel, self._handle)
 
     def _handle(self, data: bytes) -> None:
         from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_status_t
-        msg = tqbot_status_t.decode(data)
+        self.msg = tqbot_status_t.decode(data)
         self.count += 1
-        self.utime, self.sequence, self.mode, self.msg = msg.utime, msg.sequence, msg.mode, msg
+
+    @property
+    def utime(self):
+        return self.msg.utime
+
+    @property
+    def mode(self):
+        return self.msg.mode
+
+
+def _drain(lcm) -> None:
+    """Handles every message already queued on the bus."""
+    while lcm.HandleSubscriptions(0) > 0:
+        pass
 
 
 def _wait_for_status(lcm, latest: _LatestStatus, count: int, timeout: float, what: str,
@@ -68,8 +81,7 @@ def _wait_for_status(lcm, latest: _LatestStatus, count: int, timeout: float, wha
         if remaining <= 0:
             raise NoRobotError(f"no status on {channel} within {timeout:g} s ({what})")
         lcm.HandleSubscriptions(max(1, int(remaining * 1000)))
-    while lcm.HandleSubscriptions(0) > 0:  # statuses queued behind it: answer the newest
-        pass
+    _drain(lcm)  # statuses queued behind it: answer the newest
     return latest.count
 
 
@@ -84,14 +96,11 @@ class ControlLoop:
                                                         self.lcm)
         station = self.parts["station"]
         self.publisher = station.GetSubsystemByName(COMMAND_PUBLISHER)
-        encoder = station.GetSubsystemByName("command_encoder")
         self.latest = _LatestStatus(self.lcm, self.hw.status_channel)
         self.simulator = Simulator(self.diagram)
         self.context = self.simulator.get_mutable_context()
         cpg = self.parts["controller"].GetSubsystemByName("cpg")
         cpg.SetSoftStart(cpg.GetMyMutableContextFromRoot(self.context))
-        self._status_port = encoder.GetInputPort("status")
-        self._encoder_context = encoder.GetMyContextFromRoot(self.context)
         self._pub_context = self.publisher.GetMyContextFromRoot(self.context)
         self.subscriber = station.GetSubsystemByName(STATUS_SUBSCRIBER)
         self._subscriber_context = self.subscriber.GetMyMutableContextFromRoot(self.context)
@@ -120,14 +129,13 @@ class ControlLoop:
     def arm(self, rearm: bool = False) -> None:
         """After the first status: refuses (or re-arms) a stopped bridge; starts the clock
         at the newest status."""
-        while self.lcm.HandleSubscriptions(0) > 0:
-            pass
+        _drain(self.lcm)
         if self.latest.mode in STOPPED:
             if not rearm:
                 raise UserError(f"the bridge is in {MODE_NAMES[self.latest.mode]} mode: it "
                                 f"takes no command until re-armed (tqbot control --rearm)")
             self.lcm.Publish(self.hw.command_channel, make_command(
-                self.latest.utime, self.latest.sequence, None,
+                self.latest.utime, self.latest.msg.sequence, None,
                 tqbot_command_t.MODE_REARM).encode())
         self.t0 = self.latest.utime
         self._answered_count = self.latest.count - 1
@@ -140,14 +148,12 @@ class ControlLoop:
         # The newest status into the Context now. The subscriber's forced update syncs its
         # message count (so it schedules no update of its own inside AdvanceTo); its stored
         # message is then replaced by ours, because over udpm it was sometimes older than the
-        # newest one handled (measured: the check below failed about once in 1000 statuses;
-        # DrakeLcm keeps one message per subscription, drake#15234).
+        # newest one handled (measured, with a check comparing the two after AdvanceTo: it
+        # failed in 2 of about 10 two-process demo runs of 1500 statuses; DrakeLcm keeps one
+        # message per subscription, drake#15234).
         self.subscriber.ExecuteForcedEvents(self._subscriber_context, publish=False)
         self._subscriber_context.SetAbstractState(0, self.latest.msg)
         self.simulator.AdvanceTo(max(t, self.context.get_time()))
-        if self._status_port.Eval(self._encoder_context).utime != self.latest.utime:
-            raise RuntimeError("the station's status lags the bus: the subscriber did not "
-                               "update before the controller ticked")
         self.publisher.ForcedPublish(self._pub_context)
         self.compute.append(time.perf_counter() - started)
         self.answered += 1
@@ -168,14 +174,8 @@ def run_control(scenario, gait="trot", policy=None, command=None, duration=None,
                 first_status_timeout: float = 10.0, status_timeout: float = 0.5,
                 rearm: bool = False) -> dict:
     """Runs the loop of the module docstring; returns `ControlLoop.summary`."""
-    import gc
     loop = ControlLoop(scenario, gait, policy, command, lcm)
-    # No garbage-collector pauses inside the loop (a full collection can outlast the bridge's
-    # 3-period watchdog); what the set-up allocated is frozen out of later collections.
-    gc.collect()
-    gc.freeze()
-    gc.disable()
-    try:
+    with no_gc_pauses():
         loop.wait(first_status_timeout, "is the bridge running?")
         loop.arm(rearm)
         while True:
@@ -183,8 +183,6 @@ def run_control(scenario, gait="trot", policy=None, command=None, duration=None,
             if duration is not None and t >= duration:
                 break
             loop.wait(status_timeout, "the bridge stopped answering")
-    finally:
-        gc.enable()
     return loop.summary()
 
 

@@ -82,7 +82,8 @@ class A1Driver:
         """One packet to every motor, the chains in parallel: slot by slot (at most 3 motors
         a chain), the packet goes out on every chain before any reply is read — sequentially,
         16 transactions of 112 bytes at 4.8 Mbit/s would take 3.7 ms, beyond the 3.3 ms
-        period; in three slots they take 0.7 ms."""
+        period; in three slots 0.7 ms (both computed from the bit rate, without the motors'
+        turnaround; not measured on the robot)."""
         d, n = self.direction, self.config.gear_ratio
         q_motor = d * command.q + self.offset
         slots = max(len(chain.ids) for chain in self.config.chains)

@@ -3,6 +3,9 @@
 Arrays are in actuator order (`tqbot_drake.hardware.config`), output side.
 """
 
+import contextlib
+import gc
+
 import numpy as np
 
 from tqbot_drake.hardware.config import NUM_MOTORS
@@ -42,13 +45,20 @@ def status_measured_joint_state(msg: tqbot_status_t) -> np.ndarray:
     return np.concatenate([msg.q, msg.dq, msg.tau_est]).astype(float)
 
 
-def roll_pitch(quaternion_wxyz) -> tuple[float, float]:
-    """Roll and pitch [rad] (Z-Y-X convention) of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = np.asarray(quaternion_wxyz, dtype=float) / np.linalg.norm(quaternion_wxyz)
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    return float(roll), float(pitch)
+@contextlib.contextmanager
+def no_gc_pauses():
+    """No garbage-collector pauses inside (a full collection can outlast the bridge's 3-period
+    watchdog): what was allocated before is collected once and frozen out of later
+    collections, and automatic collection is off until the block ends. For the 300 Hz loops
+    of the bridge and `tqbot control`."""
+    gc.collect()
+    gc.freeze()
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.enable()
 
 
-__all__ = ["make_command", "command_blocks", "status_measured_joint_state", "roll_pitch",
+__all__ = ["no_gc_pauses", "make_command", "command_blocks", "status_measured_joint_state",
            "MODE_NAMES", "REJECTION_KINDS", "COMMAND_FIELDS", "tqbot_command_t", "tqbot_status_t"]

@@ -19,7 +19,8 @@ import numpy as np
 from tqbot_drake.errors import UserError
 from tqbot_drake.hardware.config import NUM_MOTORS, load_hardware_config
 from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
-from tqbot_drake.hardware.messages import MODE_NAMES, REJECTION_KINDS, roll_pitch
+from tqbot_drake.hardware.messages import MODE_NAMES, REJECTION_KINDS
+from tqbot_drake.metrics import roll_pitch_yaw
 
 
 def read_log(path, status_channel="TQBOT_STATUS", command_channel="TQBOT_COMMAND") -> dict:
@@ -87,36 +88,36 @@ def plot_log(data, out: Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     s, c = data["status"], data["command"]
     paths = []
+
+    def save(fig, axes, name):
+        for ax in axes:
+            ax.grid(True)
+        fig.tight_layout()
+        paths.append(out / name)
+        fig.savefig(paths[-1], dpi=90)
+        plt.close(fig)
+
     fig, axes = plt.subplots(4, 4, figsize=(14, 9), sharex=True)
     for k, ax in enumerate(axes.flat):
         ax.plot(s["t"], s["q"][:, k], label="measured")
         if len(c["t"]):
             ax.plot(c["t"], c["q"][:, k], "--", label="commanded")
         ax.set_title(ACTUATED_JOINTS[k], fontsize=9)
-        ax.grid(True)
     axes[0, 0].legend(fontsize=8)
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
-    fig.tight_layout()
-    paths.append(out / "joints.png")
-    fig.savefig(paths[-1], dpi=90)
-    plt.close(fig)
-    rp = np.array([roll_pitch(q) for q in s["quaternion"]])
+    save(fig, axes.flat, "joints.png")
+    rp = roll_pitch_yaw(s["quaternion"])
     fig, (a, b) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
     a.plot(s["t"], rp[:, 0], label="roll")
     a.plot(s["t"], rp[:, 1], label="pitch")
     a.set(ylabel="[rad]")
-    a.legend()
     for i, name in enumerate("xyz"):
         b.plot(s["t"], s["rate"][:, i], label=f"ω_{name}")
     b.set(ylabel="[rad/s]", xlabel="t [s]")
+    a.legend()
     b.legend()
-    for ax in (a, b):
-        ax.grid(True)
-    fig.tight_layout()
-    paths.append(out / "imu.png")
-    fig.savefig(paths[-1], dpi=90)
-    plt.close(fig)
+    save(fig, (a, b), "imu.png")
     fig, (a, b) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
     a.step(s["t"], s["mode"], where="post")
     a.set_yticks(list(MODE_NAMES), list(MODE_NAMES.values()))
@@ -125,12 +126,7 @@ def plot_log(data, out: Path) -> list[Path]:
         b.plot(s["t"], s[key], label=key)
     b.set(ylabel="commands", xlabel="t [s]")
     b.legend()
-    for ax in (a, b):
-        ax.grid(True)
-    fig.tight_layout()
-    paths.append(out / "bridge.png")
-    fig.savefig(paths[-1], dpi=90)
-    plt.close(fig)
+    save(fig, (a, b), "bridge.png")
     return paths
 
 

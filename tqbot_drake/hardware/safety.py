@@ -28,8 +28,9 @@ rad/s); a command with anything clamped is counted in ``clamped``.
 
 The watchdog: in RUN, ``watchdog_periods`` control periods (10 ms at 300 Hz) after the last
 valid command the mode becomes DAMPING at that instant (the bridge wakes for it), and the next
-tick — within one period — sends the damping command: the bridge switches to damping at most
-3 periods after a controller dies, and the motors get it at most one period later. A bridge
+tick — within one period — sends the damping command: the bridge switches to damping 3
+periods after the last command it received from a controller that died, and the motors get it
+at most one period later. A bridge
 that is itself late (an overrun) does not count against the controller: the deadline is never
 earlier than ``watchdog_periods`` − 1 periods after the oldest status the controller has not
 answered yet (a command answers every status up to its utime), and with no unanswered status
@@ -45,7 +46,8 @@ import numpy as np
 
 from tqbot_drake.hardware.config import LEG_MOTORS, NUM_MOTORS, HardwareConfig
 from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
-from tqbot_drake.hardware.messages import REJECTION_KINDS, command_blocks, roll_pitch
+from tqbot_drake.hardware.messages import REJECTION_KINDS, command_blocks
+from tqbot_drake.metrics import roll_pitch_yaw
 
 HOLD, RUN, DAMPING, PASSIVE, ESTOP = (tqbot_status_t.MODE_HOLD, tqbot_status_t.MODE_RUN,
                                       tqbot_status_t.MODE_DAMPING, tqbot_status_t.MODE_PASSIVE,
@@ -104,8 +106,7 @@ class Supervisor:
         self._last_accept_time = None
         self._stopped_since = None
         self._now = None
-        self.mode_changes = []  # (tick, mode) for the log and the tests
-        self._tick = 0
+        self.last_answer_latency = None  # [s] status published → the command answering it
 
     # -- what the bridge tells the supervisor ---------------------------------------------
     def observe(self, status_utime: int, q, quaternion=None) -> None:
@@ -116,7 +117,7 @@ class Supervisor:
         if self._hold_q is None:
             self._hold_q = np.clip(self._measured_q, self.lower, self.upper)
         if quaternion is not None and self.mode not in (ESTOP, PASSIVE):
-            roll, pitch = roll_pitch(quaternion)
+            roll, pitch, _ = roll_pitch_yaw(quaternion)
             if max(abs(roll), abs(pitch)) >= self.config.tilt_limit:
                 self._set_mode(ESTOP)
 
@@ -162,8 +163,11 @@ class Supervisor:
         if msg.mode == tqbot_command_t.MODE_RUN and self.mode in STOPPED:
             return "mode"
         self._last_utime, self._last_sequence = msg.utime, msg.sequence
+        self.last_answer_latency = None
         while self._unanswered and self._unanswered[0][0] <= msg.utime:
-            self._unanswered.popleft()
+            utime, published = self._unanswered.popleft()
+            if utime == msg.utime:
+                self.last_answer_latency = self._now - published
         self._last_accept_time = self._now
         if msg.mode == tqbot_command_t.MODE_DAMP:
             if self.mode != PASSIVE:
@@ -208,7 +212,6 @@ class Supervisor:
         if mode != self.mode:
             self.mode = mode
             self._stopped_since = self._now
-            self.mode_changes.append((self._tick, int(mode)))
 
     def published(self, utime: int, now: float) -> None:
         """The bridge published the status with ``utime`` at ``now``."""
@@ -237,7 +240,6 @@ class Supervisor:
 
     def tick(self, now: float | None = None) -> MotorCommand:
         """Once per control period (at ``now``): the watchdog, then the driver's command."""
-        self._tick += 1
         c = self.config
         self.check_watchdog(now)
         if self.mode == DAMPING and self._stopped_since is not None and \
