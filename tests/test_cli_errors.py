@@ -25,6 +25,7 @@ def _run(capsys, argv):
     (["walk", "--gait", "no_such_gait", "--json"], ["no_such_gait"]),
     (["walk", "--scenario", "/no/such/scenario.yaml", "--json"], ["/no/such/scenario.yaml"]),
     (["train", "--task", "feedback-everything"], ["feedback-everything"]),
+    (["compare-sweeps", "/no/such/sweep", "/no/such/other"], ["/no/such/sweep"]),
 ])
 def test_user_error_is_one_line_and_exit_2(capsys, argv, names):
     status, err = _run(capsys, argv)

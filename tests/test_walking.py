@@ -195,3 +195,43 @@ def test_joint_spine_targets_follow_the_cable_spines_rear_posture(configuration)
         np.testing.assert_allclose(targets[0:3], front[[1, 0, 2]], atol=1e-12)
         np.testing.assert_allclose(targets[3:6], rear[[1, 0, 2]], atol=1e-12)
         np.testing.assert_array_equal(targets[6:], 0.0)
+
+
+def _sweep_folder(path, rows):
+    (path / "cells").mkdir(parents=True)
+    for row in rows:
+        (path / "cells" / f"{row['key']}.json").write_text(json.dumps(row))
+    return path
+
+
+def test_sweep_agreement_cell_by_cell(tmp_path, capsys):
+    from tqbot_drake.experiments.roll_yaw_sweep import load_cells, sweep_agreement, sweep_cells
+    cells = sweep_cells(study_amplitudes=(0.0, 4.0), grid_amplitudes=(), repeats=2)
+    rng = np.random.default_rng(0)
+    reference = [dict(c, travel_distance_m=float(d), stability_value=0.2, fell=False,
+                      wall_s=6.0) for c, d in zip(cells, rng.uniform(2.0, 4.0, len(cells)))]
+    same = sweep_agreement(*(load_cells(_sweep_folder(tmp_path / n, reference))
+                             for n in ("a", "b")))
+    assert same["cells"] == 34 and same["fall_agreement"] == 1.0
+    assert same["distance_rel_error_p90"] == 0.0
+    assert same["distance_correlation"] == pytest.approx(1.0)
+    assert list(same["best_cell_agreement"]) == ["study_4deg"]  # 0°: phases move nothing
+    assert same["best_cell_agreement"]["study_4deg"]["same"]
+    # Coarser: 10 % farther everywhere, one more fall (the reference's best 4° cell).
+    best = same["best_cell_agreement"]["study_4deg"]["reference"]
+    coarse = [dict(r, travel_distance_m=1.1 * r["travel_distance_m"], fell=r["key"] == best,
+                   wall_s=3.0) for r in reference]
+    result = sweep_agreement(load_cells(tmp_path / "a"),
+                             load_cells(_sweep_folder(tmp_path / "c", coarse)))
+    assert result["falls"] == 1 and result["reference_falls"] == 0
+    assert result["fall_agreement"] == pytest.approx(33 / 34)
+    assert result["standing_in_both"] == 33
+    assert result["distance_rel_error_median"] == pytest.approx(0.1)
+    assert result["distance_correlation"] == pytest.approx(1.0)
+    assert not result["best_cell_agreement"]["study_4deg"]["same"]
+    assert result["mean_wall_s"] == 3.0 and result["reference_mean_wall_s"] == 6.0
+    with pytest.raises(ValueError, match="share 0 cell"):
+        sweep_agreement(load_cells(tmp_path / "a"), {})
+    assert main(["compare-sweeps", str(tmp_path / "a"), str(tmp_path / "c"), "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert printed["sweeps"][str(tmp_path / "c")]["falls"] == 1

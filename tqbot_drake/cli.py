@@ -314,6 +314,37 @@ def cmd_sweep_roll_yaw(args) -> int:
     return 0
 
 
+def cmd_compare_sweeps(args) -> int:
+    from tqbot_drake.experiments.roll_yaw_sweep import load_cells, sweep_agreement
+    reference = load_cells(args.reference)
+    result = {}
+    for other in args.others:
+        try:
+            result[other] = sweep_agreement(reference, load_cells(other))
+        except ValueError as e:
+            raise UserError(f"{other} against {args.reference}: {e}") from e
+    if args.json:
+        print(json.dumps(dict(reference=args.reference, sweeps=result)))
+        return 0
+
+    def fmt(x, spec=".3f"):
+        return "-" if x is None else format(x, spec)
+
+    print(f"against {args.reference}:")
+    for other, a in result.items():
+        same = sum(b["same"] for b in a["best_cell_agreement"].values())
+        print(f"{other}: {a['cells']} cells, falls {a['falls']} (reference "
+              f"{a['reference_falls']}), same outcome {a['fall_agreement']:.1%}; distance "
+              f"|rel. error| median {fmt(a['distance_rel_error_median'])}, p90 "
+              f"{fmt(a['distance_rel_error_p90'])}, correlation "
+              f"{fmt(a['distance_correlation'])}; S |rel. error| median "
+              f"{fmt(a['stability_rel_error_median'])}, correlation "
+              f"{fmt(a['stability_correlation'])}; same best cell in {same}/"
+              f"{len(a['best_cell_agreement'])} grids; wall {a['mean_wall_s']:.2f} s/cell "
+              f"against {a['reference_mean_wall_s']:.2f}")
+    return 0
+
+
 def _library_gaits(names) -> list[str]:
     """`names`, all of them gaits of the library (the whole library when None)."""
     from tqbot_drake.cpg import gait_names
@@ -601,6 +632,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=_nonnegative_int, default=10,
                    help="baseline runs without spine motion")
     _add_study_options(p, "out/sweep_roll_yaw")
+    p = add("compare-sweeps", cmd_compare_sweeps, "how far finished roll-yaw sweeps (e.g. at "
+            "coarser plant steps) agree with a reference sweep, cell by cell")
+    p.add_argument("reference", help="the reference sweep's --out folder")
+    p.add_argument("others", nargs="+", help="the --out folders of the sweeps to compare")
+    p.add_argument("--json", action="store_true")
     p = add("convergence", cmd_convergence, "time-step convergence: every gait at each "
             "plant step against the finest")
     p.add_argument("--gaits", nargs="+", default=None, help="default: the whole library")

@@ -176,5 +176,72 @@ def plot_sweep(rows, out: Path) -> list[Path]:
     return written
 
 
+def load_cells(out) -> dict:
+    """The finished cells of a sweep folder (``out/cells/*.json``), by key."""
+    import json
+    folder = Path(out) / "cells"
+    if not folder.is_dir():
+        raise FileNotFoundError(f"{out}: no cells/ folder (not a sweep's --out)")
+    return {f.stem: json.loads(f.read_text()) for f in sorted(folder.glob("*.json"))}
+
+
+def sweep_agreement(reference: dict, other: dict) -> dict:
+    """How far a sweep (e.g. at a coarser plant step) agrees with a reference sweep, over the
+    cells both have (dicts of rows by key, as `load_cells` returns).
+
+    Returns ``cells`` (shared), ``falls`` and ``reference_falls``, ``fall_agreement`` (share
+    of cells with the same outcome); over the cells standing in both, the median and 90th
+    percentile of |Δdistance| / reference distance and of |ΔS| / reference S; the Pearson
+    correlations of distance and of S over all shared cells; and ``best_cell_agreement``:
+    per study and amplitude above 0 (each 4 × 4 or phase grid; at 0° the phases move nothing),
+    whether the farthest-walking cell that did not fall is the same cell, with both keys.
+    """
+    keys = sorted(set(reference) & set(other))
+    if len(keys) < 2:
+        raise ValueError(f"the sweeps share {len(keys)} cell(s): nothing to compare")
+
+    def column(rows, name):
+        return np.array([rows[k][name] for k in keys], dtype=float)
+
+    d0, d = column(reference, "travel_distance_m"), column(other, "travel_distance_m")
+    s0, s = column(reference, "stability_value"), column(other, "stability_value")
+    f0, f = column(reference, "fell").astype(bool), column(other, "fell").astype(bool)
+    standing = ~f0 & ~f & (d0 > 0) & (s0 > 0)
+    distance_error = np.abs(d - d0)[standing] / d0[standing]
+    stability_error = np.abs(s - s0)[standing] / s0[standing]
+
+    def quantiles(x):
+        return (float(np.median(x)), float(np.quantile(x, 0.9))) if len(x) else (None, None)
+
+    def correlation(x, y):
+        return float(np.corrcoef(x, y)[0, 1]) if np.std(x) > 0 and np.std(y) > 0 else None
+
+    best = {}
+    groups = {(reference[k]["study"], reference[k]["amplitude_deg"]) for k in keys
+              if reference[k]["study"] != "baseline" and reference[k]["amplitude_deg"] > 0}
+    for study, amplitude in sorted(groups):
+        members = [k for k in keys if reference[k]["study"] == study
+                   and reference[k]["amplitude_deg"] == amplitude]
+
+        def farthest(rows, members=members):
+            upright = [k for k in members if not rows[k]["fell"]]
+            return max(upright, key=lambda k: rows[k]["travel_distance_m"]) if upright else None
+
+        best[f"{study}_{amplitude:g}deg"] = dict(reference=farthest(reference),
+                                                 other=farthest(other),
+                                                 same=farthest(reference) == farthest(other))
+    (d_med, d_p90), (s_med, s_p90) = quantiles(distance_error), quantiles(stability_error)
+    return dict(cells=len(keys), falls=int(f.sum()), reference_falls=int(f0.sum()),
+                fall_agreement=float(np.mean(f == f0)), standing_in_both=int(standing.sum()),
+                distance_rel_error_median=d_med, distance_rel_error_p90=d_p90,
+                stability_rel_error_median=s_med, stability_rel_error_p90=s_p90,
+                distance_correlation=correlation(d0, d),
+                stability_correlation=correlation(s0, s),
+                best_cell_agreement=best,
+                mean_wall_s=float(np.mean([other[k]["wall_s"] for k in keys])),
+                reference_mean_wall_s=float(np.mean([reference[k]["wall_s"] for k in keys])))
+
+
 __all__ = ["sweep_cells", "run_sweep", "run_cell", "cell_gait", "summarize", "plot_sweep",
+           "load_cells", "sweep_agreement",
            "STUDY_AMPLITUDES_DEG", "GRID_AMPLITUDES_DEG"]

@@ -5,4 +5,7 @@
 # sideways left, trot in place and walk stay within tolerance, at about 1.8x the speed of 1 ms.
 # Not for the bound (it falls at 2 ms; even 1 ms is 13 % off 0.5 ms in distance), the turning
 # gaits or sideways right (outside tolerance at 2 ms): run those at the default 1 ms.
+# Checked on the roll-yaw sweep's own cells too (`tqbot compare-sweeps`, README): against
+# 1 ms, 2 ms keeps all 106 fall outcomes (distance error median 2.6 %), while 1/300 s and
+# 4 ms change 6 and 3 of them, so no coarser step is offered.
 rates: {plant_time_step: 0.002}
