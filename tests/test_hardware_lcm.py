@@ -167,7 +167,13 @@ def test_lcm_demo_two_processes_in_a_network_namespace(tmp_path):
     assert report["distance_m"] == pytest.approx(report["in_process_distance_m"], rel=0.15)
     assert report["rejected"] == 0
     assert report["commands_per_s"] >= 285  # the 295 at a quiet machine (README)
-    assert 0 < report["watchdog_damping_periods"] <= 3.0 + 0.5
+    # The watchdog switches 3 periods after the last command the bridge accepted, the bridge
+    # waking for that deadline, later only by however late it wakes: here up to 1.5 periods,
+    # since the demo runs three processes on two cores (measured in a CI run: 3.64 periods,
+    # 3 overruns, 3.58 periods after the kill; quiet runs 2.23-3.05 after the kill). Never
+    # before the kill.
+    assert 3.0 - 1e-6 <= report["watchdog_after_last_command_periods"] <= 3.0 + 1.5
+    assert report["watchdog_damping_periods"] > 0
     assert report["latency_ms_p99"] < 10
     # The bridge's log replays into plots.
     from tqbot_drake.hardware.replay import replay_log

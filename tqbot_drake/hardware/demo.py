@@ -13,8 +13,9 @@ Reported (``--json`` keys): ``distance_m`` (the middle segment's travel until th
 ``latency_ms_p50`` / ``latency_ms_p99`` (status published → its command received, in the
 bridge), ``rejected`` (messages the bridge refused), ``watchdog_damping_periods`` (control
 periods from the kill to the bridge's switch to damping; the motors get the damping command at
-the next tick: ``watchdog_damping_command_periods``), and the paths of the log and
-summaries.
+the next tick: ``watchdog_damping_command_periods``), ``watchdog_after_last_command_periods``
+(from the last command the bridge accepted to the switch: by design 3, the bridge waking at
+that deadline; more by however late it wakes), and the paths of the log and summaries.
 """
 
 import json
@@ -133,6 +134,8 @@ def run_inner(duration: float, out: Path, scenario_file=None, url: str = DEMO_UR
                 watchdog_damping_periods=(damping[0] - kill_time) / period if damping else None,
                 watchdog_damping_command_periods=(damping_status - kill_time) / period
                 if damping_status else None,
+                watchdog_after_last_command_periods=(damping[0] - last) / period
+                if damping else None,
                 watchdog_trips=summary["watchdog_trips"],
                 log=str(log_path), bridge_summary=str(summary_path))
 
