@@ -26,6 +26,7 @@ def _run(capsys, argv):
     (["walk", "--scenario", "/no/such/scenario.yaml", "--json"], ["/no/such/scenario.yaml"]),
     (["train", "--task", "feedback-everything"], ["feedback-everything"]),
     (["compare-sweeps", "/no/such/sweep", "/no/such/other"], ["/no/such/sweep"]),
+    (["sweep-roll-yaw", "--start-xy", "nan", "0"], ["--start-xy", "nan"]),
 ])
 def test_user_error_is_one_line_and_exit_2(capsys, argv, names):
     status, err = _run(capsys, argv)

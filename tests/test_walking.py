@@ -235,3 +235,12 @@ def test_sweep_agreement_cell_by_cell(tmp_path, capsys):
     assert main(["compare-sweeps", str(tmp_path / "a"), str(tmp_path / "c"), "--json"]) == 0
     printed = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert printed["sweeps"][str(tmp_path / "c")]["falls"] == 1
+
+
+def test_walk_starts_where_asked():
+    """`start_xy` moves the whole walk: 1 mm away the first sample is 1 mm away."""
+    a = run_walk(load_scenario(), "trot", 0.3)
+    b = run_walk(load_scenario(), "trot", 0.3, start_xy=(0.001, -0.002))
+    np.testing.assert_allclose(b.base_positions[0, :2] - a.base_positions[0, :2],
+                               [0.001, -0.002], atol=1e-9)
+    assert abs(b.travel_distance_m - a.travel_distance_m) < 0.01

@@ -246,7 +246,7 @@ def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
              yaw_offset: float | None = None, spine_model: str | None = None,
              configuration: int | None = None, stop_on_fall: bool = True,
              schedule=None, initial_phases=None, policy=None,
-             command: float | None = None) -> WalkResult:
+             command: float | None = None, start_xy=(0.0, 0.0)) -> WalkResult:
     """Simulates a gait from the standing pose, on the scenario's terrain.
 
     Args:
@@ -263,6 +263,8 @@ def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
         policy: a checkpoint (file or folder) or `PolicySystem` in the loop; the gait is then
             the policy task's (`gait` and `yaw_offset` are not used).
         command: [m/s] a spine policy's speed command (default: the middle of its range).
+        start_xy: [m] where the middle segment starts (on flat ground any start is the same
+            physics; a millimetre apart, two runs show how sensitive a walk is to its start).
     """
     scenario = copy.deepcopy(scenario)
     if spine_model is not None:
@@ -282,7 +284,7 @@ def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
     station = parts["station"]
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
-    prepare_walk(parts, context, scenario)
+    prepare_walk(parts, context, scenario, xy=tuple(start_xy))
     simulator.Initialize()
     with meshcat_recording(station, meshcat):
         start = time.perf_counter()

@@ -73,7 +73,8 @@ def cell_gait(cell):
 
 def run_cell(cell, duration: float, scenario_file: str | None) -> dict:
     """Runs one cell (in a worker process); returns its CSV row. An optional ``spine`` key
-    ("cables" or "joints") overrides the scenario's spine model."""
+    ("cables" or "joints") overrides the scenario's spine model, an optional ``start_xy``
+    [m] the start of the middle segment (default the origin)."""
     import time
 
     from tqbot_drake.scenario import load_scenario
@@ -88,7 +89,8 @@ def run_cell(cell, duration: float, scenario_file: str | None) -> dict:
         initial = (gait.phase_lag + rng.uniform(-BASELINE_PHASE_SPREAD, BASELINE_PHASE_SPREAD,
                                                 gait.phase_lag.shape)) % (2 * math.pi)
     result = run_walk(scenario, schedule=schedule, duration=duration,
-                      initial_phases=initial, spine_model=cell.get("spine"))
+                      initial_phases=initial, spine_model=cell.get("spine"),
+                      start_xy=cell.get("start_xy", (0.0, 0.0)))
     return dict(cell, travel_distance_m=result.travel_distance_m,
                 net_forward_m=result.net_displacement_m[0],
                 stability_value=result.stability_value, fell=result.fell,

@@ -7,5 +7,7 @@
 # gaits or sideways right (outside tolerance at 2 ms): run those at the default 1 ms.
 # Checked on the roll-yaw sweep's own cells too (`tqbot compare-sweeps`, README): against
 # 1 ms, 2 ms keeps all 106 fall outcomes (distance error median 2.6 %), while 1/300 s and
-# 4 ms change 6 and 3 of them, so no coarser step is offered.
+# 4 ms change 6 and 3 of them (started 1 mm away, 1 ms changes none: the cells are not
+# chaotic), so no coarser step is offered. On rough ground 2 ms keeps the falls and mean
+# distances of 10 evaluation episodes but not each episode: compare results at one step.
 rates: {plant_time_step: 0.002}
