@@ -244,3 +244,5 @@ def test_walk_starts_where_asked():
     np.testing.assert_allclose(b.base_positions[0, :2] - a.base_positions[0, :2],
                                [0.001, -0.002], atol=1e-9)
     assert abs(b.travel_distance_m - a.travel_distance_m) < 0.01
+    with pytest.raises(ValueError, match="start_xy"):
+        run_walk(load_scenario(), "trot", 0.3, start_xy=(float("nan"), 0.0))

@@ -266,6 +266,9 @@ def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
         start_xy: [m] where the middle segment starts (on flat ground any start is the same
             physics; a millimetre apart, two runs show how sensitive a walk is to its start).
     """
+    start_xy = tuple(float(v) for v in start_xy)
+    if len(start_xy) != 2 or not np.all(np.isfinite(start_xy)):
+        raise ValueError(f"start_xy {start_xy}: two finite values [m]")
     scenario = copy.deepcopy(scenario)
     if spine_model is not None:
         scenario.robot.spine.model = spine_model
@@ -284,7 +287,7 @@ def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
     station = parts["station"]
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
-    prepare_walk(parts, context, scenario, xy=tuple(start_xy))
+    prepare_walk(parts, context, scenario, xy=start_xy)
     simulator.Initialize()
     with meshcat_recording(station, meshcat):
         start = time.perf_counter()
