@@ -304,8 +304,6 @@ def cmd_sweep_roll_yaw(args) -> int:
     from tqbot_drake.experiments.roll_yaw_sweep import run_sweep, sweep_cells
     cells = sweep_cells(args.study_amplitudes, args.amplitudes, args.phases, args.repeats)
     if args.start_xy is not None:
-        if not all(math.isfinite(v) for v in args.start_xy):
-            raise UserError(f"--start-xy {args.start_xy}: both values must be finite")
         cells = [dict(c, start_xy=list(args.start_xy)) for c in cells]
     result = run_sweep(Path(args.out), cells, args.duration, args.workers, args.scenario,
                        progress=not args.json, backend=args.backend, address=args.address)
@@ -533,6 +531,7 @@ def _number(kind, check, wanted):
 _positive_float = _number(float, lambda v: v > 0, "a positive number")
 _positive_int = _number(int, lambda v: v > 0, "a positive integer")
 _nonnegative_int = _number(int, lambda v: v >= 0, "a non-negative integer")
+_finite_float = _number(float, lambda v: True, "a number")
 
 
 def _add_study_options(p, out: str, duration: float = 20.0) -> None:
@@ -635,7 +634,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="phase values per axis in the grids")
     p.add_argument("--repeats", type=_nonnegative_int, default=10,
                    help="baseline runs without spine motion")
-    p.add_argument("--start-xy", type=float, nargs=2, metavar=("X", "Y"), default=None,
+    p.add_argument("--start-xy", type=_finite_float, nargs=2, metavar=("X", "Y"), default=None,
                    help="[m] start every walk here instead of at the origin (flat ground: the "
                    "same physics; a sweep a millimetre away shows how sensitive the cells are "
                    "to their start, see compare-sweeps)")

@@ -66,18 +66,32 @@ def run_cells(function, cells, args=(), *, workers: int = 2, backend: str = "loc
             ray.shutdown()
 
 
-def run_study(out, cells, function, args=(), *, workers: int = 2, backend: str = "local",
-              address: str | None = None, progress: bool = True, desc: str = "study"):
+def run_study(out, cells, function, args=(), *, key: str = "key", workers: int = 2,
+              backend: str = "local", address: str | None = None, progress: bool = True,
+              desc: str = "study"):
     """Runs the cells (dicts with a unique ``key``) not already finished under ``out/cells``,
     writing each result there atomically as it arrives; returns (rows in cell order,
-    computed count, reused count)."""
+    computed count, reused count).
+
+    Each result row carries its cell's fields (``function`` returns ``dict(cell, ...)``), and
+    a stored row is reused only while they match the cell: a cell that changed (another
+    checkpoint's hash, another start) is computed again, not mistaken for a finished one.
+    """
     import json
     from pathlib import Path
 
     from tqbot_drake.atomic import write_text_atomic
     cell_dir = Path(out) / "cells"
     cell_dir.mkdir(parents=True, exist_ok=True)
-    todo = [c for c in cells if not (cell_dir / f"{c['key']}.json").exists()]
+
+    def stored(cell):
+        path = cell_dir / f"{cell[key]}.json"
+        if not path.exists():
+            return None
+        row = json.loads(path.read_text())
+        return row if all(row.get(k) == v for k, v in cell.items()) else None
+
+    todo = [c for c in cells if stored(c) is None]
     reused = len(cells) - len(todo)
     bar = None
     if progress:
@@ -85,17 +99,17 @@ def run_study(out, cells, function, args=(), *, workers: int = 2, backend: str =
         bar = tqdm(total=len(cells), initial=reused, desc=desc, unit="run")
 
     def keep(row):
-        write_text_atomic(cell_dir / f"{row['key']}.json", json.dumps(row))
+        write_text_atomic(cell_dir / f"{row[key]}.json", json.dumps(row) + "\n")
         if bar is not None:
             bar.update(1)
 
     try:
-        run_cells(function, todo, args, workers=workers, backend=backend, address=address,
-                  on_result=keep)
+        run_cells(function, todo, args, workers=min(workers, max(1, len(todo))),
+                  backend=backend, address=address, on_result=keep)
     finally:
         if bar is not None:
             bar.close()
-    rows = [json.loads((cell_dir / f"{c['key']}.json").read_text()) for c in cells]
+    rows = [json.loads((cell_dir / f"{c[key]}.json").read_text()) for c in cells]
     return rows, len(todo), reused
 
 

@@ -66,7 +66,7 @@ def _env(task, terrain_seed, policy, duration, terrain=None):
 
 
 def run_episodes(cell: dict) -> dict:
-    """One evaluation cell: ``episodes`` episodes of ``task`` with the policy at ``policy``
+    """One evaluation cell: ``num_episodes`` episodes of ``task`` with the policy at ``policy``
     (a folder), or a constant action ``constant`` (None: zero, no feedback), from episode
     seeds ``1000·seed + i``; ``commands`` fixes the spine task's speed per episode."""
     env = _env(cell["task"], cell["terrain_seed"], cell.get("policy"), cell["duration"],
@@ -75,7 +75,7 @@ def run_episodes(cell: dict) -> dict:
         np.asarray(cell["constant"], dtype=float)
     commands = cell.get("commands")
     episodes = []
-    for i in range(cell["episodes"]):
+    for i in range(cell["num_episodes"]):
         options = None if commands is None else {"command": commands[i]}
         env.reset(seed=1000 * cell["seed"] + i, options=options)
         actions, trace = [], []
@@ -94,30 +94,16 @@ def run_episodes(cell: dict) -> dict:
                     summary["joint_trace"] = trace
                 episodes.append(summary)
                 break
-    return dict(name=cell["name"], episodes=episodes)
+    return dict(cell, episodes=episodes)
 
 
 def _cells_run(cells, out: Path, workers: int) -> dict:
-    """Runs the cells not yet in ``out/cells``; returns {name: result} for all."""
-    from tqbot_drake.experiments.cells import run_cells
-    folder = out / "cells"
-    folder.mkdir(parents=True, exist_ok=True)
-    results = {}
-    todo = []
-    for cell in cells:
-        path = folder / f"{cell['name']}.json"
-        if path.exists() and json.loads(path.read_text()).get("cell") == cell:
-            results[cell["name"]] = json.loads(path.read_text())
-        else:
-            todo.append(cell)
-
-    def keep(row):
-        row["cell"] = next(c for c in todo if c["name"] == row["name"])
-        write_text_atomic(folder / f"{row['name']}.json", json.dumps(row) + "\n")
-        results[row["name"]] = row
-    if todo:
-        run_cells(run_episodes, todo, workers=min(workers, len(todo)), on_result=keep)
-    return results
+    """Runs the cells not yet finished in ``out/cells`` (a cell naming another checkpoint
+    hash is not finished); returns {name: result} for all."""
+    from tqbot_drake.experiments.cells import run_study
+    rows, _, _ = run_study(out, cells, run_episodes, key="name", workers=workers,
+                           progress=False)
+    return {row["name"]: row for row in rows}
 
 
 def _checkpoint_id(folder: Path) -> str:
@@ -173,7 +159,8 @@ def constant_offset_search(out: Path, episodes: int = 4, duration: float = 10.0,
 
     def cell(name, a):
         return dict(name=name, task=task, terrain_seed=SEARCH_TERRAIN_SEED, seed=7,
-                    episodes=episodes, duration=duration, constant=[float(x) for x in a])
+                    num_episodes=episodes, duration=duration,
+                    constant=[float(x) for x in a])
 
     def score(result):
         return float(np.mean([e["distance_m"] for e in result["episodes"]]))
@@ -192,7 +179,9 @@ def constant_offset_search(out: Path, episodes: int = 4, duration: float = 10.0,
             trials.append(dict(group=group, value=value, mean_distance_m=s))
             if s > best:
                 best, action = s, a
-    return dict(action=action.tolist(), offsets_rad=(0.15 * action).tolist(),
+    from tqbot_drake.rl.tasks import load_config
+    scale = load_config()["env"]["action_scale"]["offset"]  # the search envs' configuration
+    return dict(action=action.tolist(), offsets_rad=(scale * action).tolist(),
                 mean_distance_m=best, trials=trials)
 
 
@@ -208,14 +197,18 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 20,
                                     search_groups)
     from tqbot_drake.rl.evaluate import EVAL_TERRAIN_SEED
     base = dict(task="feedback-offset", terrain_seed=EVAL_TERRAIN_SEED, seed=0,
-                episodes=episodes, duration=duration)
+                num_episodes=episodes, duration=duration)
     cells = [dict(base, name="no_feedback"), dict(base, name="constant_offset",
                                                   constant=search["action"])]
     from tqbot_drake.rl.policy import load_checkpoint
-    tasks = {}
+    from tqbot_drake.rl.tasks import make_task
+    tasks, feedback_maps = {}, {}
     for name in policies:
         folder = _policy_folder(name, root)
-        tasks[name] = load_checkpoint(folder)["infos"]["task"]
+        info = load_checkpoint(folder)["infos"]
+        tasks[name] = info["task"]
+        feedback_maps[name] = make_task(info["task"], info["config"]).feedback_map(
+            info["config"])  # action → F (45: F^x, F^r, F^v) at the policy's own scales
         cells.append(dict(base, name=name, task=tasks[name], policy=str(folder),
                           checkpoint=_checkpoint_id(folder)))
     results = _cells_run(cells, out, workers)
@@ -227,16 +220,16 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 20,
         arms[name]["distance_margin_m"] = float(d.mean())
         arms[name]["distance_margin_std_m"] = float(d.std())
         arms[name]["episodes_farther"] = int((d > 0).sum())
-    offsets = {}
+    offsets, feedback = {}, {}
     for name in policies:
         mean = np.mean([e["mean_action"] for e in results[name]["episodes"]], axis=0)
         offsets[name] = mean.tolist()
-    for name in policies:
+        feedback[name] = (feedback_maps[name] @ mean).tolist()
         _write_policy_evaluation(_policy_folder(name, root), tasks[name],
                                  "rough", results[name]["episodes"],
                                  results["no_feedback"]["episodes"])
     report = dict(episodes=episodes, duration_s=duration, arms=arms, constant_search=search,
-                  mean_actions=offsets, tasks=tasks)
+                  mean_actions=offsets, mean_feedback_rad=feedback, tasks=tasks)
     out.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / "feedback.json", json.dumps(report, indent=2) + "\n")
     _plot_feedback(report, results, out)
@@ -259,18 +252,15 @@ def _plot_feedback(report, results, out: Path) -> None:
     fig.tight_layout()
     fig.savefig(out / "feedback_distance.png", dpi=100)
     plt.close(fig)
-    # Mean F^x (offsets) and F^r (amplitude changes) per oscillator, from each policy's
-    # actions in the order of its task (offset: F^x; amplitude: F^r; all: F^x, F^r, F^v).
+    # Mean F^x (offsets) and F^r (amplitude changes) per oscillator of each policy (its
+    # feedback: F^x, F^r, F^v, 15 each), in the panels of the families its task drives.
     families = {}
-    for name, mean in report["mean_actions"].items():
-        mean = 0.15 * np.asarray(mean)
+    for name, mean in report["mean_feedback_rad"].items():
+        mean = np.asarray(mean)
         variant = report["tasks"][name].split("-")[1]
-        if variant == "offset":
+        if variant in ("offset", "all"):
             families.setdefault("offset", {})[name] = mean[:15]
-        elif variant == "amplitude":
-            families.setdefault("amplitude", {})[name] = mean[:15]
-        else:
-            families.setdefault("offset", {})[name] = mean[:15]
+        if variant in ("amplitude", "all"):
             families.setdefault("amplitude", {})[name] = mean[15:30]
     families.setdefault("offset", {})["best constant"] = np.asarray(
         report["constant_search"]["offsets_rad"])
@@ -300,18 +290,18 @@ def run_spine_experiment(out="out/experiment_spine", speeds: int = 5, episodes_p
     """Experiment 2 on the shipped spine policies; writes ``spine.json``, ``spine_speed.png``
     and ``spine_actions.png``."""
     from tqbot_drake.rl.evaluate import EVAL_TERRAIN_SEED
+    from tqbot_drake.rl.policy import load_checkpoint
     out = Path(out)
     cells, plan = [], {}
     for name in policies:
         folder = _policy_folder(name, root)
-        from tqbot_drake.rl.policy import load_checkpoint
         info = load_checkpoint(folder)["infos"]
         task = info["task"]
         low, high = info["config"]["env"]["commands"][task.split("-")[1]]
         commands = np.repeat(np.linspace(low, high, speeds), episodes_per_speed).tolist()
         plan[name] = dict(task=task, commands=commands)
         base = dict(task=task, terrain="flat", terrain_seed=EVAL_TERRAIN_SEED, seed=0,
-                    episodes=len(commands), duration=duration, commands=commands)
+                    num_episodes=len(commands), duration=duration, commands=commands)
         cells += [dict(base, name=name, policy=str(folder), checkpoint=_checkpoint_id(folder)),
                   dict(base, name=f"{name}_no_spine_motion")]
     results = _cells_run(cells, out, workers)

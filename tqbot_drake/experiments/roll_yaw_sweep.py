@@ -229,9 +229,9 @@ def sweep_agreement(reference: dict, other: dict) -> dict:
             upright = [k for k in members if not rows[k]["fell"]]
             return max(upright, key=lambda k: rows[k]["travel_distance_m"]) if upright else None
 
-        best[f"{study}_{amplitude:g}deg"] = dict(reference=farthest(reference),
-                                                 other=farthest(other),
-                                                 same=farthest(reference) == farthest(other))
+        ref_best, other_best = farthest(reference), farthest(other)
+        best[f"{study}_{amplitude:g}deg"] = dict(reference=ref_best, other=other_best,
+                                                 same=ref_best == other_best)
     (d_med, d_p90), (s_med, s_p90) = quantiles(distance_error), quantiles(stability_error)
     return dict(cells=len(keys), falls=int(f.sum()), reference_falls=int(f0.sum()),
                 fall_agreement=float(np.mean(f == f0)), standing_in_both=int(standing.sum()),

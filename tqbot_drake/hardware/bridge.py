@@ -169,7 +169,6 @@ class Bridge:
                 if -remaining > self.period:
                     self.overruns += 1
                     next_tick = time.monotonic()  # late by a whole period: do not catch up
-                self._drain(fileno)
                 self.step()
         except Exception as e:  # noqa: BLE001 — a driver fault: stop the motors, then report
             error = f"{type(e).__name__}: {e}"

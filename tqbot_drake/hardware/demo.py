@@ -85,7 +85,7 @@ def run_inner(duration: float, out: Path, scenario_file=None, url: str = DEMO_UR
 
     def on_status(channel, data):
         msg = tqbot_status_t.decode(data)
-        latest.update(utime=msg.utime, mode=msg.mode, t=time.monotonic())
+        latest["utime"] = msg.utime
 
     lc.subscribe(hw.status_channel, on_status)
     kill_time = kill_utime = None
