@@ -12,18 +12,25 @@ ROOT = Path(__file__).resolve().parent.parent
 POLICIES = ROOT / "policies"
 
 
-def _shipped(names):
+def _shipped(names, tmp_path) -> Path:
+    """A copy of the named shipped policies (the experiments write each policy's evaluation
+    and plots into its folder: the committed ones stay as they are)."""
+    import shutil
     missing = [n for n in names if not (POLICIES / n / "model_latest.pt").is_file()]
     if missing:
         pytest.skip(f"not shipped: {missing}")
+    root = tmp_path / "shipped"
+    for name in names:
+        shutil.copytree(POLICIES / name, root / name)
+    return root
 
 
 def test_feedback_experiment_small_grid(tmp_path):
     from tqbot_drake.experiments.learning import run_feedback_experiment
-    _shipped(["feedback_offset"])
+    root = _shipped(["feedback_offset"], tmp_path)
     report = run_feedback_experiment(tmp_path, episodes=2, duration=1.0, workers=1,
                                      search_episodes=1, search_duration=0.5,
-                                     policies=("feedback_offset",),
+                                     policies=("feedback_offset",), root=root,
                                      search_groups=("front_knees",))
     arms = report["arms"]
     assert set(arms) == {"no_feedback", "constant_offset", "feedback_offset"}
@@ -43,7 +50,7 @@ def test_feedback_experiment_small_grid(tmp_path):
     before = {p: p.stat().st_mtime_ns for p in (tmp_path / "cells").glob("*.json")}
     again = run_feedback_experiment(tmp_path, episodes=2, duration=1.0, workers=1,
                                     search_episodes=1, search_duration=0.5,
-                                    policies=("feedback_offset",),
+                                    policies=("feedback_offset",), root=root,
                                     search_groups=("front_knees",))
     assert again["arms"] == report["arms"]
     assert {p: p.stat().st_mtime_ns for p in before} == before
@@ -51,9 +58,9 @@ def test_feedback_experiment_small_grid(tmp_path):
 
 def test_spine_experiment_small_grid(tmp_path):
     from tqbot_drake.experiments.learning import run_spine_experiment
-    _shipped(["spine_trot"])
+    root = _shipped(["spine_trot"], tmp_path)
     report = run_spine_experiment(tmp_path, speeds=2, episodes_per_speed=1, duration=1.0,
-                                  workers=1, policies=("spine_trot",))
+                                  workers=1, policies=("spine_trot",), root=root)
     gait = report["gaits"]["spine_trot"]
     assert set(gait["summary"]) == {"policy", "no_spine_motion"}
     commands = [p["command_mps"] for p in gait["per_speed"]]
