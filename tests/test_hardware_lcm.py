@@ -62,6 +62,8 @@ def _lockstep(scenario, seconds, policy=None, gait="trot"):
     bridge.start()
     control.wait(1.0, "first status")
     control.arm()
+    bridge.step()  # still holding: the controller's clock starts at a status after arming
+    control.wait(1.0, "a status after arming")
     for _ in range(int(round(seconds * scenario.hardware.control_rate_hz))):
         control.answer()
         lcm.HandleSubscriptions(0)
@@ -86,6 +88,35 @@ def test_controller_walks_the_sim_bridge_on_one_memq_bus_as_in_one_process(scena
     lcm_distance = driver.summary()["distance_m"]
     assert lcm_distance == pytest.approx(reference.travel_distance_m, rel=0.05)
     assert lcm_distance > 0.1
+
+
+def test_controller_clock_starts_at_a_status_sent_after_it_armed(scenario):
+    """A controller that comes up after the bridge has sent statuses answers none of those:
+    its clock starts at the first status after arming, which the robot, held on its stand
+    until then, starts moving at (no lead of the CPG over the physics)."""
+    from tqbot_drake.hardware.bridge import Bridge, DrakeLcmBus
+    from tqbot_drake.hardware.control import ControlLoop
+    from tqbot_drake.hardware.sim_driver import SimDriver
+    lcm = _lcm()
+    driver = SimDriver(scenario=scenario)
+    bridge = Bridge(scenario.hardware, driver, DrakeLcmBus(lcm),
+                    clock=lambda: driver.time_us() * 1e-6)
+    control = ControlLoop(scenario, "trot", lcm=lcm)
+    bridge.start()
+    for _ in range(30):  # statuses sent while the controller was starting
+        bridge.step()
+    control.wait(1.0, "first status")
+    control.arm()
+    with pytest.raises(RuntimeError, match="call wait"):
+        control.answer()
+    bridge.step()
+    control.wait(1.0, "a status after arming")
+    assert control.answer() == 0.0
+    assert control.t0 == driver.time_us() == round(31 / 300 * 1e6)  # 31 periods, in us
+    lcm.HandleSubscriptions(0)
+    bridge.step()
+    assert bridge.supervisor.counters["commands_applied"] == 1
+    assert driver.summary()["held_s"] == pytest.approx(31 / 300)
 
 
 def test_a_shipped_policy_runs_against_the_bridge(scenario):
@@ -164,7 +195,13 @@ def test_lcm_demo_two_processes_in_a_network_namespace(tmp_path):
     rc = main(["lcm-demo", "--duration", "2", "--out", str(out), "--json"])
     assert rc == 0
     report = json.loads((out / "lcm_demo.json").read_text())
-    assert report["distance_m"] == pytest.approx(report["in_process_distance_m"], rel=0.15)
+    # The controller's clock starts at a status sent after it armed, so the CPG does not run
+    # ahead of the robot held on its stand (a CI run before that: held 0.3 s, up to 90
+    # periods ahead; the trot went 26 % farther than in one process). Since: ratios
+    # 0.993-1.009 in 8 runs, three of them beside two busy loops (190-320 overruns, p99
+    # latency 9-12 ms).
+    assert report["start_lag_periods"] <= 3
+    assert report["distance_m"] == pytest.approx(report["in_process_distance_m"], rel=0.05)
     assert report["rejected"] == 0
     assert report["commands_per_s"] >= 285  # the issue's 295 at a quiet machine (README)
     # The watchdog switches 3 periods after the last command the bridge accepted, the bridge

@@ -4,7 +4,10 @@ The diagram is the hardware station (`make_station(scenario, hardware=True)`) wi
 controller (and optional policy) `tqbot walk` runs on the simulated one (`add_controller`).
 The loop is message-driven — the robot is the clock (Drake's iiwa_controller pattern):
 
-1. wait (at most ``first_status_timeout`` s) for a status; its utime becomes controller time 0;
+1. wait (at most ``first_status_timeout`` s) for a status; drop every status queued while the
+   controller was starting, and wait for the next one: its utime becomes controller time 0
+   (answering a queued status would start the CPG's clock that much ahead of the robot,
+   which stays held on its stand until the first command arrives);
 2. for each new status: advance the controller's Simulator to the status time (its 300 Hz
    CPG and spine drive tick up to it), then force-publish one command answering that status;
 3. a gap of more than ``status_timeout`` s between statuses ends the run with an error naming
@@ -108,7 +111,7 @@ class ControlLoop:
         self.simulator.Initialize()  # before any status: arming must not stall
         self.t0 = None
         self.answered = 0
-        self._answered_count = 0
+        self._answered_count = self._armed_count = 0
         self.compute = []
 
     def _warm_up(self, duration: float = 0.1) -> None:
@@ -127,8 +130,14 @@ class ControlLoop:
                                                 timeout, what, self.hw.status_channel)
 
     def arm(self, rearm: bool = False) -> None:
-        """After the first status: refuses (or re-arms) a stopped bridge; starts the clock
-        at the newest status."""
+        """After the first status: refuses (or re-arms) a stopped bridge, and drops every
+        status seen so far. The clock starts at the first status `answer` answers, which
+        `wait` must then bring: one that arrived after this drain, so at most about a period
+        old. Measured before: a controller that came up 0.17-0.30 s after the bridge found
+        status 0 still queued (DrakeLcm over udpm kept 2 of 60 statuses sent while its
+        process was busy), answered it, and ran its CPG that far ahead of the robot held on
+        its stand; a two-process trot then went 26 % farther than the same trot in one
+        process."""
         _drain(self.lcm)
         if self.latest.mode in STOPPED:
             if not rearm:
@@ -137,12 +146,17 @@ class ControlLoop:
             self.lcm.Publish(self.hw.command_channel, make_command(
                 self.latest.utime, self.latest.msg.sequence, None,
                 tqbot_command_t.MODE_REARM).encode())
-        self.t0 = self.latest.utime
-        self._answered_count = self.latest.count - 1
+        self.t0 = None
+        self._answered_count = self._armed_count = self.latest.count
 
     def answer(self) -> float:
         """Advances the controller to the latest status's time and publishes its command;
         returns that time [s]."""
+        if self.t0 is None:
+            if self.latest.count <= self._armed_count:
+                raise RuntimeError("answer() after arm() needs a status that arrived after "
+                                   "it: call wait() first")
+            self.t0 = self.latest.utime
         t = (self.latest.utime - self.t0) * 1e-6
         started = time.perf_counter()
         # The newest status into the Context now. The subscriber's forced update syncs its
@@ -178,6 +192,7 @@ def run_control(scenario, gait="trot", policy=None, command=None, duration=None,
     with no_gc_pauses():
         loop.wait(first_status_timeout, "is the bridge running?")
         loop.arm(rearm)
+        loop.wait(status_timeout, "the bridge stopped answering")
         while True:
             t = loop.answer()
             if duration is not None and t >= duration:

@@ -15,7 +15,10 @@ bridge), ``rejected`` (messages the bridge refused), ``watchdog_damping_periods`
 periods from the kill to the bridge's switch to damping; the motors get the damping command at
 the next tick: ``watchdog_damping_command_periods``), ``watchdog_after_last_command_periods``
 (from the last command the bridge accepted to the switch: by design 3, the bridge waking at
-that deadline; more by however late it wakes), and the paths of the log and summaries.
+that deadline; more by however late it wakes), ``start_lag_periods`` (how far the controller's
+clock was ahead of the robot's physics when the first command was applied: the periods from
+the status that command answers to the tick that applied it), and the paths of the log and
+summaries.
 """
 
 import json
@@ -64,7 +67,7 @@ def run_inner(duration: float, out: Path, scenario_file=None, url: str = DEMO_UR
     import lcm
 
     from tqbot_drake.hardware.config import load_hardware_config
-    from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_status_t
+    from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
     hw = load_hardware_config(scenario_file)
     period = 1.0 / hw.control_rate_hz
     out.mkdir(parents=True, exist_ok=True)
@@ -125,8 +128,14 @@ def run_inner(duration: float, out: Path, scenario_file=None, url: str = DEMO_UR
     times, positions = np.array(driver["times_s"]), np.array(driver["positions_m"])
     walked = positions[times <= kill_utime * 1e-6 + 1e-9]
     first, last = summary["first_command_monotonic_s"], summary["last_command_monotonic_s"]
+    from tqbot_drake.hardware.replay import read_log
+    commands = read_log(log_path)["command"]
+    run = np.flatnonzero(commands["mode"] == tqbot_command_t.MODE_RUN)
+    # The controller's clock starts at the status its first command answers; the physics
+    # at the tick that applied that command.
+    start_lag = (driver["held_s"] - commands["t"][run[0]]) / period if run.size else None
     return dict(duration_s=kill_utime * 1e-6, held_s=driver["held_s"],
-                walked_s=kill_utime * 1e-6 - driver["held_s"],
+                walked_s=kill_utime * 1e-6 - driver["held_s"], start_lag_periods=start_lag,
                 distance_m=float(metrics.travel_distance(walked)),
                 commands_per_s=(summary["commands_applied"] - 1) / (last - first),
                 latency_ms_p50=summary["latency_ms_p50"], latency_ms_p99=summary["latency_ms_p99"],
