@@ -198,7 +198,7 @@ def test_lcm_demo_two_processes_in_a_network_namespace(tmp_path):
     # The controller's clock starts at a status sent after it armed, so the CPG does not run
     # ahead of the robot held on its stand (a CI run before that: held 0.3 s, up to 90
     # periods ahead; the trot went 26 % farther than in one process). Since: ratios
-    # 0.993-1.009 in 8 runs, three of them beside two busy loops (190-320 overruns, p99
+    # 0.993-1.012 in 11 runs, three of them beside two busy loops (190-320 overruns, p99
     # latency 9-12 ms).
     assert report["start_lag_periods"] <= 3
     assert report["distance_m"] == pytest.approx(report["in_process_distance_m"], rel=0.05)

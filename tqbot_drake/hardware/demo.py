@@ -133,7 +133,7 @@ def run_inner(duration: float, out: Path, scenario_file=None, url: str = DEMO_UR
     run = np.flatnonzero(commands["mode"] == tqbot_command_t.MODE_RUN)
     # The controller's clock starts at the status its first command answers; the physics
     # at the tick that applied that command.
-    start_lag = (driver["held_s"] - commands["t"][run[0]]) / period if run.size else None
+    start_lag = round((driver["held_s"] - commands["t"][run[0]]) / period, 3) if run.size else None
     return dict(duration_s=kill_utime * 1e-6, held_s=driver["held_s"],
                 walked_s=kill_utime * 1e-6 - driver["held_s"], start_lag_periods=start_lag,
                 distance_m=float(metrics.travel_distance(walked)),
