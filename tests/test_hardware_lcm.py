@@ -203,7 +203,11 @@ def test_lcm_demo_two_processes_in_a_network_namespace(tmp_path):
     assert report["start_lag_periods"] <= 3
     assert report["distance_m"] == pytest.approx(report["in_process_distance_m"], rel=0.05)
     assert report["rejected"] == 0
-    assert report["commands_per_s"] >= 285  # the 295 at a quiet machine (README)
+    # Real time: the goal (295 commands/s) is measured on a quiet machine (README: 299.8-299.9
+    # there); these bounds catch a broken loop (answering every other status gives 150/s)
+    # with room for a busier CI machine, not for a saturated one (beside two busy loops on
+    # both cores: 188-222/s, p99 latency 9-12 ms).
+    assert report["commands_per_s"] >= 270
     # The watchdog switches 3 periods after the last command the bridge accepted, the bridge
     # waking for that deadline, later only by however late it wakes: here up to 1.5 periods,
     # since the demo runs three processes on two cores (measured in a CI run: 3.64 periods,
@@ -211,7 +215,7 @@ def test_lcm_demo_two_processes_in_a_network_namespace(tmp_path):
     # before the kill.
     assert 3.0 - 1e-6 <= report["watchdog_after_last_command_periods"] <= 3.0 + 1.5
     assert report["watchdog_damping_periods"] > 0
-    assert report["latency_ms_p99"] < 10
+    assert report["latency_ms_p99"] < 20
     # The bridge's log replays into plots.
     from tqbot_drake.hardware.replay import replay_log
     summary = replay_log(report["log"], tmp_path / "plots")
