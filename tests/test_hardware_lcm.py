@@ -50,7 +50,8 @@ def test_controller_side_imports_nothing_of_the_simulated_station():
     assert out == "False"
 
 
-def _lockstep(scenario, seconds, policy=None, gait="trot"):
+def _sim_bridge_and_controller(scenario, policy=None, gait="trot"):
+    """(lcm, bridge, controller, driver) on one memq bus, the bridge on the robot's clock."""
     from tqbot_drake.hardware.bridge import Bridge, DrakeLcmBus
     from tqbot_drake.hardware.control import ControlLoop
     from tqbot_drake.hardware.sim_driver import SimDriver
@@ -58,7 +59,11 @@ def _lockstep(scenario, seconds, policy=None, gait="trot"):
     driver = SimDriver(scenario=scenario)
     bridge = Bridge(scenario.hardware, driver, DrakeLcmBus(lcm),
                     clock=lambda: driver.time_us() * 1e-6)
-    control = ControlLoop(scenario, gait, policy=policy, lcm=lcm)
+    return lcm, bridge, ControlLoop(scenario, gait, policy=policy, lcm=lcm), driver
+
+
+def _lockstep(scenario, seconds, policy=None, gait="trot"):
+    lcm, bridge, control, driver = _sim_bridge_and_controller(scenario, policy, gait)
     bridge.start()
     control.wait(1.0, "first status")
     control.arm()
@@ -94,14 +99,7 @@ def test_controller_clock_starts_at_a_status_sent_after_it_armed(scenario):
     """A controller that comes up after the bridge has sent statuses answers none of those:
     its clock starts at the first status after arming, which the robot, held on its stand
     until then, starts moving at (no lead of the CPG over the physics)."""
-    from tqbot_drake.hardware.bridge import Bridge, DrakeLcmBus
-    from tqbot_drake.hardware.control import ControlLoop
-    from tqbot_drake.hardware.sim_driver import SimDriver
-    lcm = _lcm()
-    driver = SimDriver(scenario=scenario)
-    bridge = Bridge(scenario.hardware, driver, DrakeLcmBus(lcm),
-                    clock=lambda: driver.time_us() * 1e-6)
-    control = ControlLoop(scenario, "trot", lcm=lcm)
+    lcm, bridge, control, driver = _sim_bridge_and_controller(scenario)
     bridge.start()
     for _ in range(30):  # statuses sent while the controller was starting
         bridge.step()
@@ -198,7 +196,7 @@ def test_lcm_demo_two_processes_in_a_network_namespace(tmp_path):
     # The controller's clock starts at a status sent after it armed, so the CPG does not run
     # ahead of the robot held on its stand (a CI run before that: held 0.3 s, up to 90
     # periods ahead; the trot went 26 % farther than in one process). Since: ratios
-    # 0.993-1.012 in 11 runs, three of them beside two busy loops (190-320 overruns, p99
+    # 0.993-1.012 in 11 runs, three of them beside two busy loops (166-316 overruns, p99
     # latency 9-12 ms).
     assert report["start_lag_periods"] <= 3
     assert report["distance_m"] == pytest.approx(report["in_process_distance_m"], rel=0.05)

@@ -53,6 +53,7 @@ class Bridge:
         self.overruns = 0
         self.mode_times = []    # (monotonic time, mode name)
         self.first_command_time = self.last_command_time = None  # of the applied commands
+        self.first_command_utime = None  # [us] the status the first applied command answers
         self.sent_mode_times = []  # (time, mode) of the ticks whose motor command changed mode
         self._sent_mode = None
         self._stop = False
@@ -71,6 +72,7 @@ class Bridge:
                 self.latencies.append(self.supervisor.last_answer_latency)
             if self.first_command_time is None:
                 self.first_command_time = now
+                self.first_command_utime = self.supervisor.last_accepted_utime
             self.last_command_time = now
 
     def _publish(self, state) -> None:
@@ -202,6 +204,8 @@ class Bridge:
                       latency_ms_p50=None if p50 is None else float(p50),
                       latency_ms_p99=None if p99 is None else float(p99), error=error,
                       first_command_monotonic_s=self.first_command_time,
+                      first_command_utime_s=None if self.first_command_utime is None
+                      else self.first_command_utime * 1e-6,
                       last_command_monotonic_s=self.last_command_time)
         if hasattr(self.driver, "summary"):
             result["driver"] = self.driver.summary()

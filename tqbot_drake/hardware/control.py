@@ -134,7 +134,7 @@ class ControlLoop:
         status seen so far. The clock starts at the first status `answer` answers, which
         `wait` must then bring: one that arrived after this drain, so at most about a period
         old. Measured before: a controller that came up 0.17-0.30 s after the bridge found
-        status 0 still queued (DrakeLcm over udpm kept 2 of 60 statuses sent while its
+        status 0 still queued (DrakeLcm over udpm kept 2 of about 60 statuses sent while its
         process was busy), answered it, and ran its CPG that far ahead of the robot held on
         its stand; a two-process trot then went 26 % farther than the same trot in one
         process."""

@@ -67,7 +67,7 @@ def run_inner(duration: float, out: Path, scenario_file=None, url: str = DEMO_UR
     import lcm
 
     from tqbot_drake.hardware.config import load_hardware_config
-    from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
+    from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_status_t
     hw = load_hardware_config(scenario_file)
     period = 1.0 / hw.control_rate_hz
     out.mkdir(parents=True, exist_ok=True)
@@ -128,12 +128,10 @@ def run_inner(duration: float, out: Path, scenario_file=None, url: str = DEMO_UR
     times, positions = np.array(driver["times_s"]), np.array(driver["positions_m"])
     walked = positions[times <= kill_utime * 1e-6 + 1e-9]
     first, last = summary["first_command_monotonic_s"], summary["last_command_monotonic_s"]
-    from tqbot_drake.hardware.replay import read_log
-    commands = read_log(log_path)["command"]
-    run = np.flatnonzero(commands["mode"] == tqbot_command_t.MODE_RUN)
     # The controller's clock starts at the status its first command answers; the physics
     # at the tick that applied that command.
-    start_lag = round((driver["held_s"] - commands["t"][run[0]]) / period, 3) if run.size else None
+    answered = summary["first_command_utime_s"]
+    start_lag = None if answered is None else round((driver["held_s"] - answered) / period, 3)
     return dict(duration_s=kill_utime * 1e-6, held_s=driver["held_s"],
                 walked_s=kill_utime * 1e-6 - driver["held_s"], start_lag_periods=start_lag,
                 distance_m=float(metrics.travel_distance(walked)),

@@ -213,6 +213,11 @@ class Supervisor:
             self.mode = mode
             self._stopped_since = self._now
 
+    @property
+    def last_accepted_utime(self) -> int | None:
+        """[us] utime of the last command accepted: the status it answers (None: none yet)."""
+        return self._last_utime
+
     def published(self, utime: int, now: float) -> None:
         """The bridge published the status with ``utime`` at ``now``."""
         self._unanswered.append((int(utime), now))
