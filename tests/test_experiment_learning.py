@@ -16,7 +16,7 @@ def _shipped(names, tmp_path) -> Path:
     """A copy of the named shipped policies (the experiments write each policy's evaluation
     and plots into its folder: the committed ones stay as they are)."""
     import shutil
-    missing = [n for n in names if not (POLICIES / n / "model_latest.pt").is_file()]
+    missing = [n for n in names if not (POLICIES / n / "policy.pt").is_file()]
     if missing:
         pytest.skip(f"not shipped: {missing}")
     root = tmp_path / "shipped"

@@ -118,12 +118,12 @@ def test_controller_clock_starts_at_a_status_sent_after_it_armed(scenario):
 
 
 def test_a_shipped_policy_runs_against_the_bridge(scenario):
-    policies = sorted((ROOT / "policies").glob("feedback_*/model_latest.pt"))
+    policies = sorted((ROOT / "policies").glob("feedback_*/policy.pt"))
     if not policies:
         pytest.skip("no shipped feedback policy")
     bridge, control, _ = _lockstep(scenario, 0.5, policy=str(policies[0].parent))
     assert bridge.supervisor.counters["commands_applied"] == 150
-    assert control.parts["policy"] is not None
+    assert control.parts["feedback"] is not None
 
 
 def test_control_says_when_no_robot_answers(capsys):

@@ -244,10 +244,10 @@ def test_policy_leafsystem_equals_forward_pass_and_the_env(trained, small_scenar
     from rsl_rl.models import MLPModel
     from tensordict import TensorDict
 
-    from tqbot_drake.rl.policy import TorchActor, load_checkpoint
+    from tqbot_drake.rl.policy import TorchActor
     from tqbot_drake.rl.training import make_models_cfg
     out = trained[0]
-    checkpoint = load_checkpoint(out)
+    checkpoint = torch.load(out / "model_latest.pt", weights_only=False)
     info = checkpoint["infos"]
     cfg = make_models_cfg(info["config"])
     obs0 = TensorDict({k: torch.zeros(1, n) for k, n in info["observation_sizes"].items()},
@@ -258,7 +258,7 @@ def test_policy_leafsystem_equals_forward_pass_and_the_env(trained, small_scenar
     model.eval()
 
     deployed = TqbotEnv("feedback-offset", small_scenario, info["config"], terrain_seed=5,
-                        actor=TorchActor(checkpoint))
+                        actor=TorchActor(out))  # the exported policy.pt, torch alone
     trainer = TqbotEnv("feedback-offset", small_scenario, info["config"], terrain_seed=5)
     obs_d, _ = deployed.reset(seed=4)
     obs_t, _ = trainer.reset(seed=4)
@@ -277,12 +277,15 @@ def test_policy_leafsystem_equals_forward_pass_and_the_env(trained, small_scenar
 
 def test_walking_diagram_with_policy_and_cli_errors(trained, small_scenario):
     from tqbot_drake.cli import main
-    from tqbot_drake.walking import make_walking_diagram, run_walk
+    from tqbot_drake.rl.policy import load_policy_system, walk_policy
+    from tqbot_drake.walking import make_walking_diagram
     out = trained[0]
-    diagram, parts = make_walking_diagram(small_scenario, policy=out)
-    assert parts["policy"].task.name == "feedback-offset"
+    policy = load_policy_system(out, small_scenario)
+    diagram, parts = make_walking_diagram(small_scenario, policy.gait_schedule(),
+                                          feedback=policy)
+    assert parts["feedback"].task.name == "feedback-offset"
     assert "policy_feedback-offset" in diagram.GetGraphvizString(max_depth=1)
-    result = run_walk(small_scenario, policy=out, duration=1.0)
+    result = walk_policy(small_scenario, out, duration=1.0)
     assert result.duration_s == pytest.approx(1.0) or result.fell
     assert main(["walk", "--policy", str(out / "nothing.pt"), "--duration", "1"]) == 2
     assert main(["train", "--task", "feedback-offset", "--out", str(out), "--iterations",
@@ -373,14 +376,13 @@ def test_domain_randomisation_draws_per_episode(config):
     assert "friction" not in off._episode
 
 
-SHIPPED = sorted((Path(__file__).resolve().parent.parent / "policies").glob("*/model_latest.pt"))
+SHIPPED = sorted((Path(__file__).resolve().parent.parent / "policies").glob("*/policy.pt"))
 
 
 @pytest.mark.parametrize("checkpoint", SHIPPED, ids=[p.parent.name for p in SHIPPED])
 def test_shipped_policy_walks_2_s_in_the_walking_diagram(checkpoint, small_scenario):
-    from tqbot_drake.walking import run_walk
-    result = run_walk(small_scenario, policy=checkpoint.parent, duration=2.0,
-                      stop_on_fall=False)
+    from tqbot_drake.rl.policy import walk_policy
+    result = walk_policy(small_scenario, checkpoint.parent, duration=2.0, stop_on_fall=False)
     assert result.duration_s == pytest.approx(2.0)
     assert np.all(np.isfinite(result.base_positions))
 
@@ -393,14 +395,14 @@ def test_every_shipped_policy_runs_on_both_grounds_and_both_spines(terrain, spin
     LeafSystem in the loop), on flat and rough ground, with either spine model: 0.5 s each."""
     import copy
 
-    from tqbot_drake.walking import run_walk
+    from tqbot_drake.rl.policy import walk_policy
     if not SHIPPED:
         pytest.skip("no shipped policies")
     scenario = copy.deepcopy(small_scenario)
     scenario.terrain.kind = terrain
     for checkpoint in SHIPPED:
-        result = run_walk(scenario, policy=checkpoint.parent, duration=0.5,
-                          spine_model=spine, stop_on_fall=False)
+        result = walk_policy(scenario, checkpoint.parent, duration=0.5, spine_model=spine,
+                             stop_on_fall=False)
         assert result.duration_s == pytest.approx(0.5), checkpoint.parent.name
         assert np.all(np.isfinite(result.base_positions)), checkpoint.parent.name
 

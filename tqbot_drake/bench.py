@@ -5,16 +5,30 @@ the machine's drift hits both sides of a ratio alike.
 """
 
 import copy
+import importlib.util
 import time
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
+from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
 
 from tqbot_drake.actuators import unpack_command
+from tqbot_drake.allocator import active
+from tqbot_drake.controller import make_controller
+from tqbot_drake.cpg import add_cpg, load_gait
+from tqbot_drake.experiments.cpg_topologies import END_TIME, SEQUENCE
+from tqbot_drake.rl.bench import run_rl_benchmarks
 from tqbot_drake.stand import build_standing_diagram
-from tqbot_drake.station import add_plant, set_standing_state, standing_command
+from tqbot_drake.station import (
+    add_plant,
+    make_station,
+    set_held_command,
+    set_standing_state,
+    standing_command,
+)
+from tqbot_drake.walking import gait_schedule, make_walking_diagram, prepare_walk, run_walk
 
 
 def build_bare_plant(scenario):
@@ -58,7 +72,6 @@ def _standing_station(scenario):
 
 
 def _walking(scenario):
-    from tqbot_drake.walking import gait_schedule, make_walking_diagram, prepare_walk
     diagram, parts = make_walking_diagram(scenario, gait_schedule("trot"))
     return diagram, lambda context: prepare_walk(parts, context, scenario)
 
@@ -68,11 +81,7 @@ def _walking_replay(scenario, duration: float):
     `duration` — read at every control tick of one walking run, fed back through a C++
     zero-order-hold trajectory: what the walking diagram costs without its controller, the
     physics floor of walking."""
-    from pydrake.systems.primitives import TrajectorySource
-    from pydrake.trajectories import PiecewisePolynomial
 
-    from tqbot_drake.station import make_station, set_held_command
-    from tqbot_drake.walking import gait_schedule, make_walking_diagram, prepare_walk
     walking, parts = make_walking_diagram(scenario, gait_schedule("trot"), loggers=False)
     simulator = Simulator(walking)
     context = simulator.get_mutable_context()
@@ -172,7 +181,6 @@ def bench_run_walk(scenario, duration: float = 20.0, repeats: int = 3) -> dict:
     """``run_walk_overhead_ratio``: `run_walk` (1 s chunks, a fall check after each) over the
     same walking diagram advanced in one go, both the trot over `duration` (build excluded),
     interleaved, medians compared."""
-    from tqbot_drake.walking import gait_schedule, make_walking_diagram, prepare_walk, run_walk
     walls = dict(job=[], diagram=[])
     for _ in range(repeats):
         diagram, parts = make_walking_diagram(scenario, gait_schedule("trot"))
@@ -222,8 +230,6 @@ def bench_cpg(scenario, repeats: int = 3) -> dict:
     feedback and the scheduler it evaluates, plus the simulator's event handling, with no
     loggers); ``cpg_alone_23s_wall_s`` the wall time of the 23 s (median of `repeats`).
     """
-    from tqbot_drake.cpg import add_cpg, load_gait
-    from tqbot_drake.experiments.cpg_topologies import END_TIME, SEQUENCE
     rate = scenario.rates.control_rate_hz
     schedule = [(start, load_gait(name)) for name, start in SEQUENCE]
     walls = []
@@ -240,8 +246,6 @@ def bench_controller(scenario, duration: float = 10.0, repeats: int = 3) -> dict
     feedback, leg command map, spine drive with its statics, IMU estimate) without the plant,
     its IMU inputs fixed at a level robot: wall time per 300 Hz tick over `duration` of trot
     (median of `repeats`), the simulator's event handling included."""
-    from tqbot_drake.controller import make_controller
-    from tqbot_drake.walking import gait_schedule
     rate = scenario.rates.control_rate_hz
     walls = []
     for _ in range(repeats):
@@ -271,13 +275,10 @@ def run_benchmarks(scenario, duration: float = 2.0, repeats: int = 3,
     results.update(bench_run_walk(scenario, walk_duration, repeats))
     results.update(bench_cpg(scenario, repeats))
     results.update(bench_controller(scenario, repeats=repeats))
-    try:
-        from tqbot_drake.rl.bench import run_rl_benchmarks
-    except ImportError:  # the learning extras (tqbot-drake[rl]) are not installed
+    if importlib.util.find_spec("torch") is None:  # the learning extras (tqbot-drake[rl])
         results["rl"] = "not installed"
     else:
         results.update(run_rl_benchmarks(scenario, repeats, duration))
-    from tqbot_drake.allocator import active
     results["allocator"] = active()  # every figure above ran on it (tqbot_drake.allocator)
     return results
 

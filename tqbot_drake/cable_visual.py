@@ -20,6 +20,8 @@ from pydrake.geometry import Cylinder, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
+from tqbot_drake.spine_statics import neutral_winch_command
+
 WIRE_RADIUS = 0.003  # [m] drawn, not simulated
 LEVELS = (("slack", Rgba(0.55, 0.55, 0.55, 1.0)), ("low", Rgba(0.2, 0.45, 0.95, 1.0)),
           ("nominal", Rgba(0.15, 0.75, 0.3, 1.0)), ("high", Rgba(0.9, 0.15, 0.1, 1.0)))
@@ -101,7 +103,6 @@ class CableVisualizer(LeafSystem):
 
 def add_cable_visualizer(builder, plant, cable_forces, meshcat, scenario, instance):
     """A `CableVisualizer` for the station's `CableForces`, at the visualization rate."""
-    from tqbot_drake.station import neutral_winch_command
     _, winch_torque = neutral_winch_command(scenario)
     # Each winch holds its two wire ends (front, rear) at tension T0: τ_ff = 2·r_w·T0.
     neutral = np.repeat(winch_torque / (2.0 * scenario.robot.spine.winch_radius), 2)

@@ -31,7 +31,7 @@ from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from tqbot_drake.errors import UserError
-from tqbot_drake.model import MODEL_NAME, WINCH_JOINTS
+from tqbot_drake.model import MODEL_NAME, WINCH_JOINTS, spine_joint_origins
 from tqbot_drake.spine_statics import SpineGeometry, wire_vectors
 
 
@@ -545,7 +545,6 @@ def spine_cables(scenario) -> list[Cable]:
     segment, the shared point and P, Q on the middle). Rest length L0 at ψ = 0 is the neutral
     geometric length, so every wire is just taut, without tension, before the winches wind.
     """
-    from tqbot_drake.model import spine_joint_origins
 
     spine = scenario.robot.spine
     geometry = SpineGeometry.from_scenario(scenario)

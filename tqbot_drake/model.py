@@ -30,6 +30,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.tree import RevoluteSpring
 
 from tqbot_drake.leg_kinematics import JOINT_NAMES, LEG_IS_FRONT, LEG_NAMES, LEG_SIDE
+from tqbot_drake.scenario import default_scenario
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models" / "tqbot"
 MODEL_NAME = "tqbot"
@@ -259,7 +260,6 @@ def make_urdf(scenario, configuration: int | None = None) -> str:
 
 def write_models(scenario=None) -> list[Path]:
     """Writes models/tqbot/tqbot_config{1,2}.urdf from a scenario (the default one if None)."""
-    from tqbot_drake.scenario import default_scenario
     scenario = scenario if scenario is not None else default_scenario()
     paths = []
     for configuration in (1, 2):

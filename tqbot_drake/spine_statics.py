@@ -515,7 +515,19 @@ def _tick_kernel(x, command, desired, points, params):
     return True
 
 
-__all__ = ["SpineGeometry", "SpineStaticsError", "SpineStatics", "SpineCableStatics",
+def neutral_winch_command(scenario) -> np.ndarray:
+    """(ψ, τ_ff) (4 each) holding the cable spine straight with its pretension (SPEC §2.3)."""
+    # At the neutral posture the passive springs exert nothing: no load term needed.
+    cables = scenario.robot.spine.cables
+    statics = solve_spine_statics(np.zeros(3), SpineGeometry.from_scenario(scenario),
+                                  cables.stiffness, cables.pretension_ratio,
+                                  scenario.robot.spine.winch_radius)
+    return statics.winch_angles, 2.0 * scenario.robot.spine.winch_radius * statics.tensions
+
+
+
+__all__ = ["neutral_winch_command",
+           "SpineGeometry", "SpineStaticsError", "SpineStatics", "SpineCableStatics",
            "spine_rotation", "spine_posture", "rear_posture", "wire_vectors",
            "wire_structure_matrix", "closure_margin", "winch_angles",
            "tension_distribution", "passive_spring_torque", "gravity_torque",

@@ -41,7 +41,13 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import DiscreteTimeDelay, MatrixGain, Multiplexer, ZeroOrderHold
+from pydrake.systems.primitives import (
+    DiscreteTimeDelay,
+    MatrixGain,
+    Multiplexer,
+    Saturation,
+    ZeroOrderHold,
+)
 from pydrake.visualization import ApplyVisualizationConfig, VisualizationConfig
 
 from tqbot_drake.actuators import (
@@ -55,6 +61,7 @@ from tqbot_drake.actuators import (
 )
 from tqbot_drake.cable_visual import add_cable_visualizer
 from tqbot_drake.cables import add_spine_cables
+from tqbot_drake.hardware.station import make_hardware_station
 from tqbot_drake.imu import add_imu
 from tqbot_drake.leg_kinematics import LegLengths, foot_jacobian, standing_leg_angles
 from tqbot_drake.model import (
@@ -65,7 +72,7 @@ from tqbot_drake.model import (
     WINCH_JOINTS,
     add_tqbot,
 )
-from tqbot_drake.spine_statics import SpineGeometry, solve_spine_statics
+from tqbot_drake.spine_statics import neutral_winch_command
 from tqbot_drake.terrain import (
     RoughTerrain,
     add_rough_terrain,
@@ -152,16 +159,6 @@ def actuated_state_indices(plant, instance):
     return np.array(q_index), np.array(v_index)
 
 
-def neutral_winch_command(scenario) -> np.ndarray:
-    """(ψ, τ_ff) (4 each) holding the cable spine straight with its pretension (SPEC §2.3)."""
-    # At the neutral posture the passive springs exert nothing: no load term needed.
-    cables = scenario.robot.spine.cables
-    statics = solve_spine_statics(np.zeros(3), SpineGeometry.from_scenario(scenario),
-                                  cables.stiffness, cables.pretension_ratio,
-                                  scenario.robot.spine.winch_radius)
-    return statics.winch_angles, 2.0 * scenario.robot.spine.winch_radius * statics.tensions
-
-
 def standing_command(scenario, total_mass: float) -> np.ndarray:
     """The 80-vector command holding the IK standing pose, with gravity feed-forward.
 
@@ -206,7 +203,6 @@ def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuild
     if hardware:
         if meshcat is not None or builder is not None or gantry_height is not None:
             raise ValueError("make_station(hardware=True) takes only the scenario and lcm")
-        from tqbot_drake.hardware.station import make_hardware_station
         return make_hardware_station(scenario, lcm)
     own_builder = builder is None
     builder = DiagramBuilder() if own_builder else builder
@@ -317,7 +313,6 @@ def add_measured_joint_state(builder, plant, instance, hold_output, a1_torque=No
     The controller and policies read this port, as they would the real robot's motor replies,
     never the plant's full state.
     """
-    from pydrake.systems.primitives import Saturation
     q_index, v_index = actuated_state_indices(plant, instance)
     n_state = plant.num_multibody_states(instance)
     n = NUM_ACTUATORS

@@ -15,8 +15,10 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
 from tqbot_drake import metrics
-from tqbot_drake.controller import make_controller, roll_pitch_yaw
-from tqbot_drake.cpg import load_gait
+from tqbot_drake.controller import make_controller
+from tqbot_drake.cpg import FEEDBACK_SIZE, load_gait
+from tqbot_drake.errors import UserError
+from tqbot_drake.metrics import roll_pitch_yaw
 from tqbot_drake.model import LEG_NAMES, MODEL_NAME
 from tqbot_drake.station import (
     get_plant,
@@ -102,32 +104,44 @@ def gait_schedule(gait, yaw_offset: float | None = None):
     return [(0.0, gait)]
 
 
-def make_walking_diagram(scenario, schedule=None, meshcat=None, topology: str = "divergent_2",
-                         initial_phases=None, policy=None, command: float | None = None,
+FEEDBACK_SIGNALS = {  # a feedback system's input ports → where walking wires them from
+    "measured_joint_state": ("station", "tqbot.measured_joint_state"),
+    "imu.attitude": ("station", "imu.attitude"),
+    "imu.angular_velocity": ("station", "imu.angular_velocity"),
+    "phases": ("controller", "phases"),
+    "stance_weight": ("controller", "stance_weight"),
+}
+
+
+def make_walking_diagram(scenario, schedule, meshcat=None, topology: str = "divergent_2",
+                         initial_phases=None, feedback=None, command: float | None = None,
                          loggers: bool = True, visual: bool = True):
-    """Controller + station (+ policy) + loggers. Returns (diagram, parts).
+    """Controller + station (+ a feedback system) + loggers. Returns (diagram, parts).
 
     Args:
         scenario: the `Scenario` (its ``terrain`` gives the ground).
-        schedule: [(start, Gait), ...]; None takes the policy's task gait.
+        schedule: [(start, Gait), ...] (`gait_schedule`).
         meshcat: draw the run there.
         topology, initial_phases: the CPG's (see `make_controller`).
-        policy: a checkpoint path (file or folder) or a `PolicySystem`: its ``feedback`` drives
-            the controller's ``feedback`` port in the closed loop. A `PolicySystem` without an
-            actor (training) exports its ``action`` input as ``policy.action``.
-        command: [m/s] the spine policy's commanded forward speed (a constant source); None
-            exports its ``command`` input as ``policy.command``.
+        feedback: a System (or a factory ``scenario → System``) whose ``feedback`` output (45:
+            F^x, F^r, F^v, SPEC eq. 4.17) drives the controller's ``feedback`` port in the
+            closed loop, e.g. a learned policy (`tqbot_drake.rl.policy.load_policy_system`).
+            Its inputs are wired by name from `FEEDBACK_SIGNALS`; a ``command`` input gets
+            `command`, and any other input (a training env's ``action``) is exported as
+            ``policy.<name>``.
+        command: [m/s] the value of the feedback system's ``command`` input (a constant
+            source); None exports that input as ``policy.command``.
         loggers: add the 50 Hz state, set-point and stance loggers and the body-contact monitor
             (the learning envs, which measure for themselves, leave them out).
         visual: false skips rough blocks' illustration geometry.
 
-    ``parts`` holds ``station``, ``controller``, ``policy`` (or None) and with loggers
+    ``parts`` holds ``station``, ``controller``, ``feedback`` (or None) and with loggers
     ``state_log``, ``setpoint_log``, ``stance_log`` and ``contact_monitor``.
     """
     builder = DiagramBuilder()
     station = builder.AddNamedSystem("station", make_station(scenario, meshcat, visual=visual))
     parts = add_controller(builder, station, scenario, schedule, topology, initial_phases,
-                           policy, command)
+                           feedback, command)
     if loggers:
         parts.update(_add_loggers(builder, station, parts["controller"]))
     diagram = builder.Build()
@@ -135,17 +149,16 @@ def make_walking_diagram(scenario, schedule=None, meshcat=None, topology: str = 
     return diagram, parts
 
 
-def add_controller(builder, station, scenario, schedule=None, topology: str = "divergent_2",
-                   initial_phases=None, policy=None, command: float | None = None) -> dict:
-    """Adds the controller (and the policy) around a station already in ``builder``: the
-    simulated one or the hardware one (`make_station(hardware=True)`) alike, through the
-    ports both have (``tqbot.command`` in; ``imu.*`` and ``tqbot.measured_joint_state`` out).
-    Arguments as `make_walking_diagram`'s. Returns {station, controller, policy}."""
-    policy = policy_system(policy, scenario)
+def add_controller(builder, station, scenario, schedule, topology: str = "divergent_2",
+                   initial_phases=None, feedback=None, command: float | None = None) -> dict:
+    """Adds the controller (and the feedback system) around a station already in
+    ``builder``: the simulated one or the hardware one (`make_station(hardware=True)`) alike,
+    through the ports both have (``tqbot.command`` in; ``imu.*`` and
+    ``tqbot.measured_joint_state`` out). Arguments as `make_walking_diagram`'s. Returns
+    {station, controller, feedback}."""
     if schedule is None:
-        if policy is None:
-            raise ValueError("the controller needs a gait schedule or a policy")
-        schedule = policy.task.gait_schedule()
+        raise ValueError("the controller needs a gait schedule (gait_schedule(name), or a "
+                         "policy's own: PolicySystem.gait_schedule())")
     controller = builder.AddNamedSystem("controller", make_controller(
         scenario, schedule, topology, initial_phases))
     builder.Connect(controller.GetOutputPort("tqbot.command"),
@@ -155,10 +168,40 @@ def add_controller(builder, station, scenario, schedule=None, topology: str = "d
                         station.GetInputPort("spine.joint_command"))
     for name in ("imu.attitude", "imu.angular_velocity"):
         builder.Connect(station.GetOutputPort(name), controller.GetInputPort(name))
-    parts = dict(station=station, controller=controller, policy=None)
-    if policy is not None:
-        parts["policy"] = _add_policy(builder, policy, station, controller, command)
+    parts = dict(station=station, controller=controller, feedback=None)
+    if feedback is not None:
+        if not hasattr(feedback, "GetOutputPort"):  # a factory
+            feedback = feedback(scenario)
+        parts["feedback"] = _add_feedback(builder, feedback, station, controller, command)
     return parts
+
+
+def _add_feedback(builder, feedback, station, controller, command):
+    """Wires a feedback system between the station's measurements and the controller."""
+    if not feedback.HasOutputPort("feedback") or \
+            feedback.GetOutputPort("feedback").size() != FEEDBACK_SIZE:
+        raise ValueError(f"the feedback system {feedback.get_name()!r} needs a 'feedback' "
+                         f"output of {FEEDBACK_SIZE}")
+    feedback = builder.AddSystem(feedback)
+    sources = dict(station=station, controller=controller)
+    for k in range(feedback.num_input_ports()):
+        port = feedback.get_input_port(k)
+        name = port.get_name()
+        if name in FEEDBACK_SIGNALS:
+            system, output = FEEDBACK_SIGNALS[name]
+            builder.Connect(sources[system].GetOutputPort(output), port)
+        elif name == "command" and command is not None:
+            if not np.isfinite(command):
+                raise UserError(f"feedback command {command!r} m/s is not finite")
+            source = builder.AddNamedSystem("policy_command",
+                                            ConstantVectorSource(np.full(port.size(), command)))
+            builder.Connect(source.get_output_port(), port)
+        else:
+            builder.ExportInput(port, f"policy.{name}")
+    if command is not None and not feedback.HasInputPort("command"):
+        raise UserError(f"the feedback system {feedback.get_name()!r} takes no speed command")
+    builder.Connect(feedback.GetOutputPort("feedback"), controller.GetInputPort("feedback"))
+    return feedback
 
 
 def _add_loggers(builder, station, controller) -> dict:
@@ -176,39 +219,6 @@ def _add_loggers(builder, station, controller) -> dict:
     builder.Connect(station.GetOutputPort("plant.geometry_query"),
                     parts["contact_monitor"].get_input_port())
     return parts
-
-
-def policy_system(policy, scenario):
-    """A `PolicySystem` as given, one loaded from a checkpoint path, or None."""
-    if policy is None or hasattr(policy, "task"):
-        return policy
-    from tqbot_drake.rl.policy import load_policy_system
-    return load_policy_system(policy, scenario)
-
-
-def _add_policy(builder, policy, station, controller, command):
-    """Wires a `PolicySystem` between the station's measurements and the controller."""
-    from tqbot_drake.rl.tasks import ConfigError
-    policy = builder.AddSystem(policy)
-    builder.Connect(station.GetOutputPort("tqbot.measured_joint_state"),
-                    policy.GetInputPort("measured_joint_state"))
-    for name in ("imu.attitude", "imu.angular_velocity"):
-        builder.Connect(station.GetOutputPort(name), policy.GetInputPort(name))
-    builder.Connect(controller.GetOutputPort("phases"), policy.GetInputPort("phases"))
-    builder.Connect(policy.GetOutputPort("feedback"), controller.GetInputPort("feedback"))
-    if policy.HasInputPort("command"):
-        if command is None:
-            builder.ExportInput(policy.GetInputPort("command"), "policy.command")
-        else:
-            if not np.isfinite(command):
-                raise ConfigError(f"policy command {command!r} m/s is not finite")
-            source = builder.AddNamedSystem("policy_command", ConstantVectorSource([command]))
-            builder.Connect(source.get_output_port(), policy.GetInputPort("command"))
-    elif command is not None:
-        raise ConfigError(f"the {policy.task.name} policy takes no speed command")
-    if policy.HasInputPort("action"):
-        builder.ExportInput(policy.GetInputPort("action"), "policy.action")
-    return policy
 
 
 @dataclasses.dataclass
@@ -245,7 +255,7 @@ class WalkResult:
 def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
              yaw_offset: float | None = None, spine_model: str | None = None,
              configuration: int | None = None, stop_on_fall: bool = True,
-             schedule=None, initial_phases=None, policy=None,
+             schedule=None, initial_phases=None, feedback=None,
              command: float | None = None, start_xy=(0.0, 0.0)) -> WalkResult:
     """Simulates a gait from the standing pose, on the scenario's terrain.
 
@@ -260,9 +270,11 @@ def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
         stop_on_fall: end the simulation at the first second with a fall detected.
         schedule: a full gait schedule instead of `gait` and `yaw_offset`.
         initial_phases: (16,) CPG start phases (default: the gait's lags).
-        policy: a checkpoint (file or folder) or `PolicySystem` in the loop; the gait is then
-            the policy task's (`gait` and `yaw_offset` are not used).
-        command: [m/s] a spine policy's speed command (default: the middle of its range).
+        feedback: a feedback system, or a factory ``scenario → System`` (called with the
+            overridden scenario: a policy's reference pose depends on the spine model), in the
+            loop (see `make_walking_diagram`); `tqbot_drake.rl.policy.walk_policy` walks a
+            trained policy with its own gait.
+        command: [m/s] the feedback system's speed command input.
         start_xy: [m] where the middle segment starts (on flat ground any start is the same
             physics; a millimetre apart, two runs show how sensitive a walk is to its start).
     """
@@ -274,15 +286,9 @@ def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
         scenario.robot.spine.model = spine_model
     if configuration is not None:
         scenario.robot.spine.configuration = configuration
-    # After the overrides: the policy's reference pose depends on the spine model.
-    policy = policy_system(policy, scenario)
-    if policy is not None:
-        if policy.task.command_range is not None and command is None:
-            command = float(np.mean(policy.task.command_range))
-        schedule = schedule or policy.task.gait_schedule()
     schedule = schedule or gait_schedule(gait, yaw_offset)
     diagram, parts = make_walking_diagram(scenario, schedule, meshcat,
-                                          initial_phases=initial_phases, policy=policy,
+                                          initial_phases=initial_phases, feedback=feedback,
                                           command=command)
     station = parts["station"]
     simulator = Simulator(diagram)
@@ -356,6 +362,6 @@ def _result(scenario, schedule, parts, context, simulated, wall) -> WalkResult:
         joint_positions=x[:, 7:nq])
 
 
-__all__ = ["run_walk", "make_walking_diagram", "add_controller", "prepare_walk", "policy_system",
-           "gait_schedule",
+__all__ = ["run_walk", "make_walking_diagram", "add_controller", "prepare_walk",
+           "gait_schedule", "FEEDBACK_SIGNALS",
            "WalkResult", "BodyContactMonitor", "GroundContacts", "LOG_RATE_HZ"]

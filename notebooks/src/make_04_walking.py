@@ -17,7 +17,7 @@ from IPython.display import HTML, SVG, display
 from tqbot_drake.scenario import default_scenario
 from tqbot_drake.walking import gait_schedule, make_walking_diagram, run_walk
 from tqbot_drake.station import make_meshcat
-from tqbot_drake.cli import plot_walk, render_diagram
+from tqbot_drake.figures import plot_walk, render_diagram
 
 FAST = os.environ.get("TQBOT_FAST") == "1"
 DURATION = 1.5 if FAST else 10.0

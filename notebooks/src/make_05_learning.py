@@ -45,18 +45,20 @@ summary = train("feedback-offset", run, envs=2, workers=2, iterations=2 if FAST 
                 config=config, scenario_yaml=TILE or None, progress=False)
 summary"""),
     new_markdown_cell("## The checkpoint as a LeafSystem in the walking diagram, and a replay"),
-    new_code_cell("""from tqbot_drake.cli import render_diagram
+    new_code_cell("""from tqbot_drake.figures import render_diagram
+from tqbot_drake.rl.policy import load_policy_system, walk_policy
 from tqbot_drake.station import make_meshcat
-from tqbot_drake.walking import make_walking_diagram, run_walk
-diagram, parts = make_walking_diagram(scenario, policy=run)
-print(type(parts["policy"]).__name__, parts["policy"].get_name())
+from tqbot_drake.walking import make_walking_diagram
+policy = load_policy_system(run, scenario)  # the exported policy.pt: torch alone
+diagram, parts = make_walking_diagram(scenario, policy.gait_schedule(), feedback=policy)
+print(type(parts["feedback"]).__name__, parts["feedback"].get_name())
 written = render_diagram(diagram, OUT, "tqbot_walking_policy")
 svg = [p for p in written if p.suffix == ".svg"]
 display(SVG(filename=str(svg[0]))) if svg else print(written[0])
 rough = load_scenario(data="terrain: {kind: rough, seed: 3, blocks_per_side: 12, tile_size: 3.0}"
                       if FAST else "terrain: {kind: rough, seed: 3}")
 meshcat = make_meshcat()
-result = run_walk(rough, policy=run, duration=1.0 if FAST else 10.0, meshcat=meshcat)
+result = walk_policy(rough, run, duration=1.0 if FAST else 10.0, meshcat=meshcat)
 print(result.summary())
 (OUT / "walk_policy_rough.html").write_text(meshcat.StaticHtml())"""),
 ]

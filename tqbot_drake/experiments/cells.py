@@ -13,8 +13,17 @@ resumes after a kill from whatever backend ran it.
   with ``ray start --head`` on one machine and ``ray start --address HEAD:6379`` on the others.
 """
 
+import ctypes
+import json
 import os
+import signal
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+from tqdm import tqdm
+
+from tqbot_drake.atomic import write_text_atomic
+from tqbot_drake.errors import UserError
 
 BACKENDS = ("local", "ray")
 
@@ -23,30 +32,40 @@ def die_with_parent() -> None:
     """Worker initializer: on Linux, end this process when its parent dies (a killed study or
     training leaves no orphans running work nobody will collect)."""
     try:
-        import ctypes
-        import signal
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
     except (OSError, AttributeError):
         pass
 
 
+def worker_pool(workers: int) -> ProcessPoolExecutor:
+    """A pool of `workers` processes that end with their parent, for `run_cells(pool=...)`:
+    a learner that runs cells every generation keeps its workers (and the Diagrams they built)
+    from one call to the next."""
+    return ProcessPoolExecutor(max_workers=max(1, workers), initializer=die_with_parent)
+
+
 def run_cells(function, cells, args=(), *, workers: int = 2, backend: str = "local",
-              address: str | None = None, on_result=None) -> None:
+              address: str | None = None, on_result=None, pool=None) -> None:
     """Runs ``function(cell, *args)`` for every cell; ``on_result(row)`` gets each result in
-    this process, in completion order."""
+    this process, in completion order. ``pool``: a `worker_pool` to run the local backend's
+    cells on (kept open); default a new one for this call."""
     if backend not in BACKENDS:
-        from tqbot_drake.errors import UserError
         raise UserError(f"unknown backend {backend!r} (one of {list(BACKENDS)})")
     cells = list(cells)
     if not cells:
         return
     if backend == "local":
-        with ProcessPoolExecutor(max_workers=max(1, workers),
-                                 initializer=die_with_parent) as pool:
+        if pool is not None:
             futures = [pool.submit(function, cell, *args) for cell in cells]
             for future in as_completed(futures):
                 on_result(future.result())
+            return
+        with worker_pool(workers) as own:
+            futures = [own.submit(function, cell, *args) for cell in cells]
+            for future in as_completed(futures):
+                on_result(future.result())
         return
+    # Deferred: ray (the optional [rl] extras).
     import ray
     started = not ray.is_initialized()
     if started:
@@ -77,10 +96,7 @@ def run_study(out, cells, function, args=(), *, key: str = "key", workers: int =
     a stored row is reused only while they match the cell: a cell that changed (another
     checkpoint's hash, another start) is computed again, not mistaken for a finished one.
     """
-    import json
-    from pathlib import Path
 
-    from tqbot_drake.atomic import write_text_atomic
     cell_dir = Path(out) / "cells"
     cell_dir.mkdir(parents=True, exist_ok=True)
 
@@ -95,7 +111,6 @@ def run_study(out, cells, function, args=(), *, key: str = "key", workers: int =
     reused = len(cells) - len(todo)
     bar = None
     if progress:
-        from tqdm import tqdm
         bar = tqdm(total=len(cells), initial=reused, desc=desc, unit="run")
 
     def keep(row):
@@ -113,4 +128,4 @@ def run_study(out, cells, function, args=(), *, key: str = "key", workers: int =
     return rows, len(todo), reused
 
 
-__all__ = ["run_cells", "run_study", "die_with_parent", "BACKENDS"]
+__all__ = ["run_cells", "run_study", "worker_pool", "die_with_parent", "BACKENDS"]

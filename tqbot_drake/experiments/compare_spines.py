@@ -50,6 +50,7 @@ def run_compare_cell(cell, duration: float, scenario_file: str | None) -> dict:
     """One cell (in a worker): a library gait, or a grid cell through the sweep's runner."""
     if cell["part"] == "grid":
         return run_cell(cell, duration, scenario_file)
+    # Deferred: pydrake (not on the robot's computer).
     from tqbot_drake.scenario import load_scenario
     from tqbot_drake.walking import run_walk
     scenario = load_scenario(scenario_file) if scenario_file else load_scenario()
@@ -121,8 +122,10 @@ def run_compare_spines(out: Path, gaits, amplitude_deg: float = 5.0, phases: int
 
 
 def plot_maps(maps, amplitude_deg: float, out: Path) -> Path:
+    # Deferred: matplotlib (slow to load, only plots need it).
     import matplotlib
     matplotlib.use("Agg")
+    # Deferred: matplotlib (slow to load, only plots need it).
     import matplotlib.pyplot as plt
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.5))
     low = np.nanmin([np.nanmin(m) for m in maps.values()])

@@ -34,6 +34,7 @@ def convergence_cells(gaits, steps_ms) -> list[dict]:
 
 def run_convergence_cell(cell, duration: float, scenario_file: str | None) -> dict:
     """One gait at one plant step (in a worker); its row."""
+    # Deferred: pydrake (not on the robot's computer).
     from tqbot_drake.cables import CableStabilityError
     from tqbot_drake.scenario import load_scenario
     from tqbot_drake.walking import run_walk
@@ -123,8 +124,10 @@ def run_convergence(out: Path, gaits, steps_ms=STEPS_MS, duration: float = 20.0,
 
 def plot_convergence(rows, out: Path) -> Path:
     """Travel distance and real-time factor against the plant step, one line per gait."""
+    # Deferred: matplotlib (slow to load, only plots need it).
     import matplotlib
     matplotlib.use("Agg")
+    # Deferred: matplotlib (slow to load, only plots need it).
     import matplotlib.pyplot as plt
     fig, axs = plt.subplots(1, 2, figsize=(11, 4))
     for gait in sorted({r["gait"] for r in rows}):

@@ -101,8 +101,10 @@ def analyse(run: dict, sequence=SEQUENCE, end_time=END_TIME) -> list[dict]:
 
 def plot_run(run: dict, topology: str, path: Path, sequence=SEQUENCE) -> None:
     """The 15 joint set-points with h(t) beneath."""
+    # Deferred: matplotlib (slow to load, only plots need it).
     import matplotlib
     matplotlib.use("Agg")
+    # Deferred: matplotlib (slow to load, only plots need it).
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(5, 1, figsize=(11, 10), sharex=True,
                              gridspec_kw=dict(height_ratios=[1, 1, 1, 1, 0.8]))

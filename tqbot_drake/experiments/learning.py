@@ -25,13 +25,31 @@ killed run resumes.
 """
 
 import copy
+import datetime
+import hashlib
 import json
+import subprocess
+import time
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from tqbot_drake.atomic import write_text_atomic
 from tqbot_drake.errors import UserError
+from tqbot_drake.experiments.cells import run_study
+from tqbot_drake.rl.env import TqbotEnv
+from tqbot_drake.rl.evaluate import (
+    EPISODES_PER_TILE,
+    EVAL_TERRAIN_SEED,
+    aggregate,
+    compare_arms,
+    episode_reset,
+    plot_evaluation,
+)
+from tqbot_drake.rl.policy import TorchActor, load_policy_file, policy_file
+from tqbot_drake.rl.tasks import load_config, make_task
+from tqbot_drake.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent.parent
 POLICIES = ROOT / "policies"
@@ -41,26 +59,25 @@ SEARCH_TERRAIN_SEED = 5 * 10 ** 8  # neither training (1000·seed + i) nor evalu
 OFFSET_GROUPS = {"spine_pitch": [1], "shoulders": [3, 4, 5, 6], "front_hips": [7, 9],
                  "rear_hips": [8, 10], "front_knees": [11, 13], "rear_knees": [12, 14]}
 SEARCH_VALUES = (-1.0, -0.5, 0.5, 1.0)
+FALL_PENALTY_M = 1.0  # [m] per fall in the search's score (the ES learner's es.fall_penalty_m)
 OSCILLATOR_NAMES = ("spine roll", "spine pitch", "spine yaw", *(
     f"{leg} {joint}" for joint in ("shoulder", "hip", "knee") for leg in ("LF", "LR", "RF", "RR")))
 
 _ENVS = {}  # per worker process: (task, terrain seed, policy, duration) → TqbotEnv
 
 
-def _env(task, terrain_seed, policy, duration, terrain=None):
-    from tqbot_drake.rl.env import TqbotEnv
-    from tqbot_drake.rl.policy import TorchActor, load_checkpoint
-    from tqbot_drake.rl.tasks import load_config
-    key = (task, terrain_seed, policy, duration, terrain)
+def _env(task, terrain_seed, policy, duration, terrain=None, scenario_yaml=None):
+    # Deferred: gymnasium (the optional [rl] extras); pydrake (not on the robot's computer).
+    key = (task, terrain_seed, policy, duration, terrain, scenario_yaml)
     if key not in _ENVS:
         if policy is not None:
-            checkpoint = load_checkpoint(policy)
-            config = copy.deepcopy(checkpoint["infos"]["config"])
-            actor = TorchActor(checkpoint)
+            actor = TorchActor(policy)
+            config = copy.deepcopy(actor.metadata["config"])
         else:
             config, actor = load_config(), None
         config["env"]["episode_s"] = float(duration)
-        _ENVS[key] = TqbotEnv(task=task, config=config, terrain=terrain,
+        scenario = load_scenario(data=scenario_yaml) if scenario_yaml else None
+        _ENVS[key] = TqbotEnv(task=task, scenario=scenario, config=config, terrain=terrain,
                               terrain_seed=terrain_seed, actor=actor)
     return _ENVS[key]
 
@@ -68,53 +85,65 @@ def _env(task, terrain_seed, policy, duration, terrain=None):
 def run_episodes(cell: dict) -> dict:
     """One evaluation cell: ``num_episodes`` episodes of ``task`` with the policy at ``policy``
     (a folder), or a constant action ``constant`` (None: zero, no feedback), from episode
-    seeds ``1000·seed + i``; ``commands`` fixes the spine task's speed per episode."""
+    seeds ``1000·seed + i`` for i from ``first_episode`` (default 0); ``commands`` fixes the
+    spine task's speed per episode;
+    ``scenario`` (YAML text) layers over the default scenario (e.g. another plant step);
+    ``start_shift`` [m] moves every start by (dx, dy) (how sensitive an episode is to it).
+    Episodes share tiles as `tqbot evaluate`'s do (`episode_reset`, ``episodes_per_tile``)."""
     env = _env(cell["task"], cell["terrain_seed"], cell.get("policy"), cell["duration"],
-               cell.get("terrain"))
+               cell.get("terrain"), cell.get("scenario"))
     constant = np.zeros(env.task.num_actions) if cell.get("constant") is None else \
         np.asarray(cell["constant"], dtype=float)
     commands = cell.get("commands")
     episodes = []
-    for i in range(cell["num_episodes"]):
-        options = None if commands is None else {"command": commands[i]}
-        env.reset(seed=1000 * cell["seed"] + i, options=options)
+    started = time.perf_counter()
+    first = int(cell.get("first_episode", 0))
+    for i in range(first, first + cell["num_episodes"]):
+        reset_seed, options = episode_reset(cell["seed"], i,
+                                            cell.get("episodes_per_tile", EPISODES_PER_TILE))
+        if commands is not None:
+            options["command"] = commands[i - first]
+        if cell.get("start_shift") is not None:
+            options["start_shift"] = cell["start_shift"]
+        env.reset(seed=reset_seed, options=options)
         actions, trace = [], []
         while True:
             _, _, terminated, truncated, info = env.step(
                 None if cell.get("policy") else constant)
             actions.append(info["action"])
-            if i == 0:
+            if i == first:
                 trace.append((float(info["time_s"]),
                               np.asarray(info["joint_positions"])[:12].tolist()))
             if terminated or truncated:
                 summary = info["episode"]
                 summary["mean_action"] = np.mean(actions, axis=0).tolist()
                 summary["std_action"] = np.std(actions, axis=0).tolist()
-                if i == 0:
+                if i == first:
                     summary["joint_trace"] = trace
                 episodes.append(summary)
                 break
-    return dict(cell, episodes=episodes)
+    return dict(cell, episodes=episodes, wall_s=time.perf_counter() - started)
 
 
 def _cells_run(cells, out: Path, workers: int) -> dict:
     """Runs the cells not yet finished in ``out/cells`` (a cell naming another checkpoint
     hash is not finished); returns {name: result} for all."""
-    from tqbot_drake.experiments.cells import run_study
     rows, _, _ = run_study(out, cells, run_episodes, key="name", workers=workers,
                            progress=False)
     return {row["name"]: row for row in rows}
 
 
 def _checkpoint_id(folder: Path) -> str:
-    """A content hash of the folder's checkpoint: a cell of another checkpoint is not reused."""
-    import hashlib
-    return hashlib.sha256((Path(folder) / "model_latest.pt").read_bytes()).hexdigest()[:16]
+    """A content hash of the folder's exported policy: a cell of another policy is not
+    reused."""
+
+    # Deferred: pydrake (not on the robot's computer).
+    return hashlib.sha256(policy_file(folder).read_bytes()).hexdigest()[:16]
 
 
 def _policy_folder(name: str, root: Path = POLICIES) -> Path:
     folder = Path(root) / name
-    if not (folder / "model_latest.pt").is_file():
+    if not (folder / "policy.pt").is_file():
         raise UserError(f"no shipped policy {name!r} (policies/{name}/model_latest.pt): "
                         f"train it with `tqbot experiment ...` without --evaluate-only")
     return folder
@@ -125,7 +154,6 @@ def _write_policy_evaluation(folder: Path, task: str, terrain: str, policy_episo
     """``evaluation.json`` (the keys of `tqbot evaluate --json`), ``learning_curve.png``,
     ``reward_terms.png`` and ``joint_trajectories.png`` (first episode) in the policy's folder,
     from the experiment's episodes."""
-    from tqbot_drake.rl.evaluate import aggregate, plot_evaluation
     traces = [[(t, np.asarray(q)) for t, q in eps[0].get("joint_trace", [])]
               for eps in (policy_episodes, baseline_episodes)]
 
@@ -141,7 +169,6 @@ def _write_policy_evaluation(folder: Path, task: str, terrain: str, policy_episo
 
 
 def _summary(episodes) -> dict:
-    from tqbot_drake.rl.evaluate import aggregate
     result = aggregate(episodes)
     distance = np.array([e["distance_m"] for e in episodes])
     result.update(std_forward_m=float(np.std([e["forward_m"] for e in episodes])),
@@ -152,20 +179,38 @@ def _summary(episodes) -> dict:
 
 # -- experiment 3 ---------------------------------------------------------------------------
 
-def constant_offset_search(out: Path, episodes: int = 4, duration: float = 10.0,
-                           workers: int = 2, groups=tuple(OFFSET_GROUPS)) -> dict:
-    """The grouped coordinate search of the module docstring; returns {"action", "trials"}."""
+def search_score(episodes, fall_penalty_m: float = FALL_PENALTY_M) -> float:
+    """What the constant search maximises, as the feedback tasks reward it: the mean net
+    forward displacement in each episode's start heading [m], minus ``fall_penalty_m`` per
+    fall (not the travel distance, which rewards wandering: the distance-scored search's best
+    vector travelled 3.5-4.3 m and went 0.07-0.16 m forward)."""
+    forward = np.mean([e["forward_m"] for e in episodes])
+    falls = np.mean([e["fell"] for e in episodes])
+    return float(forward - fall_penalty_m * falls)
+
+
+def constant_offset_search(out: Path, episodes: int = 8, duration: float = 20.0,
+                           workers: int = 2, groups=tuple(OFFSET_GROUPS),
+                           scenario_yaml: str | None = None,
+                           fall_penalty_m: float = FALL_PENALTY_M) -> dict:
+    """The grouped coordinate search of the module docstring, scored by `search_score`;
+    returns {"action", "offsets_rad", "feedback_rad", "score", "trials", ...}."""
     task, action = "feedback-offset", np.zeros(15)
 
     def cell(name, a):
         return dict(name=name, task=task, terrain_seed=SEARCH_TERRAIN_SEED, seed=7,
-                    num_episodes=episodes, duration=duration,
+                    num_episodes=episodes, duration=duration, scenario=scenario_yaml,
                     constant=[float(x) for x in a])
 
-    def score(result):
-        return float(np.mean([e["distance_m"] for e in result["episodes"]]))
-    best = score(_cells_run([cell("search_zero", action)], out, workers)["search_zero"])
-    trials = [dict(group="none", value=0.0, mean_distance_m=best)]
+    def trial(group, value, result):
+        e = result["episodes"]
+        return dict(group=group, value=value, score=search_score(e, fall_penalty_m),
+                    mean_forward_m=float(np.mean([x["forward_m"] for x in e])),
+                    mean_distance_m=float(np.mean([x["distance_m"] for x in e])),
+                    falls=int(sum(x["fell"] for x in e)))
+    first = trial("none", 0.0, _cells_run([cell("search_zero", action)], out,
+                                          workers)["search_zero"])
+    best, trials = first, [first]
     for group in groups:
         indices = OFFSET_GROUPS[group]
         candidates = {}
@@ -175,61 +220,115 @@ def constant_offset_search(out: Path, episodes: int = 4, duration: float = 10.0,
             candidates[f"search_{group}_{value:+.1f}"] = (value, a)
         results = _cells_run([cell(n, a) for n, (_, a) in candidates.items()], out, workers)
         for name, (value, a) in candidates.items():
-            s = score(results[name])
-            trials.append(dict(group=group, value=value, mean_distance_m=s))
-            if s > best:
-                best, action = s, a
-    from tqbot_drake.rl.tasks import load_config
-    scale = load_config()["env"]["action_scale"]["offset"]  # the search envs' configuration
-    return dict(action=action.tolist(), offsets_rad=(scale * action).tolist(),
-                mean_distance_m=best, trials=trials)
+            t = trial(group, value, results[name])
+            trials.append(t)
+            if t["score"] > best["score"]:
+                best, action = t, a
+    # Deferred: pydrake (not on the robot's computer).
+    config = load_config()  # the search envs' configuration: its action scales
+    feedback = make_task(task, config).feedback_map(config) @ action
+    return dict(action=action.tolist(), offsets_rad=feedback[:15].tolist(),
+                feedback_rad=feedback.tolist(), score=best["score"],
+                mean_forward_m=best["mean_forward_m"], mean_distance_m=best["mean_distance_m"],
+                falls=best["falls"], trials=trials,
+                settings=dict(episodes=episodes, duration_s=duration, groups=list(groups),
+                              values=list(SEARCH_VALUES), terrain_seed=SEARCH_TERRAIN_SEED,
+                              fall_penalty_m=fall_penalty_m, scenario=scenario_yaml))
 
 
-def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 20,
-                            duration: float = 20.0, workers: int = 2, search_episodes: int = 4,
+def write_prior(search: dict, path: Path, command: str) -> Path:
+    """Keeps a search's result as a prior file (`tqbot_drake.rl.tasks.load_prior`): the 45
+    feedback values [rad], and where they came from (the command, its settings, every trial,
+    the code's commit)."""
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True,
+                                text=True, timeout=10).stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        commit = None
+    prior = dict(kind="feedback", gait="trot", feedback_rad=search["feedback_rad"],
+                 action=search["action"], score=search["score"],
+                 mean_forward_m=search["mean_forward_m"], falls=search["falls"],
+                 source=dict(command=command, made=datetime.date.today().isoformat(),
+                             commit=commit, **search["settings"]),
+                 trials=search["trials"],
+                 note="the best constant offsets of a grouped coordinate search over rough "
+                      "tiles of its own (experiments/learning.py constant_offset_search), "
+                      "scored by net forward displacement minus a fall penalty")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(path, json.dumps(prior, indent=2) + "\n")
+    return path
+
+
+def _chunked(base: dict, name: str, episodes: int, chunk: int) -> list[dict]:
+    """An arm's episodes as cells of at most `chunk` episodes (finer cells balance the
+    workers and lose less to a kill)."""
+    return [dict(base, name=f"{name}@{first}", arm=name, first_episode=first,
+                 num_episodes=min(chunk, episodes - first))
+            for first in range(0, episodes, chunk)]
+
+
+def _merge_chunks(results: dict) -> dict:
+    """{arm: {"episodes": [...]}} from chunked cells, episodes in order."""
+    arms = {}
+    for row in sorted(results.values(), key=lambda r: r.get("first_episode", 0)):
+        arms.setdefault(row.get("arm", row["name"]), []).extend(row["episodes"])
+    return {arm: dict(episodes=episodes) for arm, episodes in arms.items()}
+
+
+def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 50,
+                            duration: float = 20.0, workers: int = 2, search_episodes: int = 8,
                             policies=FEEDBACK_POLICIES, root: Path = POLICIES,
-                            search_duration: float = 10.0,
-                            search_groups=tuple(OFFSET_GROUPS)) -> dict:
-    """Experiment 3 on the shipped policies (see the module docstring); writes
-    ``feedback.json``, ``feedback_distance.png`` and ``feedback_offsets.png``."""
+                            search_duration: float = 20.0,
+                            search_groups=tuple(OFFSET_GROUPS), runs: dict | None = None,
+                            chunk: int = 10) -> dict:
+    """Experiment 3 on the shipped policies (see the module docstring): every arm — no
+    feedback, the best constant offsets, each shipped policy and each of ``runs`` (name →
+    run folder: the runs tried) — on the same ``episodes`` held-out episodes; paired
+    differences against the constant and against no feedback with 95 % bootstrap intervals.
+    Writes ``feedback.json``, ``feedback_distance.png`` and ``feedback_offsets.png``."""
+    # Deferred: pydrake (not on the robot's computer).
     out = Path(out)
     search = constant_offset_search(out, search_episodes, search_duration, workers,
                                     search_groups)
-    from tqbot_drake.rl.evaluate import EVAL_TERRAIN_SEED
     base = dict(task="feedback-offset", terrain_seed=EVAL_TERRAIN_SEED, seed=0,
-                num_episodes=episodes, duration=duration)
-    cells = [dict(base, name="no_feedback"), dict(base, name="constant_offset",
-                                                  constant=search["action"])]
-    from tqbot_drake.rl.policy import load_checkpoint
-    from tqbot_drake.rl.tasks import make_task
-    tasks, feedback_maps = {}, {}
-    for name in policies:
-        folder = _policy_folder(name, root)
-        info = load_checkpoint(folder)["infos"]
-        tasks[name] = info["task"]
+                duration=duration)
+    cells = (_chunked(base, "no_feedback", episodes, chunk)
+             + _chunked(dict(base, constant=search["action"]), "constant_offset", episodes,
+                        chunk))
+    folders = {name: _policy_folder(name, root) for name in policies}
+    folders.update({name: Path(folder) for name, folder in (runs or {}).items()})
+    tasks, feedback_maps, learners = {}, {}, {}
+    for name, folder in folders.items():
+        _, info = load_policy_file(folder)
+        tasks[name], learners[name] = info["task"], info.get("learner", "ppo")
         feedback_maps[name] = make_task(info["task"], info["config"]).feedback_map(
             info["config"])  # action → F (45: F^x, F^r, F^v) at the policy's own scales
-        cells.append(dict(base, name=name, task=tasks[name], policy=str(folder),
-                          checkpoint=_checkpoint_id(folder)))
-    results = _cells_run(cells, out, workers)
-    arms = {name: _summary(results[name]["episodes"]) for name in
-            ["no_feedback", "constant_offset", *policies]}
-    baseline = np.array([e["distance_m"] for e in results["no_feedback"]["episodes"]])
-    for name in ["constant_offset", *policies]:
-        d = np.array([e["distance_m"] for e in results[name]["episodes"]]) - baseline
-        arms[name]["distance_margin_m"] = float(d.mean())
-        arms[name]["distance_margin_std_m"] = float(d.std())
-        arms[name]["episodes_farther"] = int((d > 0).sum())
+        cells += _chunked(dict(base, task=tasks[name], policy=str(folder),
+                               checkpoint=_checkpoint_id(folder)), name, episodes, chunk)
+    results = _merge_chunks(_cells_run(cells, out, workers))
+    names = ["no_feedback", "constant_offset", *folders]
+    arms = {name: _summary(results[name]["episodes"]) for name in names}
+    for name in names[1:]:
+        episodes_of = results[name]["episodes"]
+        arms[name]["against_no_feedback"] = compare_arms(episodes_of,
+                                                         results["no_feedback"]["episodes"])
+        if name != "constant_offset":
+            arms[name]["against_constant"] = compare_arms(
+                episodes_of, results["constant_offset"]["episodes"])
+        arms[name]["learner"] = learners.get(name)
     offsets, feedback = {}, {}
-    for name in policies:
+    for name in folders:
         mean = np.mean([e["mean_action"] for e in results[name]["episodes"]], axis=0)
         offsets[name] = mean.tolist()
         feedback[name] = (feedback_maps[name] @ mean).tolist()
-        _write_policy_evaluation(_policy_folder(name, root), tasks[name],
-                                 "rough", results[name]["episodes"],
-                                 results["no_feedback"]["episodes"])
+        if name in policies:
+            _write_policy_evaluation(folders[name], tasks[name], "rough",
+                                     results[name]["episodes"],
+                                     results["no_feedback"]["episodes"])
     report = dict(episodes=episodes, duration_s=duration, arms=arms, constant_search=search,
-                  mean_actions=offsets, mean_feedback_rad=feedback, tasks=tasks)
+                  mean_actions=offsets, mean_feedback_rad=feedback, tasks=tasks,
+                  runs={name: str(folder) for name, folder in (runs or {}).items()})
     out.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / "feedback.json", json.dumps(report, indent=2) + "\n")
     _plot_feedback(report, results, out)
@@ -237,8 +336,10 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 20,
 
 
 def _plot_feedback(report, results, out: Path) -> None:
+    # Deferred: matplotlib (slow to load, only plots need it).
     import matplotlib
     matplotlib.use("Agg")
+    # Deferred: matplotlib (slow to load, only plots need it).
     import matplotlib.pyplot as plt
     names = list(report["arms"])
     fig, ax = plt.subplots(figsize=(7, 3.5))
@@ -289,13 +390,12 @@ def run_spine_experiment(out="out/experiment_spine", speeds: int = 5, episodes_p
                          policies=SPINE_POLICIES, root: Path = POLICIES) -> dict:
     """Experiment 2 on the shipped spine policies; writes ``spine.json``, ``spine_speed.png``
     and ``spine_actions.png``."""
-    from tqbot_drake.rl.evaluate import EVAL_TERRAIN_SEED
-    from tqbot_drake.rl.policy import load_checkpoint
+    # Deferred: pydrake (not on the robot's computer).
     out = Path(out)
     cells, plan = [], {}
     for name in policies:
         folder = _policy_folder(name, root)
-        info = load_checkpoint(folder)["infos"]
+        _, info = load_policy_file(folder)
         task = info["task"]
         low, high = info["config"]["env"]["commands"][task.split("-")[1]]
         commands = np.repeat(np.linspace(low, high, speeds), episodes_per_speed).tolist()
@@ -345,8 +445,10 @@ def run_spine_experiment(out="out/experiment_spine", speeds: int = 5, episodes_p
 
 
 def _plot_spine(report, out: Path) -> None:
+    # Deferred: matplotlib (slow to load, only plots need it).
     import matplotlib
     matplotlib.use("Agg")
+    # Deferred: matplotlib (slow to load, only plots need it).
     import matplotlib.pyplot as plt
     names = list(report["gaits"])
     fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.2), squeeze=False)
@@ -385,8 +487,8 @@ TRAIN_BUDGET_S = {"feedback": 900.0, "spine": 540.0}  # the shipped policies' wa
 def train_policies(names, root: Path, max_wall_s: float, workers: int = 2) -> list[dict]:
     """Trains each named policy afresh from its shipped ``config.yaml`` (its config, seed and
     env count) into ``root/<name>`` for ``max_wall_s`` each; a killed run resumes."""
-    import yaml
 
+    # Deferred: rsl_rl (the optional [rl] extras); pydrake (not on the robot's computer).
     from tqbot_drake.rl.training import CHECKPOINT, train
     done = []
     for name in names:

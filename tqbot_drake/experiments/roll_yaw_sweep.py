@@ -18,7 +18,9 @@ objects do not pickle, so a worker receives only the cell's plain description).
 import copy
 import csv
 import io
+import json
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -59,6 +61,7 @@ def sweep_cells(study_amplitudes=STUDY_AMPLITUDES_DEG, grid_amplitudes=GRID_AMPL
 
 def cell_gait(cell):
     """The trot of one cell: spine pitch still, roll and yaw at the cell's amplitude and lags."""
+    # Deferred: pydrake (not on the robot's computer).
     from tqbot_drake.cpg import PITCH, ROLL, YAW, load_gait
     gait = copy.deepcopy(load_gait("trot"))
     amplitude = math.radians(cell["amplitude_deg"])
@@ -75,8 +78,8 @@ def run_cell(cell, duration: float, scenario_file: str | None) -> dict:
     """Runs one cell (in a worker process); returns its CSV row. An optional ``spine`` key
     ("cables" or "joints") overrides the scenario's spine model, an optional ``start_xy``
     [m] the start of the middle segment (default the origin)."""
-    import time
 
+    # Deferred: pydrake (not on the robot's computer).
     from tqbot_drake.scenario import load_scenario
     from tqbot_drake.walking import run_walk
     scenario = load_scenario(scenario_file) if scenario_file else load_scenario()
@@ -149,8 +152,10 @@ def summarize(rows) -> dict:
 def plot_sweep(rows, out: Path) -> list[Path]:
     """Heat maps of distance and stability over (roll phase, yaw phase) per grid amplitude,
     and the amplitude study's mean distance and stability per amplitude."""
+    # Deferred: matplotlib (slow to load, only plots need it).
     import matplotlib
     matplotlib.use("Agg")
+    # Deferred: matplotlib (slow to load, only plots need it).
     import matplotlib.pyplot as plt
     written = []
     for study in ("grid", "study"):
@@ -180,7 +185,6 @@ def plot_sweep(rows, out: Path) -> list[Path]:
 
 def load_cells(out) -> dict:
     """The finished cells of a sweep folder (``out/cells/*.json``), by key."""
-    import json
     folder = Path(out) / "cells"
     if not folder.is_dir():
         raise FileNotFoundError(f"{out}: no cells/ folder (not a sweep's --out)")

@@ -243,8 +243,10 @@ def _segment_report(series, segment, configuration):
 
 def plot_bench(result, path: Path) -> Path:
     """Commanded vs achieved angles of both segments and the wire tensions, per axis."""
+    # Deferred: matplotlib (slow to load, only plots need it).
     import matplotlib
     matplotlib.use("Agg")
+    # Deferred: matplotlib (slow to load, only plots need it).
     import matplotlib.pyplot as plt
     series = result["series"]
     t = series["time"]

@@ -3,15 +3,16 @@
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.yaml import yaml_dump_typed
 
 from tqbot_drake.experiments.cells import run_cells
 from tqbot_drake.metrics import turning_radius
+from tqbot_drake.scenario import load_scenario
 from tqbot_drake.walking import run_walk
 
 
 def run_turning_cell(cell, duration: float, scenario_yaml: str) -> dict:
     """One offset (in a worker): its row and its ground track."""
-    from tqbot_drake.scenario import load_scenario
     offset = cell["yaw_offset_rad"]
     result = run_walk(load_scenario(data=scenario_yaml), "trot", duration,
                       yaw_offset=offset or None)
@@ -32,7 +33,6 @@ def run_turning(scenario, offsets, duration: float = 50.0, out: Path | None = No
     straight); the heading change is the middle segment's yaw at the end minus at the start
     (positive = counter-clockwise = left).
     """
-    from pydrake.common.yaml import yaml_dump_typed
     cells = [dict(key=f"offset_{k}", yaw_offset_rad=float(o)) for k, o in enumerate(offsets)]
     done = {}
     run_cells(run_turning_cell, cells, (duration, yaml_dump_typed(scenario)), workers=workers,
@@ -42,8 +42,10 @@ def run_turning(scenario, offsets, duration: float = 50.0, out: Path | None = No
     runs = [{k: v for k, v in row.items() if k != "key"} for row in rows]
     figure = None
     if out is not None:
+        # Deferred: matplotlib (slow to load, only plots need it).
         import matplotlib
         matplotlib.use("Agg")
+        # Deferred: matplotlib (slow to load, only plots need it).
         import matplotlib.pyplot as plt
         out.mkdir(parents=True, exist_ok=True)
         fig, ax = plt.subplots(figsize=(6, 6))

@@ -23,11 +23,16 @@ import sys
 import time
 from pathlib import Path
 
+import lcm
 import numpy as np
 
-from tqbot_drake.hardware.config import NUM_MOTORS, HardwareConfig
+from tqbot_drake.atomic import write_text_atomic
+from tqbot_drake.errors import UserError
+from tqbot_drake.hardware.config import NUM_MOTORS, HardwareConfig, load_hardware_config
+from tqbot_drake.hardware.drivers import A1Driver
 from tqbot_drake.hardware.messages import MODE_NAMES, no_gc_pauses, tqbot_status_t
 from tqbot_drake.hardware.safety import DAMPING, MotorCommand, Supervisor
+from tqbot_drake.hardware.sim_driver import SimDriver  # Drake only once built
 
 
 class Bridge:
@@ -46,7 +51,6 @@ class Bridge:
         self.status_utime = None  # [us] of the latest status
         self.log = None
         if log_path is not None:
-            import lcm
             Path(log_path).parent.mkdir(parents=True, exist_ok=True)
             self.log = lcm.EventLog(str(log_path), "w", overwrite=True)
         self.latencies = []     # [s] status published → its command received
@@ -235,13 +239,19 @@ class DrakeLcmBus:
         return None
 
 
+def make_driver(name: str, config: HardwareConfig, scenario_file=None, **kwargs):
+    """The bridge's driver: ``a1`` (the motors' serial buses) or ``sim`` (the Drake station in
+    real time)."""
+    if name == "a1":
+        return A1Driver(config, **kwargs)
+    if name == "sim":
+        return SimDriver(scenario_file, **kwargs)
+    raise UserError(f"unknown driver {name!r} (sim, a1)")
+
+
 def run_bridge(driver_name: str, scenario_file=None, lcm_url=None, duration=None,
                log_path=None, summary_path=None, lc=None) -> dict:
     """`tqbot bridge`: builds the driver and the LCM instance, runs, writes the summary."""
-    import lcm
-
-    from tqbot_drake.hardware.config import load_hardware_config
-    from tqbot_drake.hardware.drivers import make_driver
     config = load_hardware_config(scenario_file)
     driver = make_driver(driver_name, config, scenario_file)
     if not driver.has_imu:
@@ -257,10 +267,9 @@ def run_bridge(driver_name: str, scenario_file=None, lcm_url=None, duration=None
     finally:
         driver.close()
     if summary_path is not None:
-        from tqbot_drake.atomic import write_text_atomic
         Path(summary_path).parent.mkdir(parents=True, exist_ok=True)
         write_text_atomic(Path(summary_path), json.dumps(summary, indent=2) + "\n")
     return summary
 
 
-__all__ = ["Bridge", "run_bridge", "DrakeLcmBus"]
+__all__ = ["Bridge", "run_bridge", "make_driver", "DrakeLcmBus"]

@@ -25,24 +25,36 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from tqbot_drake.errors import UserError
-from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t
+from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
 from tqbot_drake.hardware.messages import MODE_NAMES, make_command, no_gc_pauses
 from tqbot_drake.hardware.safety import STOPPED
 from tqbot_drake.hardware.station import COMMAND_PUBLISHER, STATUS_SUBSCRIBER
+from tqbot_drake.rl.policy import load_policy_system, policy_command
+from tqbot_drake.station import make_station
+from tqbot_drake.walking import add_controller, gait_schedule
 
 
 class NoRobotError(UserError):
     """No status arrived in time: no bridge is running, or it stopped."""
 
 
-def make_control_diagram(scenario, gait="trot", policy=None, command=None, lcm=None):
-    """(diagram, parts): hardware station + controller (+ policy) on ``lcm``."""
-    from tqbot_drake.station import make_station
-    from tqbot_drake.walking import add_controller, gait_schedule
+def make_control_diagram(scenario, gait="trot", policy=None, command=None, lcm=None,
+                         allow_outside: bool = False):
+    """(diagram, parts): hardware station + controller (+ policy: an exported policy's path,
+    walking its own gait) on ``lcm``. ``command``: a spine policy's speed command
+    (`tqbot_drake.rl.policy.policy_command`: its range's middle when None; outside the
+    trained range refused unless ``allow_outside``)."""
     builder = DiagramBuilder()
     station = builder.AddNamedSystem("station", make_station(scenario, hardware=True, lcm=lcm))
-    schedule = None if policy is not None else gait_schedule(gait)
-    parts = add_controller(builder, station, scenario, schedule, policy=policy, command=command)
+    feedback, schedule = None, gait_schedule(gait)
+    if policy is not None:
+        feedback = load_policy_system(policy, scenario)
+        schedule = feedback.gait_schedule()
+        command = policy_command(feedback.task, command, allow_outside)
+    elif command is not None:
+        raise UserError("--command is a policy's speed command: give --policy")
+    parts = add_controller(builder, station, scenario, schedule, feedback=feedback,
+                           command=command)
     diagram = builder.Build()
     diagram.set_name("tqbot_control")
     return diagram, parts
@@ -57,7 +69,6 @@ class _LatestStatus:
         lcm.Subscribe(channel, self._handle)
 
     def _handle(self, data: bytes) -> None:
-        from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_status_t
         self.msg = tqbot_status_t.decode(data)
         self.count += 1
 
@@ -91,12 +102,13 @@ def _wait_for_status(lcm, latest: _LatestStatus, count: int, timeout: float, wha
 class ControlLoop:
     """The controller process's pieces: the diagram, its Simulator, the latest status."""
 
-    def __init__(self, scenario, gait="trot", policy=None, command=None, lcm=None):
+    def __init__(self, scenario, gait="trot", policy=None, command=None, lcm=None,
+                 allow_outside: bool = False):
         self.scenario = scenario
         self.hw = scenario.hardware
         self.lcm = lcm if lcm is not None else DrakeLcm(self.hw.lcm_url)
         self.diagram, self.parts = make_control_diagram(scenario, gait, policy, command,
-                                                        self.lcm)
+                                                        self.lcm, allow_outside)
         station = self.parts["station"]
         self.publisher = station.GetSubsystemByName(COMMAND_PUBLISHER)
         self.latest = _LatestStatus(self.lcm, self.hw.status_channel)
@@ -186,9 +198,9 @@ class ControlLoop:
 
 def run_control(scenario, gait="trot", policy=None, command=None, duration=None, lcm=None,
                 first_status_timeout: float = 10.0, status_timeout: float = 0.5,
-                rearm: bool = False) -> dict:
+                rearm: bool = False, allow_outside: bool = False) -> dict:
     """Runs the loop of the module docstring; returns `ControlLoop.summary`."""
-    loop = ControlLoop(scenario, gait, policy, command, lcm)
+    loop = ControlLoop(scenario, gait, policy, command, lcm, allow_outside)
     with no_gc_pauses():
         loop.wait(first_status_timeout, "is the bridge running?")
         loop.arm(rearm)

@@ -21,6 +21,7 @@ the status that command answers to the tick that applied it), and the paths of t
 summaries.
 """
 
+import argparse
 import json
 import os
 import shutil
@@ -31,9 +32,14 @@ import tempfile
 import time
 from pathlib import Path
 
+import lcm
 import numpy as np
 
+from tqbot_drake import metrics
+from tqbot_drake.atomic import write_text_atomic
 from tqbot_drake.errors import UserError
+from tqbot_drake.hardware.config import load_hardware_config
+from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_status_t
 
 DEMO_URL = "udpm://239.255.76.67:7671?ttl=0"
 NETNS_SETUP = ("ip link set lo up && ip link set lo multicast on && "
@@ -64,10 +70,7 @@ def _tqbot(*args) -> list[str]:
 
 def run_inner(duration: float, out: Path, scenario_file=None, url: str = DEMO_URL) -> dict:
     """Inside the namespace: the two processes, the kill, the watchdog."""
-    import lcm
 
-    from tqbot_drake.hardware.config import load_hardware_config
-    from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_status_t
     hw = load_hardware_config(scenario_file)
     period = 1.0 / hw.control_rate_hz
     out.mkdir(parents=True, exist_ok=True)
@@ -123,7 +126,6 @@ def run_inner(duration: float, out: Path, scenario_file=None, url: str = DEMO_UR
     # The tick that first sent the motors damping.
     sent = [c["monotonic_s"] for c in summary["motor_mode_changes"] if c["mode"] == "damping"]
     damping_status = sent[0] if sent else None
-    from tqbot_drake import metrics
     driver = summary["driver"]
     times, positions = np.array(driver["times_s"]), np.array(driver["positions_m"])
     walked = positions[times <= kill_utime * 1e-6 + 1e-9]
@@ -170,6 +172,7 @@ def run_demo(duration: float = 5.0, out="out/lcm_demo", scenario_file=None,
     report = json.loads(report_path.read_text())
     report_path.unlink()
     if in_process:
+        # Deferred: pydrake (not on the robot's computer).
         from tqbot_drake.scenario import load_scenario
         from tqbot_drake.walking import run_walk
         scenario = load_scenario(scenario_file) if scenario_file else load_scenario()
@@ -177,13 +180,11 @@ def run_demo(duration: float = 5.0, out="out/lcm_demo", scenario_file=None,
         walk = run_walk(scenario, "trot", report["walked_s"])  # the same simulated time
         report["in_process_distance_m"] = walk.travel_distance_m
         report["distance_ratio"] = report["distance_m"] / walk.travel_distance_m
-    from tqbot_drake.atomic import write_text_atomic
     write_text_atomic(out / "lcm_demo.json", json.dumps(report, indent=2) + "\n")
     return report
 
 
 def main(argv=None) -> int:
-    import argparse
     parser = argparse.ArgumentParser(description="the demo's part inside the namespace")
     parser.add_argument("--duration", type=float, required=True)
     parser.add_argument("--out", required=True)

@@ -3,8 +3,8 @@
 A driver has ``read()`` (the state without actuating: the first status), ``exchange(command)``
 (send one period's `MotorCommand`, return the `RobotState` it produced), ``time_us()`` (the
 robot's clock), ``has_imu`` and ``close()``. This module is Drake-free; the ``sim`` driver lives
-in `tqbot_drake.hardware.sim_driver` (it runs the Drake station) and is imported only when
-chosen.
+in `tqbot_drake.hardware.sim_driver` (it runs the Drake station), and `tqbot_drake.hardware.bridge`
+picks one (`make_driver`).
 """
 
 import dataclasses
@@ -15,6 +15,7 @@ import numpy as np
 from tqbot_drake.errors import UserError
 from tqbot_drake.hardware import a1_protocol as proto
 from tqbot_drake.hardware.config import NUM_MOTORS, HardwareConfig
+from tqbot_drake.hardware.safety import PASSIVE, MotorCommand
 
 
 class DriverError(UserError):
@@ -52,6 +53,7 @@ class A1Driver:
         self._start = time.monotonic()
         if serial_factory is None:
             try:
+                # Deferred: serial (only the A1 buses need it).
                 import serial
             except ModuleNotFoundError as e:
                 raise DriverError("the a1 driver needs pyserial (pip install pyserial)") from e
@@ -74,7 +76,6 @@ class A1Driver:
 
     def read(self) -> RobotState:
         zeros = np.zeros(NUM_MOTORS)
-        from tqbot_drake.hardware.safety import PASSIVE, MotorCommand
         return self.exchange(MotorCommand(zeros, zeros, zeros, zeros, zeros, passive=True,
                                           mode=PASSIVE))
 
@@ -129,14 +130,4 @@ class A1Driver:
             port.close()
 
 
-def make_driver(name: str, config: HardwareConfig, scenario_file=None, **kwargs):
-    """``sim`` or ``a1``."""
-    if name == "a1":
-        return A1Driver(config, **kwargs)
-    if name == "sim":
-        from tqbot_drake.hardware.sim_driver import SimDriver
-        return SimDriver(scenario_file, **kwargs)
-    raise UserError(f"unknown driver {name!r} (sim, a1)")
-
-
-__all__ = ["A1Driver", "RobotState", "DriverError", "make_driver"]
+__all__ = ["A1Driver", "RobotState", "DriverError"]

@@ -14,8 +14,10 @@ base fixed in place: a log has no position) animate the robot model in a Meshcat
 import json
 from pathlib import Path
 
+import lcm
 import numpy as np
 
+from tqbot_drake.atomic import write_text_atomic
 from tqbot_drake.errors import UserError
 from tqbot_drake.hardware.config import NUM_MOTORS, load_hardware_config
 from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
@@ -26,7 +28,6 @@ from tqbot_drake.metrics import roll_pitch_yaw
 def read_log(path, status_channel="TQBOT_STATUS", command_channel="TQBOT_COMMAND") -> dict:
     """Status and command series of a log: {"status": {...arrays}, "command": {...},
     "undecodable": count}. Times are the messages' utime [s]."""
-    import lcm
     path = Path(path)
     if not path.is_file():
         raise UserError(f"log file {str(path)!r} does not exist")
@@ -80,10 +81,13 @@ def summarize(data) -> dict:
 
 
 def plot_log(data, out: Path) -> list[Path]:
+    # Deferred: matplotlib (slow to load, only plots need it).
     import matplotlib
     matplotlib.use("Agg")
+    # Deferred: matplotlib (slow to load, only plots need it).
     import matplotlib.pyplot as plt
 
+    # Deferred: pydrake (not on the robot's computer).
     from tqbot_drake.model import ACTUATED_JOINTS
     out.mkdir(parents=True, exist_ok=True)
     s, c = data["status"], data["command"]
@@ -132,12 +136,13 @@ def plot_log(data, out: Path) -> list[Path]:
 
 def meshcat_replay(data, scenario, html: Path, rate_hz: float = 50.0) -> None:
     """The measured joints (and IMU attitude) on the model, recorded to a static HTML."""
+    # Deferred: pydrake (not on the robot's computer).
     from pydrake.common.eigen_geometry import Quaternion
     from pydrake.math import RigidTransform, RotationMatrix
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.visualization import AddDefaultVisualization
 
-    from tqbot_drake.atomic import write_text_atomic
+    # Deferred: pydrake (not on the robot's computer).
     from tqbot_drake.model import ACTUATED_JOINTS, MODEL_NAME
     from tqbot_drake.station import add_plant, make_meshcat
     meshcat = make_meshcat()
@@ -177,11 +182,11 @@ def replay_log(path, out="out/replay_log", scenario_file=None, html=None) -> dic
     summary = summarize(data)
     summary["plots"] = [str(p) for p in plot_log(data, out)]
     if html:
+        # Deferred: pydrake (not on the robot's computer).
         from tqbot_drake.scenario import load_scenario
         scenario = load_scenario(scenario_file) if scenario_file else load_scenario()
         meshcat_replay(data, scenario, Path(html))
         summary["html"] = str(html)
-    from tqbot_drake.atomic import write_text_atomic
     write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
 

@@ -20,6 +20,8 @@ import copy
 
 import numpy as np
 
+from tqbot_drake import metrics
+from tqbot_drake.errors import UserError
 from tqbot_drake.hardware.config import NUM_MOTORS
 from tqbot_drake.hardware.drivers import RobotState
 from tqbot_drake.hardware.safety import RUN
@@ -31,15 +33,16 @@ class SimDriver:
     has_imu = True
 
     def __init__(self, scenario_file=None, scenario=None):
+        # Deferred: pydrake (not on the robot's computer).
         from pydrake.systems.analysis import Simulator
 
+        # Deferred: pydrake (not on the robot's computer).
         from tqbot_drake.scenario import load_scenario
         from tqbot_drake.station import get_plant, make_station, set_standing_state
         scenario = copy.deepcopy(scenario) if scenario is not None else (
             load_scenario(scenario_file) if scenario_file else load_scenario())
         scenario.actuators.driver = "a1"
         if scenario.robot.spine.model != "cables":
-            from tqbot_drake.errors import UserError
             raise UserError("the sim driver simulates the real robot: the cable spine "
                             "(robot.spine.model = cables)")
         self.scenario = scenario
@@ -100,7 +103,6 @@ class SimDriver:
 
     def summary(self) -> dict:
         """Where the simulated robot went (the demo compares it with one process)."""
-        from tqbot_drake import metrics
         xyz = np.array(self.positions)
         return dict(simulated_s=float(self.context.get_time()),
                     held_s=float((self.ticks - self.physics_ticks) * self.period),

@@ -1,8 +1,14 @@
 """Learning benchmarks for `tqbot bench` (ratios measured in one run, interleaved)."""
 
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
+
+from tqbot_drake.rl.env import PRIVILEGED_SIZE, TqbotEnv
+from tqbot_drake.rl.policy import TorchActor, actor_observation_size
+from tqbot_drake.rl.tasks import load_config, make_task
 
 
 def _env_steps(env, steps: int, seed: int) -> float:
@@ -27,7 +33,7 @@ def bench_env(scenario, steps: int = 100, repeats: int = 3) -> dict:
     """``rl_env_steps_per_s`` (one feedback-offset env on its rough tile, one core) and
     ``rl_env_overhead_ratio`` (the env's wall time per simulated second over the same walking
     diagram advanced bare, trot on flat ground so neither arm falls)."""
-    from tqbot_drake.rl.env import TqbotEnv
+    # Deferred: gymnasium (the optional [rl] extras); pydrake (not on the robot's computer).
     rough = TqbotEnv("feedback-offset", scenario)
     rough_walls = [_env_steps(rough, steps, k) for k in range(repeats)]
     flat = TqbotEnv("feedback-offset", scenario, terrain="flat")
@@ -44,9 +50,10 @@ def bench_vector(steps: int = 100, envs: int = 2, repeats: int = 3) -> dict:
     """``rl_vector_scaling``: `LocalVecEnv` throughput with 2 worker processes over 1, the same
     `envs` flat trot envs either way; both vectors are built first (build time excluded) and
     timed in turn, `repeats` times, medians compared."""
+    # Deferred: torch (the optional [rl] extras).
     import torch
 
-    from tqbot_drake.rl.tasks import load_config
+    # Deferred: rsl_rl (the optional [rl] extras); pydrake (not on the robot's computer).
     from tqbot_drake.rl.training import LocalVecEnv
     config = load_config()
     vectors = {w: LocalVecEnv("feedback-offset", config, envs, w, terrain="flat")
@@ -71,16 +78,18 @@ def bench_vector(steps: int = 100, envs: int = 2, repeats: int = 3) -> dict:
 def bench_policy_tick(calls: int = 2000) -> dict:
     """``policy_tick_us``: one inference of the [512, 256, 128] actor (feedback-all: 45
     actions), as the `PolicySystem` runs it (`TorchActor`: one thread, no grad)."""
-    from tqbot_drake.rl.env import PRIVILEGED_SIZE
-    from tqbot_drake.rl.policy import TorchActor, actor_observation_size
-    from tqbot_drake.rl.tasks import load_config, make_task
-    from tqbot_drake.rl.training import build_model, make_models_cfg
+
+    # Deferred: gymnasium, rsl_rl (the optional [rl] extras); pydrake (not on the robot's computer).
+    from tqbot_drake.rl.training import build_model, export_actor, make_models_cfg
     config = load_config()
     task = make_task("feedback-all", config)
     sizes = {"policy": actor_observation_size(task), "privileged": PRIVILEGED_SIZE}
     model = build_model(make_models_cfg(config), "actor", sizes, task.num_actions)
-    actor = TorchActor(dict(actor_state_dict=model.state_dict(), infos=dict(
-        config=config, observation_sizes=sizes, num_actions=task.num_actions)))
+    with tempfile.TemporaryDirectory() as folder:  # the exported file, as deployment loads it
+        path = Path(folder) / "policy.pt"
+        export_actor(model, path, dict(task=task.name, config=config, observation_sizes=sizes,
+                                       num_actions=task.num_actions), 0, 0)
+        actor = TorchActor(path)
     observation = np.random.default_rng(0).standard_normal(sizes["policy"])
     for _ in range(100):
         actor(observation)

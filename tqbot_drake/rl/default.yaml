@@ -10,11 +10,26 @@ env:
   start_range: 3.0              # [m] (assumed: 20 s of trot covers < 3 m, so the robot stays on
                                 # the 12 m tile)
   heading_range: 3.14159        # [rad]
-  terrain_redraw_episodes: 4    # (assumed: 2 s per redraw against ~8 s per 20 s episode)
+  terrain_redraw_episodes: 16   # measured: a redraw took 2.0 s quiet and 26 s with both cores
+                                # busy, against 3-8 s per episode (tqbot_drake.rl.evaluate)
   # a ∈ [-1, 1] (the action space) → feedback F = scale · a, per feedback family [rad]
   # (assumed: offsets and amplitudes up to 0.15 rad, the size of the gait's own amplitudes —
   # hip 0.175, knee 0.4 rad; phase shifts up to ±π/4).
   action_scale: {offset: 0.15, amplitude: 0.15, phase: 0.785}
+  # The action is prior + learned (residual learning: Silver et al. 2018): the prior is a
+  # constant feedback kept as data (tqbot_drake/rl/priors/NAME.json, or a path to such a file:
+  # 45 entries F^x, F^r, F^v [rad] and where they came from); `none` is a zero prior. The
+  # learned part starts at exactly zero (PPO: the actor's last layer zeroed; ES: parameters
+  # start at 0), so iteration 0 is the prior. prior_feedback holds the prior's 45 numbers once
+  # resolved (written into every run's config.yaml; leave it null).
+  prior: none
+  prior_feedback: null
+  # Terrain curriculum (Rudin et al. 2021), rough ground only: each env's block heights are
+  # the tile's scaled by level / levels (level 0: flat); an episode without a fall that goes
+  # at least promote_forward_m forward raises the env's level by one, a fall lowers it by one.
+  # The new level takes effect at the env's next tile redraw. ES: one level for the learner,
+  # raised when a generation's mean candidate falls in none of its episodes.
+  curriculum: {enabled: false, levels: 5, start_level: 0, promote_forward_m: 0.2}
   # The spine task drives roll, pitch, yaw (oscillators 1-3) only (assumed: offsets and
   # amplitudes up to 0.15 rad = 8.6°, inside the spine's ±20° closure workspace; phase shifts
   # up to ±π/2).
@@ -64,6 +79,28 @@ env:
       action_rate: -0.005
       body_collision: -1.0
       termination: -50.0
+es:                             # the evolution-strategy learner (tqbot train --algorithm es)
+  # CMA-ES (pycma) over a linear policy a = W f + b in normalised measured features f, on top
+  # of the prior; every candidate of a generation runs the same episodes (tile, starts,
+  # headings, commands), so their fitnesses differ by the policy, not by the draw.
+  population: 16                # candidates per generation (pycma's popsize; its default for
+                                # 120 parameters is 18)
+  sigma0: 0.15                  # initial step size [action units per unit feature]
+  diagonal: true                # separable CMA (diagonal covariance): learns in O(n) rather
+                                # than O(n²) generations (Ros & Hansen 2008)
+  episodes_per_candidate: 4     # episodes each candidate runs per generation
+  episode_s: 10.0               # [s] per training episode (evaluation keeps env.episode_s)
+  # Feature groups of the linear policy, from the actor's observation: joint_positions (16),
+  # joint_velocities (16), attitude (roll, pitch: 2), angular_velocity (3), hip_phase (cos,
+  # sin of the 4 hips: 8), gait_phase (cos, sin of the LF hip: 2), command (1).
+  inputs:
+    feedback: [attitude, angular_velocity, gait_phase]
+    spine: [command]
+  # What a candidate maximises, mean over its episodes: forward = net forward displacement in
+  # the start heading [m] - fall_penalty_m per fall; tracking = -|mean speed - command| /
+  # (command range) - fall_penalty_m per fall; reward = the env's episode reward (PPO's).
+  fitness: {feedback: forward, spine: tracking}
+  fall_penalty_m: 1.0           # [m] (assumed: about half the flat trot's 20 s of progress)
 ppo:                            # rsl-rl-lib's OnPolicyRunner configuration (SPEC §5 Table 4.4)
   num_steps_per_env: 24         # (thesis)
   save_interval: 10             # keep model_<it>.pt every this many iterations (model_latest.pt

@@ -34,29 +34,27 @@ import copy
 
 import gymnasium as gym
 import numpy as np
+from pydrake.geometry import ProximityProperties, RoleAssign
 from pydrake.math import RollPitchYaw
+from pydrake.multibody.plant import CoulombFriction
 from pydrake.systems.analysis import Simulator
 
 from tqbot_drake import metrics
-from tqbot_drake.leg_kinematics import standing_leg_angles
 from tqbot_drake.model import ACTUATED_JOINTS, LEG_NAMES, MODEL_NAME
 from tqbot_drake.rl import rewards
-from tqbot_drake.rl.policy import PolicySystem, actor_observation_size, check_action
+from tqbot_drake.rl.policy import (
+    PolicySystem,
+    actor_observation_size,
+    check_action,
+    reference_positions,
+)
 from tqbot_drake.rl.tasks import ConfigError, load_config, make_task
 from tqbot_drake.scenario import load_scenario
-from tqbot_drake.station import find_rough_terrain, get_plant, neutral_winch_command
+from tqbot_drake.station import find_rough_terrain, get_plant
 from tqbot_drake.terrain import block_heights
 from tqbot_drake.walking import GroundContacts, make_walking_diagram, prepare_walk
 
 PRIVILEGED_SIZE = 14
-
-
-def reference_positions(scenario) -> np.ndarray:
-    """(16,) the motors' positions in the standing pose (legs by IK; winches at the cable
-    spine's pretension, or 0 with the joint spine): the actor sees positions relative to it."""
-    winch = (neutral_winch_command(scenario)[0] if scenario.robot.spine.model == "cables"
-             else np.zeros(4))
-    return np.concatenate([standing_leg_angles(scenario).reshape(12), winch])
 
 
 class SimulationDiverged(RuntimeError):
@@ -119,12 +117,18 @@ class TqbotEnv(gym.Env):
         self._redraw_every = int(env_cfg["terrain_redraw_episodes"])
         self._episodes_on_tile = 0
         self.tile_key = (self.terrain_seed,)  # what the blocks in the Context were drawn from
+        self.tile_scale = 1.0  # and the factor on their heights
+        curriculum = env_cfg.get("curriculum") or {}
+        self._curriculum = curriculum if curriculum.get("enabled") else None
+        #: the terrain curriculum's level (0 flat .. levels: the full ±height_range)
+        self.curriculum_level = int(curriculum.get("start_level", 0)) if self._curriculum \
+            else None
 
         self.policy_system = PolicySystem(self.task, self.config, reference_positions(scenario),
                                           actor)
         self._actor_inside = actor is not None
         self.diagram, self.parts = make_walking_diagram(
-            scenario, self.task.gait_schedule(), policy=self.policy_system, loggers=False,
+            scenario, self.task.gait_schedule(), feedback=self.policy_system, loggers=False,
             visual=False)
         self.simulator = Simulator(self.diagram)
         self.context = self.simulator.get_mutable_context()
@@ -168,31 +172,46 @@ class TqbotEnv(gym.Env):
     # --- episode -------------------------------------------------------------------------------
 
     def reset(self, *, seed=None, options=None):
-        """A new episode (module docstring); ``options={"command": v}`` fixes the spine task's
-        speed command [m/s] instead of drawing it."""
+        """A new episode (module docstring). ``options``: ``{"command": v}`` fixes the spine
+        task's speed command [m/s] instead of drawing it; ``{"start_shift": (dx, dy)}`` [m]
+        moves the drawn start (the same episode otherwise: how sensitive it is to its start);
+        ``{"tile_seed": k}`` draws the tile from key (terrain_seed, k) instead of the env's
+        generator (episodes of different seeds on one tile: the ES learner's generations);
+        ``{"terrain_scale": s}`` scales the block heights by s in [0, 1] (a curriculum level
+        set from outside; else the env's own curriculum, or 1)."""
         super().reset(seed=seed)
         rng = self.np_random
         context = self.context
         context.SetTime(0.0)
         context.SetDiscreteState(self._default_discrete)
-        if self.terrain is not None and (seed is not None
+        options = dict(options or {})
+        tile_seed = options.get("tile_seed")
+        if self.terrain is not None and (seed is not None or tile_seed is not None
                                          or self._episodes_on_tile >= self._redraw_every):
-            key = (self.terrain_seed, int(rng.integers(2 ** 62)))
-            if key != self.tile_key:
+            draw = int(tile_seed) if tile_seed is not None else int(rng.integers(2 ** 62))
+            key = (self.terrain_seed, draw)
+            scale = self._terrain_scale(options)
+            if (key, scale) != (self.tile_key, self.tile_scale):
                 self.terrain.set_heights(self._scene_graph, context,
-                                         block_heights(self.scenario.terrain, key))
-                self.tile_key = key
+                                         scale * block_heights(self.scenario.terrain, key))
+                self.tile_key, self.tile_scale = key, scale
             self._episodes_on_tile = 0
         self._episodes_on_tile += 1
         offset = rng.uniform(-self._start_range, self._start_range, 2)
         heading = float(rng.uniform(-self._heading_range, self._heading_range))
         command = (float(rng.uniform(*self.task.command_range)) if self.task.num_commands
                    else 0.0)
-        if options and "command" in options:
+        if "command" in options:
             command = float(options["command"])
             if not np.isfinite(command):
                 raise ValueError(f"env reset: command {command!r} is not finite")
         start = np.zeros(2) if self.terrain is None else offset  # the tile is centred on 0
+        if options.get("start_shift") is not None:
+            shift = np.asarray(options["start_shift"], dtype=float)
+            if shift.shape != (2,) or not np.all(np.isfinite(shift)):
+                raise ValueError(f"env reset: start_shift {options['start_shift']!r} must be "
+                                 "two finite numbers [m]")
+            start = start + shift
         prepare_walk(self.parts, context, self.scenario, xy=start, heading=heading,
                      heights=None if self.terrain is None else self.terrain.heights)
         randomised = self._randomise(rng)
@@ -205,7 +224,7 @@ class TqbotEnv(gym.Env):
         self._episode = dict(
             steps=0, tile=list(self.tile_key), heading=heading, command=command,
             start=start.copy(),
-            previous_action=np.zeros(self.task.num_actions),
+            previous_action=np.clip(self.policy_system.prior, -1.0, 1.0),
             previous_leg_velocity=np.zeros(12), air_time=np.zeros(4),
             terms={k: 0.0 for k in self._reward_weights}, reward=0.0, distance=0.0,
             last_xy=start.copy(), roll=[], pitch=[], **randomised)
@@ -216,8 +235,6 @@ class TqbotEnv(gym.Env):
         r = self.randomization
         if not r.enabled:
             return {}
-        from pydrake.geometry import ProximityProperties, RoleAssign
-        from pydrake.multibody.plant import CoulombFriction
         friction = float(rng.uniform(r.friction_min, r.friction_max))
         payload = float(rng.uniform(0.0, r.payload_max))
         sg_context = self._scene_graph.GetMyMutableContextFromRoot(self.context)
@@ -275,7 +292,30 @@ class TqbotEnv(gym.Env):
         info["joint_positions"] = measured["joint_positions"]
         if terminated or truncated:
             info["episode"] = self.episode_summary(measured["fell"])
+            self._update_curriculum(info["episode"])
         return observation, float(reward), terminated, truncated, info
+
+    def _terrain_scale(self, options) -> float:
+        if options.get("terrain_scale") is not None:
+            scale = float(options["terrain_scale"])
+            if not 0.0 <= scale <= 1.0:
+                raise ValueError(f"env reset: terrain_scale {scale!r} must be in [0, 1]")
+            return scale
+        if self._curriculum is not None:
+            return self.curriculum_level / int(self._curriculum["levels"])
+        return 1.0
+
+    def _update_curriculum(self, episode) -> None:
+        """legged_gym's game-inspired rule: up a level after an episode without a fall that
+        went far enough, down one after a fall (applied at the next tile redraw)."""
+        c = self._curriculum
+        if c is None:
+            return
+        if episode["fell"]:
+            self.curriculum_level = max(0, self.curriculum_level - 1)
+        elif episode["forward_m"] >= float(c["promote_forward_m"]):
+            self.curriculum_level = min(int(c["levels"]), self.curriculum_level + 1)
+        episode["curriculum_level"] = self.curriculum_level
 
     # --- measurement ---------------------------------------------------------------------------
 
@@ -330,7 +370,8 @@ class TqbotEnv(gym.Env):
 
     def _info(self) -> dict:
         e = self._episode
-        return dict(time_s=e["steps"] * self.dt, command=e["command"], tile=e["tile"])
+        return dict(time_s=e["steps"] * self.dt, command=e["command"], tile=e["tile"],
+                    terrain_scale=self.tile_scale)
 
     def episode_summary(self, fall_reason=None) -> dict:
         """The finished (or running) episode: reward terms, distance, forward displacement in the
@@ -345,7 +386,7 @@ class TqbotEnv(gym.Env):
                     mean_speed_mps=forward / max(e["steps"] * self.dt, 1e-9),
                     stability_value=stability, fell=fall_reason is not None,
                     fall_reason=fall_reason, command=e["command"], tile=e["tile"],
-                    heading=e["heading"])
+                    heading=e["heading"], terrain_scale=self.tile_scale)
 
 
 __all__ = ["TqbotEnv", "reference_positions", "SimulationDiverged", "PRIVILEGED_SIZE"]

@@ -6,14 +6,29 @@ feedback — over the same episodes: the same rough tiles (terrain seeds from a 
 never uses), start places, headings and commands.
 """
 
+import copy
 import json
 from pathlib import Path
 
 import numpy as np
 
 from tqbot_drake.atomic import write_text_atomic
+from tqbot_drake.rl.env import TqbotEnv
+from tqbot_drake.rl.policy import TorchActor, load_policy_file, policy_file
+from tqbot_drake.rl.tasks import ConfigError, load_prior
 
 EVAL_TERRAIN_SEED = 10 ** 9  # training envs use 1000·seed + i: never this range
+# Consecutive evaluation episodes share a tile (at their own start places and headings): a
+# redraw moves every block through SceneGraph.ChangeShape, whose cost grows with the number
+# of anchored geometries — measured 2.0 s a 48 × 48 tile on a quiet machine and 26 s with both
+# cores busy, against 3-8 s for a whole 20 s episode. 10 per tile: 50 episodes on 5 tiles.
+EPISODES_PER_TILE = 10
+
+
+def episode_reset(seed: int, i: int, per_tile: int = EPISODES_PER_TILE) -> tuple[int, dict]:
+    """(reset seed, reset options) of evaluation episode ``i``: its own start place and
+    heading, on tile ``i // per_tile`` of the evaluation stream ``seed``."""
+    return 1000 * int(seed) + int(i), {"tile_seed": int(i) // int(per_tile)}
 
 
 def aggregate(episodes) -> dict:
@@ -29,10 +44,39 @@ def aggregate(episodes) -> dict:
                             for k in episodes[0]["terms"]})
 
 
+def paired_difference(arm, baseline, key: str, resamples: int = 10000, seed: int = 0) -> dict:
+    """The paired difference arm − baseline of an episode metric (``key``: ``forward_m``,
+    ``distance_m``) over the same episodes: its mean, a 95 % percentile-bootstrap interval of
+    the mean (``resamples`` resamples of the episodes, seeded), and in how many episodes the
+    arm was ahead."""
+    a = np.array([e[key] for e in arm], dtype=float)
+    b = np.array([e[key] for e in baseline], dtype=float)
+    if a.shape != b.shape or not len(a):
+        raise ValueError(f"paired episodes differ in number: {len(a)} and {len(b)}")
+    d = a - b
+    rng = np.random.default_rng(seed)
+    means = d[rng.integers(0, len(d), (resamples, len(d)))].mean(axis=1)
+    low, high = np.percentile(means, [2.5, 97.5])
+    return dict(mean=float(d.mean()), ci95=[float(low), float(high)],
+                std=float(d.std(ddof=1)) if len(d) > 1 else 0.0,
+                ahead=int((d > 0).sum()), behind=int((d < 0).sum()), episodes=len(d))
+
+
+def compare_arms(arm, baseline) -> dict:
+    """`paired_difference` of net forward displacement and of travel distance, and the falls
+    of each arm, over the same episodes."""
+    return dict(forward_m=paired_difference(arm, baseline, "forward_m"),
+                distance_m=paired_difference(arm, baseline, "distance_m"),
+                falls=int(sum(e["fell"] for e in arm)),
+                baseline_falls=int(sum(e["fell"] for e in baseline)),
+                both_fell=int(sum(a["fell"] and b["fell"] for a, b in zip(arm, baseline))))
+
+
 def _run(env, episodes: int, seed: int, external: bool):
     results, joints = [], None
     for i in range(episodes):
-        env.reset(seed=1000 * seed + i)
+        reset_seed, options = episode_reset(seed, i)
+        env.reset(seed=reset_seed, options=options)
         trace = []
         while True:
             _, _, terminated, truncated, info = env.step(
@@ -48,30 +92,57 @@ def _run(env, episodes: int, seed: int, external: bool):
 
 
 def evaluate(policy, episodes: int = 5, terrain: str | None = None, seed: int = 0,
-             scenario=None, out: str | Path | None = None, duration: float | None = None):
-    """Evaluates a checkpoint (file or folder); returns {"policy", "baseline", "episodes"}."""
-    import copy
+             scenario=None, out: str | Path | None = None, duration: float | None = None,
+             baseline: str = "none"):
+    """Evaluates an exported policy (``policy.pt`` or its run folder) against a baseline arm
+    on the same episodes; returns {"policy", "baseline", "episodes", "comparison", ...}.
 
-    from tqbot_drake.rl.env import TqbotEnv
-    from tqbot_drake.rl.policy import TorchActor, checkpoint_path, load_checkpoint
-    from tqbot_drake.rl.tasks import ConfigError
+    ``baseline``: ``none`` — the same gait without feedback (zero action, no prior);
+    ``constant`` — the constant action of the policy's prior (``env.prior``; for a policy
+    trained without one, the stored prior ``constant_offsets``): the learned part removed;
+    or the path of another exported policy of the same task.
+    """
+
+    # Deferred: gymnasium (the optional [rl] extras); pydrake (not on the robot's computer).
     if episodes < 1:
         raise ConfigError(f"--episodes must be at least 1, got {episodes}")
-    path = checkpoint_path(policy)
-    checkpoint = load_checkpoint(path)
-    info = checkpoint["infos"]
+    path = policy_file(policy)
+    _, info = load_policy_file(path)
     config = copy.deepcopy(info["config"])
     if duration is not None:
         if not duration > 0:
             raise ConfigError(f"--duration must be positive, got {duration}")
         config["env"]["episode_s"] = float(duration)
-    kwargs = dict(task=info["task"], scenario=scenario, config=config, terrain=terrain,
+    kwargs = dict(task=info["task"], scenario=scenario, terrain=terrain,
                   terrain_seed=EVAL_TERRAIN_SEED + seed)
-    with_policy, joints_policy = _run(TqbotEnv(actor=TorchActor(checkpoint), **kwargs),
+    with_policy, joints_policy = _run(TqbotEnv(actor=TorchActor(path), config=config, **kwargs),
                                       episodes, seed, external=False)
-    baseline, joints_baseline = _run(TqbotEnv(**kwargs), episodes, seed, external=True)
-    result = dict(policy=aggregate(with_policy), baseline=aggregate(baseline),
-                  episodes=[dict(policy=p, baseline=b) for p, b in zip(with_policy, baseline)],
+    if baseline == "none":
+        base_config = copy.deepcopy(config)
+        base_config["env"]["prior"], base_config["env"]["prior_feedback"] = "none", None
+        base_env, external, label = TqbotEnv(config=base_config, **kwargs), True, "no feedback"
+    elif baseline == "constant":
+        base_config = copy.deepcopy(config)
+        if base_config["env"].get("prior_feedback") is None:
+            base_config["env"]["prior"] = "constant_offsets"
+            base_config["env"]["prior_feedback"] = load_prior("constant_offsets")["feedback_rad"]
+        base_env, external = TqbotEnv(config=base_config, **kwargs), True
+        label = f"constant ({base_config['env']['prior']})"
+    else:
+        other = policy_file(baseline)
+        _, other_info = load_policy_file(other)
+        if other_info["task"] != info["task"]:
+            raise ConfigError(f"--baseline {baseline}: a {other_info['task']} policy, not "
+                              f"{info['task']}")
+        other_config = copy.deepcopy(other_info["config"])
+        other_config["env"]["episode_s"] = config["env"]["episode_s"]
+        base_env = TqbotEnv(actor=TorchActor(other), config=other_config, **kwargs)
+        external, label = False, str(other)
+    baseline_episodes, joints_baseline = _run(base_env, episodes, seed, external=external)
+    result = dict(policy=aggregate(with_policy), baseline=aggregate(baseline_episodes),
+                  baseline_arm=label, comparison=compare_arms(with_policy, baseline_episodes),
+                  episodes=[dict(policy=p, baseline=b)
+                            for p, b in zip(with_policy, baseline_episodes)],
                   checkpoint=str(path), task=info["task"],
                   terrain=terrain or ("rough" if info["task"].startswith("feedback") else "flat"))
     if out is not None:
@@ -85,8 +156,10 @@ def evaluate(policy, episodes: int = 5, terrain: str | None = None, seed: int = 
 def plot_evaluation(result, run_dir: Path, joints_policy, joints_baseline, out: Path):
     """learning_curve.png (from the run's history.json, if any), reward_terms.png and
     joint_trajectories.png (first episode, left-front leg, with and without the policy)."""
+    # Deferred: matplotlib (slow to load, only plots need it).
     import matplotlib
     matplotlib.use("Agg")
+    # Deferred: matplotlib (slow to load, only plots need it).
     import matplotlib.pyplot as plt
     history = Path(run_dir) / "history.json"
     if history.exists():
@@ -129,4 +202,5 @@ def plot_evaluation(result, run_dir: Path, joints_policy, joints_baseline, out: 
     plt.close(fig)
 
 
-__all__ = ["evaluate", "aggregate", "plot_evaluation", "EVAL_TERRAIN_SEED"]
+__all__ = ["evaluate", "aggregate", "plot_evaluation", "paired_difference", "compare_arms",
+           "episode_reset", "EVAL_TERRAIN_SEED", "EPISODES_PER_TILE"]

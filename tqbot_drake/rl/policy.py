@@ -1,16 +1,20 @@
-"""The policy as a Drake LeafSystem, and the observation it sees.
+"""The policy as a Drake LeafSystem, the observation it sees, and the exported policy file.
 
 `PolicySystem` is the one place an observation is assembled and an action becomes the
 controller's 45-entry ``feedback`` (SPEC eq. 4.17). It runs a periodic discrete update at the
 policy rate (50 Hz): the update reads the inputs, builds the actor observation from them and
-the previous action (its own state), gets the new action — from the torch actor it carries, or,
-while training, from its ``action`` input port, which the environment fixes — and stores the
-action and its feedback as discrete state. ``feedback`` and ``action`` are state outputs: no
-direct feedthrough, so the deployed diagram and the training env apply an action at the same
-instant (one policy period after the observation it answers).
+the previous action (its own state), gets the learned action — from the actor it carries, or,
+while training, from its ``action`` input port, which the environment fixes — adds the task's
+prior (a constant action, `Task.prior_action`; zero without one), clips the sum to the action
+space and stores it and its feedback as discrete state. ``feedback`` and ``action`` are state
+outputs: no direct feedthrough, so the deployed diagram and the training env apply an action
+at the same instant (one policy period after the observation it answers).
 
-`FeedbackPolicy` and `SpinePolicy` load a checkpoint written by `tqbot train` and run the actor
-there with one torch thread and no autograd. `load_policy_system(path)` picks the right one.
+Deployment needs torch and this module only — not rsl-rl, gymnasium or the trainers. Every
+learner writes its policy as ``policy.pt``: the actor as TorchScript (observation normaliser
+included), observation → learned action, with the run's task and configuration stored in the
+same file (`save_policy_file`). `load_policy_system(path, scenario)` builds the `PolicySystem`
+from it; `FeedbackPolicy` and `SpinePolicy` check the kind.
 
 Actor observation (what TQbot measures, in this order): the 16 motors' positions relative to the
 standing pose and their velocities (``tqbot.measured_joint_state``), the IMU's roll and pitch
@@ -18,23 +22,52 @@ and its angular rate, cos and sin of the 4 hip oscillators' phases (the controll
 state), the previous action, and the commanded forward speed (spine task).
 """
 
+import json
+import os
 from pathlib import Path
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from tqbot_drake.actuators import MEASURED_JOINT_STATE_SIZE
-from tqbot_drake.controller import roll_pitch_yaw
-from tqbot_drake.cpg import FEEDBACK_SIZE, NUM_OSCILLATORS
+from tqbot_drake.cpg import NUM_OSCILLATORS
+from tqbot_drake.leg_kinematics import standing_leg_angles
+from tqbot_drake.metrics import roll_pitch_yaw
 from tqbot_drake.model import NUM_ACTUATORS
-from tqbot_drake.rl.tasks import ConfigError
+from tqbot_drake.rl.tasks import ConfigError, check_config, make_task, upgrade_config
+from tqbot_drake.spine_statics import neutral_winch_command
+from tqbot_drake.walking import run_walk
 
 HIP_OSCILLATORS = np.arange(8, 12)  # SPEC §4.1: 8-11 are the hips, LF, LR, RF, RR
+POLICY_FILE = "policy.pt"  # the exported actor in a run folder (TorchScript + metadata)
+_METADATA = "tqbot_policy.json"  # the metadata's name inside the TorchScript archive
+FORMAT = 1
+
+
+def reference_positions(scenario) -> np.ndarray:
+    """(16,) the motors' positions in the standing pose (legs by IK; winches at the cable
+    spine's pretension, or 0 with the joint spine): the actor sees positions relative to it."""
+    winch = (neutral_winch_command(scenario)[0] if scenario.robot.spine.model == "cables"
+             else np.zeros(4))
+    return np.concatenate([standing_leg_angles(scenario).reshape(12), winch])
 
 
 def actor_observation_size(task) -> int:
     return 2 * NUM_ACTUATORS + 2 + 3 + 2 * len(HIP_OSCILLATORS) + task.num_actions + \
         task.num_commands
+
+
+def observation_layout(task) -> dict:
+    """Feature group → slice of the actor observation (the ES learner's inputs)."""
+    n = NUM_ACTUATORS
+    start_action = 2 * n + 5 + 2 * len(HIP_OSCILLATORS)
+    return dict(joint_positions=slice(0, n), joint_velocities=slice(n, 2 * n),
+                attitude=slice(2 * n, 2 * n + 2), angular_velocity=slice(2 * n + 2, 2 * n + 5),
+                hip_phase=np.r_[2 * n + 5:2 * n + 13],
+                gait_phase=np.array([2 * n + 5, 2 * n + 9]),  # cos, sin of the LF hip
+                previous_action=slice(start_action, start_action + task.num_actions),
+                command=slice(start_action + task.num_actions,
+                              start_action + task.num_actions + task.num_commands))
 
 
 def actor_observation(measured, attitude, angular_velocity, phases, previous_action, command,
@@ -76,14 +109,23 @@ class PolicySystem(LeafSystem):
         - action
         - observation
 
-    Actions are clipped to the action space [-1, 1] (the documented bound of every task) before
-    they are stored; a non-finite action raises.
+    Args:
+        task: the `Task`.
+        config: the learning configuration (its policy rate, action scales and prior).
+        q_reference: (16,) the standing pose the observation's positions are relative to.
+        actor: a callable observation → learned action; None exports the ``action`` input
+            (the learned part, fixed by a training env).
+
+    The stored action is clip(prior + learned, -1, 1) (the documented action space of every
+    task); a non-finite learned action raises.
     """
 
     def __init__(self, task, config, q_reference, actor=None):
         super().__init__()
         self.task = task
+        self.config = config
         self._map = task.feedback_map(config)
+        self.prior = task.prior_action(config)
         self._q_reference = np.asarray(q_reference, dtype=float).copy()
         self._actor = actor
         n_a = task.num_actions
@@ -95,8 +137,10 @@ class PolicySystem(LeafSystem):
         self._command = (self.DeclareVectorInputPort("command", task.num_commands)
                          if task.num_commands else None)
         self._action_in = self.DeclareVectorInputPort("action", n_a) if actor is None else None
-        self._action_state = self.DeclareDiscreteState(n_a)
-        self._feedback_state = self.DeclareDiscreteState(FEEDBACK_SIZE)
+        # The policy starts with the prior applied (a zero learned part).
+        self._action_state = self.DeclareDiscreteState(np.clip(self.prior, -1.0, 1.0))
+        self._feedback_state = self.DeclareDiscreteState(self._map @ np.clip(self.prior,
+                                                                             -1.0, 1.0))
         self.DeclarePeriodicDiscreteUpdateEvent(1.0 / float(config["env"]["policy_rate_hz"]),
                                                 0.0, self._update)
         self.DeclareStateOutputPort("feedback", self._feedback_state)
@@ -104,6 +148,10 @@ class PolicySystem(LeafSystem):
         self.DeclareVectorOutputPort("observation", actor_observation_size(task),
                                      self._calc_observation)
         self._no_command = np.zeros(0)
+
+    def gait_schedule(self):
+        """The gait schedule the policy was trained with (its task's)."""
+        return self.task.gait_schedule()
 
     def observation(self, context) -> np.ndarray:
         command = self._command.Eval(context) if self._command is not None else self._no_command
@@ -117,31 +165,87 @@ class PolicySystem(LeafSystem):
 
     def _update(self, context, discrete_state):
         if self._actor is None:
-            action = self._action_in.Eval(context)
+            learned = self._action_in.Eval(context)
         else:
-            action = self._actor(self.observation(context))
-        action = np.clip(check_action(action, self.task.num_actions), -1.0, 1.0)
+            learned = self._actor(self.observation(context))
+        action = np.clip(self.prior + check_action(learned, self.task.num_actions), -1.0, 1.0)
         discrete_state.get_mutable_vector(self._action_state).SetFromVector(action)
         discrete_state.get_mutable_vector(self._feedback_state).SetFromVector(self._map @ action)
 
 
+# -- the policy file ------------------------------------------------------------------------------
+
+def save_policy_file(module, path, metadata: dict) -> None:
+    """Writes ``module`` (a torch module, observation (1, n) → learned action (1, n_a)) as
+    TorchScript with ``metadata`` (task, config, learner, ...) inside, atomically."""
+
+    # Deferred: torch (the optional [rl] extras).
+    import torch
+    path = Path(path)
+    scripted = module if isinstance(module, torch.jit.ScriptModule) else torch.jit.script(module)
+    tmp = path.with_name(f".{path.name}.tmp")
+    scripted.save(str(tmp), _extra_files={_METADATA: json.dumps(dict(metadata, format=FORMAT))})
+    os.replace(tmp, path)
+
+
+def policy_file(path) -> Path:
+    """The policy file of a run folder (``policy.pt``), or the file given."""
+    path = Path(path)
+    if path.is_dir():
+        candidate = path / POLICY_FILE
+        if not candidate.is_file():
+            raise FileNotFoundError(
+                f"no {POLICY_FILE} in {path}: an exported policy is what runs as a LeafSystem "
+                f"(a run folder written by an older tqbot holds only its training checkpoint: "
+                f"`tqbot export-policy {path}` writes it)")
+        return candidate
+    if not path.exists():
+        raise FileNotFoundError(f"no policy at {path}")
+    return path
+
+
+def load_policy_file(path):
+    """(TorchScript module, metadata) of a policy file or run folder."""
+    # Deferred: torch (the optional [rl] extras).
+    import torch
+    path = policy_file(path)
+    extra = {_METADATA: ""}
+    try:
+        module = torch.jit.load(str(path), map_location="cpu", _extra_files=extra)
+    except Exception as e:  # noqa: BLE001 — torch raises many types for a bad file
+        raise ConfigError(
+            f"{path} is not an exported tqbot policy (TorchScript){_hint(path)}: "
+            f"{str(e).splitlines()[0] if str(e) else type(e).__name__}") from e
+    try:
+        metadata = json.loads(extra[_METADATA])
+    except ValueError:
+        metadata = None
+    if not isinstance(metadata, dict) or "task" not in metadata or "config" not in metadata:
+        raise ConfigError(f"{path} is TorchScript but carries no tqbot policy metadata")
+    metadata["config"] = upgrade_config(metadata["config"])
+    check_config(metadata["config"])
+    module.eval()
+    return module, metadata
+
+
+def _hint(path: Path) -> str:
+    if path.name.startswith("model_"):
+        return (f"; {path.name} is a training checkpoint: give the run folder (its "
+                f"{POLICY_FILE}), or `tqbot export-policy {path}`")
+    return ""
+
+
 class TorchActor:
-    """A checkpoint's actor as a callable observation → action (deterministic mean), one torch
-    thread, no autograd."""
+    """An exported policy's actor as a callable observation → learned action (the
+    deterministic mean), one torch thread, no autograd."""
 
-    def __init__(self, checkpoint: dict):
+    def __init__(self, path):
+        # Deferred: torch (the optional [rl] extras).
         import torch
-
-        from tqbot_drake.rl.training import build_model, make_models_cfg
         torch.set_num_threads(1)
-        info = checkpoint["infos"]
-        model = build_model(make_models_cfg(info["config"]), "actor", info["observation_sizes"],
-                            info["num_actions"])
-        model.load_state_dict(checkpoint["actor_state_dict"])
-        model.eval()
-        self._module = model.as_jit().eval()
+        self._module, self.metadata = load_policy_file(path)
         self._torch = torch
-        self._buffer = torch.zeros(1, info["observation_sizes"]["policy"])
+        self._buffer = torch.zeros(1, int(self.metadata["observation_size"]))
 
     def __call__(self, observation) -> np.ndarray:
         with self._torch.inference_mode():
@@ -149,65 +253,71 @@ class TorchActor:
             return self._module(self._buffer)[0].numpy().astype(float)
 
 
-def checkpoint_path(path) -> Path:
-    """A checkpoint file, or the newest checkpoint in a folder (``model_latest.pt`` first)."""
-    path = Path(path)
-    if path.is_dir():
-        latest = path / "model_latest.pt"
-        if latest.exists():
-            return latest
-        candidates = sorted(path.glob("model_*.pt"), key=lambda p: p.stat().st_mtime)
-        if not candidates:
-            raise FileNotFoundError(f"no checkpoint (model_*.pt) in {path}")
-        return candidates[-1]
-    if not path.exists():
-        raise FileNotFoundError(f"no policy checkpoint at {path}")
-    return path
-
-
-def load_checkpoint(path) -> dict:
-    """The checkpoint dict (see `checkpoint_path`), checked for what a policy system needs."""
-    import torch
-    path = checkpoint_path(path)
-    try:
-        checkpoint = torch.load(path, weights_only=False, map_location="cpu")
-    except Exception as e:  # noqa: BLE001 — torch raises many types for a bad file
-        raise ConfigError(f"{path} is not a readable torch checkpoint: {e}") from e
-    info = checkpoint.get("infos") if isinstance(checkpoint, dict) else None
-    if not isinstance(info, dict) or "task" not in info or "actor_state_dict" not in checkpoint:
-        raise ConfigError(f"{path} is not a tqbot policy checkpoint (written by `tqbot train`)")
-    return checkpoint
-
-
-def _policy_from_checkpoint(path, scenario, expect: str | None):
-    from tqbot_drake.rl.env import reference_positions
-    from tqbot_drake.rl.tasks import make_task
-    checkpoint = load_checkpoint(path)
-    info = checkpoint["infos"]
+def load_policy_system(path, scenario, expect: str | None = None) -> PolicySystem:
+    """The `PolicySystem` of an exported policy (``policy.pt`` or its run folder), with the
+    standing pose of ``scenario``; ``expect`` ("feedback" or "spine") checks the kind."""
+    actor = TorchActor(path)
+    info = actor.metadata
     task = make_task(info["task"], info["config"])
     if expect is not None and task.kind != expect:
         raise ConfigError(f"{path} holds a {task.kind} policy ({task.name}), not a {expect} one")
-    system = PolicySystem(task, info["config"], reference_positions(scenario),
-                          TorchActor(checkpoint))
+    system = PolicySystem(task, info["config"], reference_positions(scenario), actor)
     system.set_name(f"policy_{task.name}")
+    system.metadata = info
     return system
 
 
 def FeedbackPolicy(path, scenario) -> PolicySystem:  # noqa: N802 — a system "class" by role
-    """The `PolicySystem` of a feedback-task checkpoint (file or folder)."""
-    return _policy_from_checkpoint(path, scenario, "feedback")
+    """The `PolicySystem` of a feedback-task policy (file or folder)."""
+    return load_policy_system(path, scenario, "feedback")
 
 
 def SpinePolicy(path, scenario) -> PolicySystem:  # noqa: N802
-    """The `PolicySystem` of a spine-task checkpoint (file or folder)."""
-    return _policy_from_checkpoint(path, scenario, "spine")
+    """The `PolicySystem` of a spine-task policy (file or folder)."""
+    return load_policy_system(path, scenario, "spine")
 
 
-def load_policy_system(path, scenario) -> PolicySystem:
-    """The `PolicySystem` of any tqbot checkpoint (file or folder)."""
-    return _policy_from_checkpoint(path, scenario, None)
+def policy_command(task, command: float | None, allow_outside: bool = False) -> float | None:
+    """The speed command a policy runs with: the middle of its trained range when None. A
+    command outside the trained range is refused unless ``allow_outside``; a feedback policy
+    takes none."""
+    if task.command_range is None:
+        if command is not None:
+            raise ConfigError(f"--command: the {task.name} policy takes no speed command")
+        return None
+    low, high = task.command_range
+    if command is None:
+        return float(0.5 * (low + high))
+    if not np.isfinite(command):
+        raise ConfigError(f"--command {command!r} m/s is not finite")
+    if not low <= command <= high and not allow_outside:
+        raise ConfigError(f"--command {command:g} m/s is outside the {task.name} policy's "
+                          f"trained range [{low:g}, {high:g}] m/s (--allow-untrained-command "
+                          f"runs it anyway)")
+    return float(command)
+
+
+def walk_policy(scenario, path, duration: float = 20.0, command: float | None = None,
+                allow_outside: bool = False, **kwargs):
+    """`run_walk` with an exported policy in the loop (its task's gait; ``command``: see
+    `policy_command`). ``kwargs`` go to `run_walk` (meshcat, spine_model, start_xy, ...)."""
+    task = load_policy_metadata_task(path)
+    command = policy_command(task, command, allow_outside)
+
+    def feedback(s):
+        return load_policy_system(path, s)
+    return run_walk(scenario, duration=duration, schedule=task.gait_schedule(),
+                    feedback=feedback, command=command, **kwargs)
+
+
+def load_policy_metadata_task(path):
+    """The `Task` of an exported policy (reads its file)."""
+    _, info = load_policy_file(path)
+    return make_task(info["task"], info["config"])
 
 
 __all__ = ["PolicySystem", "FeedbackPolicy", "SpinePolicy", "load_policy_system",
-           "TorchActor", "actor_observation", "actor_observation_size", "load_checkpoint",
-           "checkpoint_path", "check_action"]
+           "TorchActor", "actor_observation", "actor_observation_size", "observation_layout",
+           "check_action", "reference_positions", "save_policy_file", "load_policy_file",
+           "policy_file", "policy_command", "walk_policy", "load_policy_metadata_task",
+           "POLICY_FILE"]

@@ -16,6 +16,7 @@ with a user's YAML file; unknown keys are refused with their dotted name.
 
 import copy
 import dataclasses
+import json
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,7 @@ import yaml
 
 from tqbot_drake.cpg import FEEDBACK_SIZE, NUM_OUTPUTS, Gait, load_gait
 from tqbot_drake.errors import UserError
+from tqbot_drake.rl import rewards
 
 DEFAULT_CONFIG = Path(__file__).with_name("default.yaml")
 FEEDBACK_VARIANTS = ("offset", "amplitude", "all")
@@ -56,6 +58,19 @@ class Task:
     @property
     def num_commands(self) -> int:
         return 0 if self.command_range is None else 1
+
+    def prior_action(self, config) -> np.ndarray:
+        """(n_a,) the prior in action units: its entries for this task's targets over their
+        scales (zeros without a prior). A prior beyond the action space [-1, 1] is refused."""
+        prior = config["env"].get("prior_feedback")
+        if prior is None:
+            return np.zeros(self.num_actions)
+        action = np.linalg.pinv(self.feedback_map(config)) @ np.asarray(prior, dtype=float)
+        if np.any(np.abs(action) > 1.0 + 1e-9):
+            raise ConfigError(f"env.prior {config['env'].get('prior')!r} needs actions "
+                              f"{action.round(3).tolist()} beyond the action space [-1, 1] at "
+                              f"the configured scales")
+        return action
 
     def feedback_map(self, config) -> np.ndarray:
         """M (45 × n_a): feedback = M · a, with the configuration's scale per family."""
@@ -120,9 +135,21 @@ def _is_open(name: str) -> bool:
     return name.startswith("env.rewards.") or name in ("ppo.obs_groups",)
 
 
+def upgrade_config(config: dict) -> dict:
+    """A configuration saved by an earlier version (a shipped policy's), completed with the
+    keys added since at their defaults (prior none, no curriculum, the ES block)."""
+    default = default_config()
+    config = copy.deepcopy(config)
+    for key in ("prior", "prior_feedback", "curriculum"):
+        config["env"].setdefault(key, default["env"][key])
+    config.setdefault("es", default["es"])
+    return config
+
+
 def load_config(path: str | Path | None = None, data: str | None = None) -> dict:
-    """The default configuration layered with a YAML file (or text); checked."""
-    config = yaml.safe_load(DEFAULT_CONFIG.read_text())
+    """The default configuration layered with a YAML file (or text); checked, with its prior
+    resolved (``env.prior_feedback``)."""
+    config = default_config()
     if path is not None or data is not None:
         try:
             text = Path(path).read_text() if path is not None else data
@@ -135,35 +162,218 @@ def load_config(path: str | Path | None = None, data: str | None = None) -> dict
         if not isinstance(update, dict):
             raise ConfigError(f"{path or 'configuration text'} must hold a mapping")
         config = _merge(config, update, "")
+    resolve_prior(config)
     check_config(config)
     return config
 
 
-def check_config(config: dict) -> None:
-    """Refuses values the environment cannot use, naming the key."""
-    from tqbot_drake.rl import rewards
+def default_config() -> dict:
+    """``default.yaml`` as a dict (a fresh copy)."""
+    return yaml.safe_load(DEFAULT_CONFIG.read_text())
+
+
+# -- priors -----------------------------------------------------------------------------------
+
+PRIORS_DIR = Path(__file__).with_name("priors")
+
+
+def prior_path(name: str) -> Path:
+    """The file of a stored prior: a name in ``tqbot_drake/rl/priors`` or a path."""
+    path = Path(name)
+    if path.suffix == ".json" or path.exists():
+        return path
+    return PRIORS_DIR / f"{name}.json"
+
+
+def load_prior(name: str) -> dict:
+    """A stored prior: ``{"feedback_rad": [45], "source": {...}, ...}``, checked."""
+    path = prior_path(name)
+    if not path.is_file():
+        known = sorted(p.stem for p in PRIORS_DIR.glob("*.json"))
+        raise ConfigError(f"env.prior = {name!r}: no prior file {path} (stored priors: "
+                          f"{', '.join(known) or 'none'})")
+    try:
+        prior = json.loads(path.read_text())
+    except ValueError as e:
+        raise ConfigError(f"env.prior = {name!r}: {path} is not valid JSON: {e}") from e
+    _check_feedback_vector(prior.get("feedback_rad") if isinstance(prior, dict) else None,
+                           f"env.prior = {name!r} ({path}): feedback_rad")
+    return prior
+
+
+def _check_feedback_vector(values, name: str) -> None:
+    if (not isinstance(values, list) or len(values) != FEEDBACK_SIZE
+            or not all(_is_number(v) and np.isfinite(v) for v in values)):
+        raise ConfigError(f"{name} must list {FEEDBACK_SIZE} finite numbers (F^x, F^r, F^v "
+                          f"of the 15 output oscillators) [rad], got {values!r}")
+
+
+def resolve_prior(config: dict) -> dict:
+    """Fills ``env.prior_feedback`` from ``env.prior`` (in place; returns the config). A
+    configuration that already carries the numbers (a run's config.yaml) keeps them."""
     env = config["env"]
-    for key in ("policy_rate_hz", "episode_s"):
-        if not float(env[key]) > 0:
-            raise ConfigError(f"env.{key} = {env[key]!r} must be positive")
-    redraw = env["terrain_redraw_episodes"]
-    if isinstance(redraw, bool) or not isinstance(redraw, int) or redraw < 1:
-        raise ConfigError(f"env.terrain_redraw_episodes = {redraw!r} must be an integer ≥ 1")
-    for key in ("start_range", "heading_range"):
-        if not float(env[key]) >= 0:
-            raise ConfigError(f"env.{key} = {env[key]!r} must not be negative")
+    name = env.get("prior", "none")
+    if not isinstance(name, str):
+        raise ConfigError(f"env.prior must be `none`, a stored prior's name or a path, got "
+                          f"{name!r}")
+    if name == "none":
+        if env.get("prior_feedback") is not None:
+            raise ConfigError("env.prior_feedback is set but env.prior is none: give the prior "
+                              "by name (env.prior), not as numbers")
+        return config
+    if env.get("prior_feedback") is None:
+        env["prior_feedback"] = [float(v) for v in load_prior(name)["feedback_rad"]]
+    return config
+
+
+# -- validation -------------------------------------------------------------------------------
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _check_types(default, value, name: str) -> None:
+    """``value`` has the type of the default configuration's entry (numbers for numbers,
+    lists for lists, ...); mappings recursively."""
+    if isinstance(default, dict):
+        if not isinstance(value, dict):
+            raise ConfigError(f"{name} must be a mapping, got {value!r}")
+        for key, sub in value.items():
+            if key in default:
+                _check_types(default[key], sub, f"{name}.{key}")
+    elif isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ConfigError(f"{name} must be true or false, got {value!r}")
+    elif isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{name} must be an integer, got {value!r}")
+    elif isinstance(default, float):
+        if not _is_number(value) or not np.isfinite(value):
+            raise ConfigError(f"{name} must be a finite number, got {value!r}")
+    elif isinstance(default, str):
+        if not isinstance(value, str):
+            raise ConfigError(f"{name} must be a string, got {value!r}")
+    elif isinstance(default, list):
+        if not isinstance(value, list):
+            raise ConfigError(f"{name} must be a list, got {value!r}")
+        if default and _is_number(default[0]):
+            if not all(_is_number(v) and np.isfinite(v) for v in value):
+                raise ConfigError(f"{name} must list finite numbers, got {value!r}")
+        elif default and isinstance(default[0], str):
+            if not all(isinstance(v, str) for v in value):
+                raise ConfigError(f"{name} must list names, got {value!r}")
+
+
+# (dotted name, rule): "positive" > 0, "nonnegative" >= 0, "count" integer >= 1, "unit" in
+# [0, 1]; a tuple is the allowed values.
+_RANGES = {
+    "env.policy_rate_hz": "positive", "env.episode_s": "positive",
+    "env.start_range": "nonnegative", "env.heading_range": "nonnegative",
+    "env.terrain_redraw_episodes": "count", "env.tracking_sigma_sq": "positive",
+    "env.feet_air_time_target": "nonnegative",
+    "env.curriculum.levels": "count", "env.curriculum.start_level": "nonnegative",
+    "env.curriculum.promote_forward_m": "nonnegative",
+    "es.population": "count", "es.sigma0": "positive", "es.episodes_per_candidate": "count",
+    "es.episode_s": "positive", "es.fall_penalty_m": "nonnegative",
+    "ppo.num_steps_per_env": "count", "ppo.save_interval": "count",
+    "ppo.actor.activation": ("elu", "relu", "tanh", "selu", "lrelu", "sigmoid"),
+    "ppo.critic.activation": ("elu", "relu", "tanh", "selu", "lrelu", "sigmoid"),
+    "ppo.actor.distribution_cfg.init_std": "positive",
+    "ppo.algorithm.num_learning_epochs": "count", "ppo.algorithm.num_mini_batches": "count",
+    "ppo.algorithm.clip_param": "positive", "ppo.algorithm.gamma": "unit",
+    "ppo.algorithm.lam": "unit", "ppo.algorithm.value_loss_coef": "nonnegative",
+    "ppo.algorithm.entropy_coef": "nonnegative", "ppo.algorithm.learning_rate": "positive",
+    "ppo.algorithm.max_grad_norm": "positive", "ppo.algorithm.desired_kl": "positive",
+    "ppo.algorithm.schedule": ("fixed", "adaptive"),
+}
+FEATURE_GROUPS = ("joint_positions", "joint_velocities", "attitude", "angular_velocity",
+                  "hip_phase", "gait_phase", "command")
+FITNESS = ("forward", "tracking", "reward")
+
+
+def _lookup(config: dict, dotted: str):
+    value = config
+    for key in dotted.split("."):
+        if not isinstance(value, dict) or key not in value:
+            return None
+        value = value[key]
+    return value
+
+
+def _check_range(name: str, value, rule) -> None:
+    if isinstance(rule, tuple):
+        if value not in rule:
+            raise ConfigError(f"{name} = {value!r} must be one of {', '.join(rule)}")
+        return
+    ok = dict(positive=lambda v: v > 0, nonnegative=lambda v: v >= 0,
+              count=lambda v: v >= 1, unit=lambda v: 0 <= v <= 1)[rule](value)
+    if not ok:
+        words = dict(positive="positive", nonnegative="not negative", count="at least 1",
+                     unit="between 0 and 1")[rule]
+        raise ConfigError(f"{name} = {value!r} must be {words}")
+
+
+def check_config(config: dict) -> None:
+    """Refuses what the learners cannot use, naming the dotted key: unknown keys, wrong types
+    (against ``default.yaml``), values out of range, unknown reward terms, feature groups or
+    fitness names, a command range that is not 0 ≤ low ≤ high."""
+    default = default_config()
+    if not isinstance(config, dict):
+        raise ConfigError(f"a learning configuration is a mapping, got {config!r}")
+    for key in config:
+        if key not in default:
+            raise ConfigError(f"{key} is not a learning configuration key "
+                              f"(known here: {', '.join(default)})")
+    for key in default:
+        if key not in config and key != "es":  # configurations saved before the ES learner
+            raise ConfigError(f"the learning configuration has no {key} block")
+    for key, block in config.items():
+        _check_types(default[key], block, key)
+    for name, rule in _RANGES.items():
+        value = _lookup(config, name)
+        if value is not None:
+            _check_range(name, value, rule)
+    env = config["env"]
     for block in ("action_scale", "spine_action_scale"):
         for family in FAMILIES:
-            if not float(env[block][family]) > 0:
-                raise ConfigError(f"env.{block}.{family} must be positive")
+            if family not in env[block]:
+                raise ConfigError(f"env.{block} has no {family} scale")
+            _check_range(f"env.{block}.{family}", env[block][family], "positive")
+    for gait, value in env["commands"].items():
+        if (not isinstance(value, list) or len(value) != 2
+                or not all(_is_number(v) for v in value) or not 0 <= value[0] <= value[1]):
+            raise ConfigError(f"env.commands.{gait} = {value!r} must be [low, high] [m/s] "
+                              "with 0 ≤ low ≤ high")
     for kind, terms in env["rewards"].items():
+        if not isinstance(terms, dict):
+            raise ConfigError(f"env.rewards.{kind} must map reward terms to weights")
         for term, weight in terms.items():
             if term not in rewards.TERMS:
                 raise ConfigError(f"env.rewards.{kind}.{term} is not a reward term "
                                   f"(known: {', '.join(rewards.TERMS)})")
-            if isinstance(weight, bool) or not isinstance(weight, (int, float)):
+            if not _is_number(weight) or not np.isfinite(weight):
                 raise ConfigError(f"env.rewards.{kind}.{term} = {weight!r} must be a number")
+    if env.get("prior_feedback") is not None:
+        _check_feedback_vector(env["prior_feedback"], "env.prior_feedback")
+    curriculum = env.get("curriculum")
+    if curriculum and curriculum["start_level"] > curriculum["levels"]:
+        raise ConfigError(f"env.curriculum.start_level = {curriculum['start_level']} must not "
+                          f"exceed env.curriculum.levels = {curriculum['levels']}")
+    es = config.get("es")
+    if es is not None:
+        for kind in ("feedback", "spine"):
+            for group in es["inputs"].get(kind, []):
+                if group not in FEATURE_GROUPS:
+                    raise ConfigError(f"es.inputs.{kind}: {group!r} is not a feature group "
+                                      f"(known: {', '.join(FEATURE_GROUPS)})")
+            if es["fitness"].get(kind) not in FITNESS:
+                raise ConfigError(f"es.fitness.{kind} = {es['fitness'].get(kind)!r} must be "
+                                  f"one of {', '.join(FITNESS)}")
+        if es["population"] < 2:
+            raise ConfigError(f"es.population = {es['population']} must be at least 2")
 
 
 __all__ = ["Task", "make_task", "load_config", "check_config", "without_spine_motion",
+           "default_config", "resolve_prior", "load_prior", "prior_path", "upgrade_config",
+           "PRIORS_DIR", "FEATURE_GROUPS", "FITNESS",
            "ConfigError", "TASK_NAMES", "FEEDBACK_VARIANTS", "SPINE_GAITS", "FAMILIES"]

@@ -28,14 +28,29 @@ import json
 import multiprocessing as mp
 import os
 import time
+import traceback
 from pathlib import Path
 
 import numpy as np
 import yaml
 from rsl_rl.env import VecEnv
+from rsl_rl.models import MLPModel
+from rsl_rl.runners import OnPolicyRunner
+from tqdm import tqdm
 
 from tqbot_drake.atomic import write_text_atomic
-from tqbot_drake.rl.tasks import ConfigError
+from tqbot_drake.experiments.cells import die_with_parent
+from tqbot_drake.rl.env import TqbotEnv
+from tqbot_drake.rl.policy import POLICY_FILE, save_policy_file
+from tqbot_drake.rl.tasks import (
+    ConfigError,
+    check_config,
+    load_config,
+    make_task,
+    resolve_prior,
+    upgrade_config,
+)
+from tqbot_drake.scenario import load_scenario
 
 CHECKPOINT = "model_latest.pt"
 
@@ -50,9 +65,9 @@ def make_models_cfg(config: dict) -> dict:
 
 def build_model(cfg: dict, name: str, observation_sizes: dict, output_dim: int):
     """rsl-rl's `MLPModel` for ``name`` ("actor" or "critic") as `OnPolicyRunner` builds it,
+    # Deferred: tensordict, torch (the optional [rl] extras).
     from a `make_models_cfg` configuration and the observation groups' sizes."""
     import torch
-    from rsl_rl.models import MLPModel
     from tensordict import TensorDict
     obs = TensorDict({k: torch.zeros(1, int(n)) for k, n in observation_sizes.items()},
                      batch_size=[1])
@@ -83,10 +98,10 @@ class EnvGroup:
     returned observation is the new episode's, rsl-rl's convention)."""
 
     def __init__(self, task, config, scenario_yaml, seeds, terrain=None):
+        # Deferred: torch (the optional [rl] extras).
         import torch
         torch.set_num_threads(1)
-        from tqbot_drake.rl.env import TqbotEnv
-        from tqbot_drake.scenario import load_scenario
+        # Deferred: gymnasium (the optional [rl] extras).
         scenario = load_scenario(data=scenario_yaml) if scenario_yaml else load_scenario()
         self.envs = [TqbotEnv(task, scenario, config, terrain=terrain, terrain_seed=seed,
                               build_seed=seed) for seed in seeds]
@@ -116,6 +131,7 @@ class EnvGroup:
 
     def rollout(self, weights, steps: int):
         """`steps` steps with the learner's actor and critic (Ray backend): a fragment."""
+        # Deferred: tensordict, torch (the optional [rl] extras).
         import torch
         from tensordict import TensorDict
         actor, critic = self._ensure_models(weights)
@@ -170,7 +186,6 @@ def _worker(conn, args, cpu):
     Pinned because the envs step in lockstep: unpinned, Linux wakes both workers on the core
     of the learner that woke them, and two workers of one env each stepped at 11.9 ms instead
     of 7.4 ms (measured, 130 steps, flat trot on this 2-core machine)."""
-    from tqbot_drake.experiments.cells import die_with_parent
     die_with_parent()  # a killed training leaves no workers behind (they were seen to stay)
     if cpu is not None:
         os.sched_setaffinity(0, {cpu})
@@ -186,7 +201,6 @@ def _worker(conn, args, cpu):
     except KeyboardInterrupt:
         pass
     except Exception as e:  # noqa: BLE001 — reported to the learner, which raises it
-        import traceback
         conn.send(("error", f"{type(e).__name__}: {e}\n{traceback.format_exc()}"))
     finally:
         conn.close()
@@ -211,9 +225,9 @@ class TqbotVecEnvBase(VecEnv):
     """The `VecEnv` attributes of `num_envs` envs of a task, and their observations."""
 
     def _set_shape(self, task, config, num_envs):
+        # Deferred: torch (the optional [rl] extras).
         import torch
 
-        from tqbot_drake.rl.tasks import make_task
         self.task = make_task(task, config)
         self.num_envs, self.num_actions = num_envs, self.task.num_actions
         self.max_episode_length = int(round(config["env"]["episode_s"]
@@ -222,6 +236,7 @@ class TqbotVecEnvBase(VecEnv):
         self.device, self.cfg = "cpu", config["env"]
 
     def _tensordict(self, obs):
+        # Deferred: tensordict, torch (the optional [rl] extras).
         import torch
         from tensordict import TensorDict
         return TensorDict({k: torch.from_numpy(v) for k, v in obs.items()},
@@ -272,6 +287,7 @@ class LocalVecEnv(TqbotVecEnvBase):
         return [self._receive(pipe) for pipe in self._pipes]
 
     def step(self, actions):
+        # Deferred: torch (the optional [rl] extras).
         import torch
         actions = actions.detach().cpu().numpy()
         results = self._gather("step", [(actions[indices],) for indices in self._slices])
@@ -300,6 +316,7 @@ class LocalVecEnv(TqbotVecEnvBase):
 
 def episode_log(episodes) -> dict:
     """rsl-rl's ``extras["episode"]``: per finished episode, each reward term and metric."""
+    # Deferred: torch (the optional [rl] extras).
     import torch
     log = {}
     for name in episodes[0]["terms"]:
@@ -318,6 +335,7 @@ class RayCollector:
     def __init__(self, task, config, num_envs: int, workers: int, seed: int = 0,
                  scenario_yaml: str | None = None, terrain: str | None = None,
                  address: str | None = None):
+        # Deferred: ray (the optional [rl] extras).
         import ray
         self._ray = ray
         if not ray.is_initialized():
@@ -336,6 +354,7 @@ class RayCollector:
 
     def collect(self, alg, logger, cfg, steps: int, num_actions: int):
         """One iteration's rollout into `alg`'s storage; returns the last observations."""
+        # Deferred: tensordict, torch (the optional [rl] extras).
         import torch
         from tensordict import TensorDict
         weights = self._ray.put(dict(actor=alg._raw_actor.state_dict(),
@@ -405,6 +424,55 @@ def save_checkpoint(runner, path: Path, infos: dict) -> None:
     os.replace(tmp, path)
 
 
+def zero_last_layer(actor, num_actions: int) -> None:
+    """Zeroes the mean rows of the actor's last linear layer: the learned part of the action
+    starts at exactly zero (the prior's residual; Silver et al. 2018)."""
+    # Deferred: torch (the optional [rl] extras).
+    import torch
+    last = [m for m in actor.mlp.modules() if isinstance(m, torch.nn.Linear)][-1]
+    with torch.no_grad():
+        last.weight[:num_actions].zero_()
+        last.bias[:num_actions].zero_()
+
+
+def export_actor(actor, path: Path, infos: dict, iteration: int, env_steps: int) -> None:
+    """``policy.pt``: the rsl-rl actor (normaliser, MLP, deterministic mean) as TorchScript
+    with the run's task and configuration: what deployment loads, with torch alone."""
+    metadata = dict(task=infos["task"], config=infos["config"],
+                    num_actions=int(infos["num_actions"]),
+                    observation_size=int(infos["observation_sizes"]["policy"]),
+                    learner="ppo", iteration=int(iteration), env_steps=int(env_steps))
+    save_policy_file(actor.as_jit(), path, metadata)
+
+
+def export_checkpoint(checkpoint, out: Path | None = None) -> Path:
+    """Exports a PPO checkpoint (``model_*.pt``, or a run folder's ``model_latest.pt``) as a
+    policy file (default: ``policy.pt`` beside it); returns its path."""
+    # Deferred: torch (the optional [rl] extras).
+    import torch
+    path = Path(checkpoint)
+    if path.is_dir():
+        path = path / CHECKPOINT
+    if not path.is_file():
+        raise FileNotFoundError(f"no PPO checkpoint at {path}")
+    try:
+        data = torch.load(path, weights_only=False, map_location="cpu")
+    except Exception as e:  # noqa: BLE001 — torch raises many types for a bad file
+        raise ConfigError(f"{path} is not a readable torch checkpoint: {e}") from e
+    info = data.get("infos") if isinstance(data, dict) else None
+    if not isinstance(info, dict) or "task" not in info or "actor_state_dict" not in data:
+        raise ConfigError(f"{path} is not a tqbot PPO checkpoint (written by `tqbot train`)")
+    info = dict(info, config=upgrade_config(info["config"]))
+    model = build_model(make_models_cfg(info["config"]), "actor", info["observation_sizes"],
+                        info["num_actions"])
+    model.load_state_dict(data["actor_state_dict"])
+    model.eval()
+    out = Path(out) if out is not None else path.with_name(POLICY_FILE)
+    export_actor(model, out, info, data.get("iter", info.get("history_tail", {}).get(
+        "iteration", -1)), info.get("history_tail", {}).get("env_steps", 0))
+    return out
+
+
 def train(task: str, out: str | Path, *, envs: int = 2, workers: int = 1, iterations: int = 10,
           config: dict | None = None, config_path: str | None = None, resume: bool = False,
           backend: str = "local", address: str | None = None, seed: int = 0,
@@ -414,10 +482,9 @@ def train(task: str, out: str | Path, *, envs: int = 2, workers: int = 1, iterat
     With `resume` the run in `out` continues from ``model_latest.pt`` with the configuration
     saved there (a different `config` or `config_path` is refused).
     """
+    # Deferred: torch (the optional [rl] extras).
     import torch
-    from rsl_rl.runners import OnPolicyRunner
 
-    from tqbot_drake.rl.tasks import check_config, load_config, make_task
     torch.set_num_threads(1)
     out = Path(out)
     saved = out / "config.yaml"
@@ -430,14 +497,18 @@ def train(task: str, out: str | Path, *, envs: int = 2, workers: int = 1, iterat
         if config is not None or config_path is not None:
             raise ConfigError("--resume continues with the run's saved config.yaml; "
                               "do not pass --config")
-        config, seed = run["config"], run["seed"]
+        config, seed = upgrade_config(run["config"]), run["seed"]
         envs, scenario_yaml = run["envs"], run["scenario"]
         check_config(config)
     else:
         if (out / CHECKPOINT).exists():
             raise FileExistsError(f"{out} already holds a training run; use --resume or "
                                   "another --out")
-        config = config or load_config(config_path)
+        if config is not None:
+            config = resolve_prior(upgrade_config(config))
+            check_config(config)
+        else:
+            config = load_config(config_path)
         out.mkdir(parents=True, exist_ok=True)
         write_text_atomic(saved, yaml.safe_dump(dict(
             task=task, seed=seed, envs=envs, scenario=scenario_yaml, config=config),
@@ -462,10 +533,12 @@ def train(task: str, out: str | Path, *, envs: int = 2, workers: int = 1, iterat
         if resume:
             runner.load(str(out / CHECKPOINT))
             runner.current_learning_iteration += 1
+        elif config["env"].get("prior_feedback") is not None:
+            zero_last_layer(runner.alg.get_policy(), task_spec.num_actions)
         infos = dict(task=task, config=config, num_actions=task_spec.num_actions,
                      observation_sizes={k: int(v.shape[-1])
                                         for k, v in env.get_observations().items()},
-                     seed=seed)
+                     seed=seed, learner="ppo")
         summary = _learn(runner, env, collector, cfg, iterations, out, infos, progress,
                          task_spec.num_actions, max_wall_s)
     finally:
@@ -476,8 +549,8 @@ def train(task: str, out: str | Path, *, envs: int = 2, workers: int = 1, iterat
 
 def _learn(runner, env, collector, cfg, iterations, out, infos, progress, num_actions,
            max_wall_s):
+    # Deferred: torch (the optional [rl] extras).
     import torch
-    from tqdm import tqdm
     alg, logger = runner.alg, runner.logger
     steps = cfg["num_steps_per_env"]
     alg.train_mode()
@@ -526,6 +599,7 @@ def _learn(runner, env, collector, cfg, iterations, out, infos, progress, num_ac
         history.append(record)
         write_text_atomic(history_path, json.dumps(history) + "\n")
         save_checkpoint(runner, out / CHECKPOINT, infos | dict(history_tail=record))
+        export_actor(runner.alg.get_policy(), out / POLICY_FILE, infos, it, record["env_steps"])
         if it % cfg["save_interval"] == 0:
             save_checkpoint(runner, out / f"model_{it}.pt", infos)
         bar.set_postfix(reward=f"{mean_reward:.3f}" if mean_reward is not None else "-",
@@ -542,6 +616,7 @@ def _learn(runner, env, collector, cfg, iterations, out, infos, progress, num_ac
                 final_mean_reward=last.get("mean_reward"), checkpoint=str(out / CHECKPOINT))
 
 
-__all__ = ["train", "LocalVecEnv", "RayCollector", "EnvGroup", "save_checkpoint",
+__all__ = ["train", "export_checkpoint", "export_actor", "zero_last_layer",
+           "LocalVecEnv", "RayCollector", "EnvGroup", "save_checkpoint",
            "make_models_cfg", "build_model", "scatter", "scatter_obs", "split_envs",
            "episode_log", "CHECKPOINT"]

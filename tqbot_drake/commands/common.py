@@ -1,0 +1,97 @@
+"""What the command modules share: option types, the scenario option, summaries.
+
+Drake-free (`tqbot bridge` runs on the robot's computer, which has no pydrake): anything that
+needs Drake is imported inside the command that uses it.
+"""
+
+import argparse
+import math
+from pathlib import Path
+
+from tqbot_drake.errors import UserError
+
+PRESETS_DIR = Path(__file__).resolve().parent.parent / "scenarios"
+
+
+def number(kind, check, wanted):
+    """An argparse type: `kind` (int or float, finite) satisfying `check`."""
+    def parse(text):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {wanted}") from None
+        if kind is float and not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+        if not check(value):
+            raise argparse.ArgumentTypeError(f"must be {wanted}, got {text}")
+        return value
+    parse.__name__ = wanted
+    return parse
+
+
+positive_float = number(float, lambda v: v > 0, "a positive number")
+positive_int = number(int, lambda v: v > 0, "a positive integer")
+nonnegative_int = number(int, lambda v: v >= 0, "a non-negative integer")
+finite_float = number(float, lambda v: True, "a number")
+
+
+def scenario(args):
+    """The `Scenario` of ``--scenario`` (a file or a preset name), or the defaults."""
+    # Deferred: pydrake (not on the robot's computer).
+    from tqbot_drake.scenario import load_scenario
+    return load_scenario(args.scenario) if args.scenario else load_scenario()
+
+
+def scenario_path(args):
+    """The --scenario file for the Drake-free hardware commands (a preset name resolves to
+    its file under tqbot_drake/scenarios)."""
+    if not args.scenario:
+        return None
+    path = Path(args.scenario)
+    preset = PRESETS_DIR / f"{args.scenario}.yaml"
+    return preset if not path.exists() and preset.is_file() else path
+
+
+def aligned(summary: dict, key_width: int, value_format: str = "") -> str:
+    """One aligned ``key: value`` line per entry."""
+    return "\n".join(f"{key:>{key_width}}: {format(value, value_format)}"
+                     for key, value in summary.items())
+
+
+def add_study_options(p, out: str, duration: float = 20.0) -> None:
+    """A cell study's run length, where its cells run (tqbot_drake.experiments.cells), its
+    output directory and --json."""
+    p.add_argument("--duration", type=positive_float, default=duration, help="[s] per run")
+    p.add_argument("--workers", type=positive_int, default=2,
+                   help="parallel worker processes (local Ray: its CPUs)")
+    p.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="worker processes or one Ray task per cell")
+    p.add_argument("--address", help="Ray cluster address (ray backend; default: a local Ray)")
+    p.add_argument("--out", default=out)
+    p.add_argument("--json", action="store_true")
+
+
+def library_gaits(names) -> list[str]:
+    """`names`, all of them gaits of the library (the whole library when None)."""
+    # Deferred: pydrake (not on the robot's computer).
+    from tqbot_drake.cpg import gait_names
+    library = gait_names()
+    unknown = sorted(set(names or ()) - set(library))
+    if unknown:
+        raise UserError(f"unknown gait(s) {unknown}; the library has {library}")
+    return list(names) if names else library
+
+
+
+
+class Outcome:
+    """A command's result with an exit code other than 0 (e.g. `tqbot bridge` after a
+    driver fault): `tqbot` prints the result as for any command, then exits with ``code``."""
+
+    def __init__(self, result, code: int):
+        self.result, self.code = result, code
+
+
+__all__ = ["number", "positive_float", "positive_int", "nonnegative_int", "finite_float",
+           "scenario", "scenario_path", "aligned", "add_study_options", "library_gaits",
+           "Outcome"]
