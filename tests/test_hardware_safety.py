@@ -119,35 +119,102 @@ def test_rejects_malformed_messages_and_counts_them(bad):
     assert s.tick(now=0.0).within(s.config)
 
 
-def test_watchdog_damps_three_periods_after_the_last_command_then_goes_passive():
+def _statuses(s, first: int, last: int, P: float) -> None:
+    """The bridge's statuses first..last (one per period), published on time."""
+    for k in range(first, last + 1):
+        s.observe(k * 3333, np.zeros(N), LEVEL)
+        s.published(k * 3333, k * P)
+
+
+def test_watchdog_applies_a_late_command_within_the_hold_window():
+    """Jitter is not death: a command 8 periods late (inside the 12-period window) is applied
+    and counted late; the last command is held in between; nothing trips."""
+    config = _config()
+    P = 1.0 / config.control_rate_hz
+    W = config.hold_window_s
+    assert W / P == pytest.approx(12)
+    s = _started(config)
+    s.published(0, 0.0)
+    assert s.receive(_cmd(0, 0, _vector(q=np.full(N, 0.1))), now=0.8e-3) is None
+    _statuses(s, 1, 8, P)
+    for k in range(1, 9):  # the controller stalls: the bridge holds its last command
+        out = s.tick(now=k * P)
+        assert s.mode == RUN and out.q[0] == pytest.approx(0.1) and out.kp[0] == 150.0
+    assert not s.check_watchdog(now=8 * P + 0.5e-3)
+    assert s.receive(_cmd(8 * 3333, 8, _vector(q=np.full(N, 0.2))), now=8 * P + 0.6e-3) is None
+    assert s.mode == RUN and s.counters["watchdog_trips"] == 0
+    assert s.counters["late_commands"] == 1 and s.tick(now=9 * P).q[0] == pytest.approx(0.2)
+    assert s.gap_histogram()["6-12"] == 1 and s.max_gap == pytest.approx(8 * P - 0.2e-3)
+    _statuses(s, 9, 9, P)
+    assert s.receive(_cmd(9 * 3333, 9), now=9 * P + 0.7e-3) is None  # back on time
+    assert s.counters["late_commands"] == 1 and s.gap_histogram()["0-1.5"] == 1
+
+
+def test_watchdog_damps_after_the_hold_window_then_goes_passive():
     config = _config(passive_after_s=0.05)
     P = 1.0 / config.control_rate_hz
+    W = config.hold_window_s
     lat = 0.8e-3  # the controller's answer latency
     s = _started(config)
     s.published(0, 0.0)
     s.receive(_cmd(0, 0), now=lat)          # answers status 0; then the controller dies
     assert s.watchdog_deadline is None      # nothing unanswered
-    for k in (1, 2):
+    _statuses(s, 1, 13, P)
+    for k in range(1, 13):
         assert s.tick(now=k * P).kp[0] == 150.0 and s.mode == RUN
-        s.observe(k * 3333, np.zeros(N), LEVEL)
-        s.published(k * 3333, k * P)
-    assert s.watchdog_deadline == pytest.approx(lat + 3 * P)  # 3 periods after the command
-    assert not s.check_watchdog(now=lat + 3 * P - 1e-4)
-    assert s.check_watchdog(now=lat + 3 * P)  # the bridge wakes at the deadline: damping
+    assert s.watchdog_deadline == pytest.approx(lat + W)  # the window after the command
+    assert not s.check_watchdog(now=lat + W - 1e-4)
+    assert s.check_watchdog(now=lat + W)  # the bridge wakes at the deadline: damping
     assert s.mode == DAMPING and s.counters["watchdog_trips"] == 1
-    out = s.tick(now=4 * P)  # the next tick, within one period, sends it
+    out = s.tick(now=13 * P)  # the next tick, within one period, sends it
     assert (out.kp == 0).all() and (out.kd == config.damping_kd).all() and (out.tau == 0).all()
-    assert s.receive(_cmd(6666, 1), now=4.1 * P) == "mode"  # RUN while stopped: refused
-    assert not s.tick(now=lat + 3 * P + config.passive_after_s - 1e-3).passive
-    out = s.tick(now=lat + 3 * P + config.passive_after_s)
+    assert s.receive(_cmd(13 * 3333, 13), now=13.1 * P) == "mode"  # after: refused, sticky
+    assert not s.tick(now=lat + W + config.passive_after_s - 1e-3).passive
+    out = s.tick(now=lat + W + config.passive_after_s)
     assert s.mode == PASSIVE and out.passive
     # A new controller re-arms with a sequence of its own (lower than the old one's).
-    s.observe(9999, np.zeros(N), LEVEL)
-    assert s.receive(_cmd(9999, 0, mode=tqbot_command_t.MODE_REARM), now=1.0) is None
+    s.observe(99999, np.zeros(N), LEVEL)
+    assert s.receive(_cmd(99999, 0, mode=tqbot_command_t.MODE_REARM), now=1.0) is None
     assert s.mode == HOLD
-    s.observe(13332, np.zeros(N), LEVEL)
-    assert s.receive(_cmd(13332, 1), now=1.0) is None
+    s.observe(103332, np.zeros(N), LEVEL)
+    assert s.receive(_cmd(103332, 1), now=1.0) is None
     assert s.mode == RUN
+
+
+def _from(controller_id, utime, seq, mode=tqbot_command_t.MODE_RUN):
+    return make_command(utime, seq, _vector() if mode == tqbot_command_t.MODE_RUN else None,
+                        mode, controller_id=controller_id).encode()
+
+
+def test_one_controller_at_a_time_and_only_a_rearm_after_a_stop_hands_over():
+    A, B = 111, 222
+    config = _config()
+    P = 1.0 / config.control_rate_hz
+    s = _started(config)
+    s.published(0, 0.0)
+    assert s.receive(_from(A, 0, 0), now=0.001) is None  # A takes the robot out of HOLD
+    assert s.controller_id == A and s.status_fields()["controller_id"] == A
+    _statuses(s, 1, 1, P)
+    # B answers the same status first: refused whatever its mode; A's command still applies.
+    for mode in (tqbot_command_t.MODE_RUN, tqbot_command_t.MODE_DAMP,
+                 tqbot_command_t.MODE_REARM):
+        assert s.receive(_from(B, 3333, 1, mode), now=P + 0.001) == "controller"
+    assert s.receive(_from(A, 3333, 1), now=P + 0.002) is None
+    assert s.counters["rejected_controller"] == 3 and s.mode == RUN
+    assert s.counters["commands_applied"] == 2
+    # A stops the robot; B's RUN is still refused (another controller's), but B's explicit
+    # re-arm after the stop hands the robot to B, and then A is refused.
+    _statuses(s, 2, 2, P)
+    assert s.receive(_from(A, 6666, 2, tqbot_command_t.MODE_DAMP), now=2 * P + 0.001) is None
+    assert s.mode == DAMPING
+    _statuses(s, 3, 3, P)
+    assert s.receive(_from(B, 9999, 0), now=3 * P + 0.001) == "controller"
+    assert s.receive(_from(B, 9999, 0, tqbot_command_t.MODE_REARM), now=3 * P + 0.002) is None
+    assert s.mode == HOLD and s.controller_id == B
+    _statuses(s, 4, 4, P)
+    assert s.receive(_from(A, 13332, 4), now=4 * P + 0.001) == "controller"
+    assert s.receive(_from(B, 13332, 1), now=4 * P + 0.002) is None
+    assert s.mode == RUN and s.counters["rejected_controller"] == 5
 
 
 def test_watchdog_does_not_blame_the_controller_for_a_late_bridge():
@@ -255,6 +322,9 @@ def test_winch_rate_limit_is_the_spines_one_radian_per_second(scenario):
     ("hardware: {chains: [{port: /dev/x, ids: [0, 1, 2, 3], actuators: [0, 1, 2, 3]}]}",
      "hardware.chains[0]"),
     ("hardware: {joint_lower: [" + ", ".join(["5"] * 16) + "]}", "hardware.joint_lower[0]"),
+    ("hardware: {hold_window_s: 0.001}", "hardware.hold_window_s"),
+    ("hardware: {realtime_priority: 100}", "hardware.realtime_priority"),
+    ("hardware: {watchdog_periods: 3}", "hardware.watchdog_periods"),
 ])
 def test_bad_hardware_config_names_the_field(text, field):
     with pytest.raises(ScenarioError, match=field.replace("[", r"\[").replace("]", r"\]")):

@@ -6,7 +6,14 @@ of Drake at its top, and the bridge's own modules none at all.
 
 import time
 
-from tqbot_drake.commands.common import Outcome, aligned, positive_float, scenario, scenario_path
+from tqbot_drake.commands.common import (
+    Outcome,
+    aligned,
+    nonnegative_int,
+    positive_float,
+    scenario,
+    scenario_path,
+)
 from tqbot_drake.hardware.bridge import run_bridge
 from tqbot_drake.hardware.demo import run_demo
 from tqbot_drake.hardware.replay import replay_log
@@ -20,7 +27,7 @@ def cmd_bridge(args):
 
     log = args.log or f"out/bridge/bridge_{time.strftime('%Y%m%d_%H%M%S')}.lcmlog"
     summary = run_bridge(args.driver, scenario_path(args), args.lcm_url, args.duration, log,
-                         args.summary)
+                         args.summary, realtime_priority=args.rt_priority)
     summary["log"] = log
     return Outcome(summary, 1) if summary["error"] else summary
 
@@ -33,7 +40,8 @@ def cmd_control(args) -> dict:
         s.hardware.lcm_url = args.lcm_url
     return run_control(s, args.gait, args.policy, args.speed_command, args.duration,
                        first_status_timeout=args.wait, rearm=args.rearm,
-                       allow_outside=args.allow_untrained_command)
+                       allow_outside=args.allow_untrained_command,
+                       realtime_priority=args.rt_priority)
 
 
 def cmd_replay_log(args) -> dict:
@@ -41,7 +49,13 @@ def cmd_replay_log(args) -> dict:
 
 
 def cmd_lcm_demo(args) -> dict:
-    return run_demo(args.duration, args.out, scenario_path(args))
+    return run_demo(args.duration, args.out, scenario_path(args), load=args.load)
+
+
+def _realtime_option(p) -> None:
+    p.add_argument("--rt-priority", type=nonnegative_int, default=None,
+                   help="SCHED_FIFO priority (1-99; 0: none; default the scenario's "
+                   "hardware.realtime_priority; the controller runs one below it)")
 
 
 def register(add) -> None:
@@ -57,6 +71,7 @@ def register(add) -> None:
     p.add_argument("--log", help="LCM event log of the run (default out/bridge/bridge_<time>"
                    ".lcmlog)")
     p.add_argument("--summary", help="write the run's summary JSON here")
+    _realtime_option(p)
     p.add_argument("--json", action="store_true")
     p = add("control", cmd_control, "the walking controller against the robot over LCM, "
             "one command per status", text=lambda r, a: aligned(r, 18, ".6g"))
@@ -73,6 +88,7 @@ def register(add) -> None:
                    help="[s] to wait for the first status")
     p.add_argument("--rearm", action="store_true",
                    help="re-arm a bridge found in damping, passive or e-stop")
+    _realtime_option(p)
     p.add_argument("--json", action="store_true")
     p = add("replay-log", cmd_replay_log, "plot a bridge's LCM event log (commands vs measured, "
             "IMU, modes) and optionally replay it in Meshcat", text=lambda r, a: aligned(r, 20))
@@ -84,6 +100,8 @@ def register(add) -> None:
             "processes in a private network namespace, walking the trot",
             text=lambda r, a: aligned(r, 24))
     p.add_argument("--duration", type=positive_float, default=5.0, help="[s] of walking")
+    p.add_argument("--load", type=nonnegative_int, default=0,
+                   help="CPU hogs (busy loops) running beside the demo: a busy machine")
     p.add_argument("--out", default="out/lcm_demo")
     p.add_argument("--json", action="store_true")
 

@@ -31,6 +31,7 @@ from tqbot_drake.errors import UserError
 from tqbot_drake.hardware.config import NUM_MOTORS, HardwareConfig, load_hardware_config
 from tqbot_drake.hardware.drivers import A1Driver
 from tqbot_drake.hardware.messages import MODE_NAMES, no_gc_pauses, tqbot_status_t
+from tqbot_drake.hardware.realtime import request_realtime
 from tqbot_drake.hardware.safety import DAMPING, MotorCommand, Supervisor
 from tqbot_drake.hardware.sim_driver import SimDriver  # Drake only once built
 
@@ -61,6 +62,7 @@ class Bridge:
         self.sent_mode_times = []  # (time, mode) of the ticks whose motor command changed mode
         self._sent_mode = None
         self._stop = False
+        self.realtime = None  # what `run_bridge` got of real-time scheduling
         self._subscription = lc.subscribe(config.command_channel, self._on_command)
 
     def _on_command(self, channel, data) -> None:
@@ -210,7 +212,11 @@ class Bridge:
                       first_command_monotonic_s=self.first_command_time,
                       first_command_utime_s=None if self.first_command_utime is None
                       else self.first_command_utime * 1e-6,
-                      last_command_monotonic_s=self.last_command_time)
+                      last_command_monotonic_s=self.last_command_time,
+                      command_gap_periods=self.supervisor.gap_histogram(),
+                      max_command_gap_ms=self.supervisor.max_gap * 1e3,
+                      hold_window_ms=self.config.hold_window_s * 1e3,
+                      realtime=self.realtime)
         if hasattr(self.driver, "summary"):
             result["driver"] = self.driver.summary()
         return result
@@ -250,15 +256,20 @@ def make_driver(name: str, config: HardwareConfig, scenario_file=None, **kwargs)
 
 
 def run_bridge(driver_name: str, scenario_file=None, lcm_url=None, duration=None,
-               log_path=None, summary_path=None, lc=None) -> dict:
-    """`tqbot bridge`: builds the driver and the LCM instance, runs, writes the summary."""
+               log_path=None, summary_path=None, lc=None,
+               realtime_priority: int | None = None) -> dict:
+    """`tqbot bridge`: builds the driver and the LCM instance, asks for real-time scheduling
+    (``realtime_priority``, default the scenario's ``hardware.realtime_priority``; the
+    summary's ``realtime`` says what was granted), runs, writes the summary."""
     config = load_hardware_config(scenario_file)
+    priority = config.realtime_priority if realtime_priority is None else realtime_priority
     driver = make_driver(driver_name, config, scenario_file)
     if not driver.has_imu:
         print("tqbot bridge: warning: no IMU on this driver: the tilt e-stop is unavailable",
               file=sys.stderr)
     lc = lc if lc is not None else lcm.LCM(lcm_url or config.lcm_url)
     bridge = Bridge(config, driver, lc, log_path)
+    bridge.realtime = request_realtime(priority, "bridge")  # after the build: it may allocate
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, bridge.stop)
     try:

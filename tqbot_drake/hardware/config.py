@@ -79,7 +79,18 @@ class HardwareConfig:
     hold_kp: float = 20.0    # [N·m/rad] holding the measured pose until the first command
     hold_kd: float = 0.5     # [N·m·s/rad] (walk-these-ways' figures)
     damping_kd: float = 2.0  # [N·m·s/rad] watchdog / e-stop damping, kp 0 (assumed, 1-3 usual)
-    watchdog_periods: int = 3  # missed control periods before damping
+    # The watchdog's hold window [s]: a command may come this late after the last one and is
+    # still applied (the last one is held meanwhile); with none for this long, damping. A
+    # dead controller is damped after hold_window_s + one period. 40 ms = 12 periods: the
+    # longest command gap measured over two-process trots was 10 ms quiet and 23 ms with
+    # both cores busy (README, "On the robot"); a hiccup of that size must not stop the
+    # robot, a dead controller must (at 1 m/s the robot travels 4 cm meanwhile).
+    hold_window_s: float = 0.04
+    late_after_periods: float = 1.5  # a command this long after the last one counts as late
+    # Real-time scheduling for `tqbot bridge` (the controller runs one below): SCHED_FIFO at
+    # this priority and locked memory, where permitted (root, CAP_SYS_NICE, an rtprio
+    # limit); 0 asks for neither. (assumed: ros2_control's default FIFO priority is 50.)
+    realtime_priority: int = 50
     passive_after_s: float = 1.0  # [s] of damping without a command → the motors' brake mode
     tilt_limit: float = 1.0  # [rad] |roll| or |pitch| of the middle segment → e-stop (MIT)
     # Calibration: joint angle = direction · (motor output angle − zero_offset) (assumed:
@@ -128,10 +139,17 @@ def validate_hardware_config(config: HardwareConfig) -> HardwareConfig:
             raise ScenarioError(f"hardware.{name} = {value!r} must be positive")
     for name in ("control_rate_hz", "effort_limit", "speed_limit", "winch_rate_limit",
                  "damping_kd", "passive_after_s", "tilt_limit", "gear_ratio", "baud_rate",
-                 "reply_timeout_s", "watchdog_periods"):
+                 "reply_timeout_s", "hold_window_s", "late_after_periods"):
         number(name, getattr(config, name))
     for name in ("hold_kp", "hold_kd"):
         number(name, getattr(config, name), positive=False)
+    if config.hold_window_s < 1.0 / config.control_rate_hz:
+        raise ScenarioError(f"hardware.hold_window_s = {config.hold_window_s} is shorter than "
+                            f"one control period ({1.0 / config.control_rate_hz:.4f} s)")
+    rt = config.realtime_priority
+    if isinstance(rt, bool) or not isinstance(rt, int) or not 0 <= rt <= 99:
+        raise ScenarioError(f"hardware.realtime_priority = {rt!r} must be an integer 0..99 "
+                            "(SCHED_FIFO's range; 0: no real-time scheduling)")
     for name in ("joint_lower", "joint_upper", "kp_max", "kd_max", "direction", "zero_offset"):
         values = getattr(config, name)
         if not isinstance(values, list) or len(values) != NUM_MOTORS:

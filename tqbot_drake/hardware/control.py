@@ -27,6 +27,7 @@ from pydrake.systems.framework import DiagramBuilder
 from tqbot_drake.errors import UserError
 from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
 from tqbot_drake.hardware.messages import MODE_NAMES, make_command, no_gc_pauses
+from tqbot_drake.hardware.realtime import request_realtime
 from tqbot_drake.hardware.safety import STOPPED
 from tqbot_drake.hardware.station import COMMAND_PUBLISHER, STATUS_SUBSCRIBER
 from tqbot_drake.rl.policy import load_policy_system, policy_command
@@ -110,6 +111,7 @@ class ControlLoop:
         self.diagram, self.parts = make_control_diagram(scenario, gait, policy, command,
                                                         self.lcm, allow_outside)
         station = self.parts["station"]
+        self.controller_id = station.GetSubsystemByName("command_encoder").controller_id
         self.publisher = station.GetSubsystemByName(COMMAND_PUBLISHER)
         self.latest = _LatestStatus(self.lcm, self.hw.status_channel)
         self.simulator = Simulator(self.diagram)
@@ -125,6 +127,7 @@ class ControlLoop:
         self.answered = 0
         self._answered_count = self._armed_count = 0
         self.compute = []
+        self.realtime = None  # what `run_control` got of real-time scheduling
 
     def _warm_up(self, duration: float = 0.1) -> None:
         """Runs the controller for ``duration`` on a scratch Context before the first status,
@@ -157,7 +160,7 @@ class ControlLoop:
                                 f"takes no command until re-armed (tqbot control --rearm)")
             self.lcm.Publish(self.hw.command_channel, make_command(
                 self.latest.utime, self.latest.msg.sequence, None,
-                tqbot_command_t.MODE_REARM).encode())
+                tqbot_command_t.MODE_REARM, controller_id=self.controller_id).encode())
         self.t0 = None
         self._answered_count = self._armed_count = self.latest.count
 
@@ -188,7 +191,8 @@ class ControlLoop:
 
     def summary(self) -> dict:
         compute_ms = np.array(self.compute) * 1e3 if self.compute else np.zeros(1)
-        return dict(statuses_answered=self.answered,
+        return dict(statuses_answered=self.answered, controller_id=self.controller_id,
+                    realtime=self.realtime,
                     controller_time_s=float(self.context.get_time()),
                     compute_ms_p50=float(np.percentile(compute_ms, 50)),
                     compute_ms_p99=float(np.percentile(compute_ms, 99)),
@@ -198,9 +202,16 @@ class ControlLoop:
 
 def run_control(scenario, gait="trot", policy=None, command=None, duration=None, lcm=None,
                 first_status_timeout: float = 10.0, status_timeout: float = 0.5,
-                rearm: bool = False, allow_outside: bool = False) -> dict:
-    """Runs the loop of the module docstring; returns `ControlLoop.summary`."""
+                rearm: bool = False, allow_outside: bool = False,
+                realtime_priority: int | None = None) -> dict:
+    """Runs the loop of the module docstring; returns `ControlLoop.summary`. Asks for
+    real-time scheduling one priority below the bridge's (``realtime_priority``, default the
+    scenario's ``hardware.realtime_priority``; the summary's ``realtime`` says what was
+    granted)."""
     loop = ControlLoop(scenario, gait, policy, command, lcm, allow_outside)
+    priority = (scenario.hardware.realtime_priority if realtime_priority is None
+                else realtime_priority)
+    loop.realtime = request_realtime(max(priority - 1, 0) if priority else 0, "control")
     with no_gc_pauses():
         loop.wait(first_status_timeout, "is the bridge running?")
         loop.arm(rearm)

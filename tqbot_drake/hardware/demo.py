@@ -1,8 +1,12 @@
 """``tqbot lcm-demo``: the bridge (sim driver) and the controller as two processes over UDP
 multicast in a private network namespace, walking the trot.
 
-The namespace (``unshare -rn``: a user and network namespace, no root needed) has only a
-loopback interface with multicast on and a route for 224.0.0.0/4, so nothing leaves it. Inside,
+The namespace has only a loopback interface with multicast on and a route for 224.0.0.0/4, so
+nothing leaves it. As root it is ``unshare -n`` (a network namespace: the processes keep the
+right to real-time scheduling, which both ask for); otherwise ``unshare -rn`` (a user and
+network namespace, no root needed, where Linux refuses SCHED_FIFO: both warn and run without).
+``load`` CPU hogs (busy loops, ``nice`` 0, started before and stopped after the demo) make it
+the busy machine the bridge's hold window is for. Inside,
 the demo starts ``tqbot bridge --driver sim`` and ``tqbot control``, watches the statuses, kills
 the controller (SIGKILL) once the robot has walked ``duration`` seconds, lets the bridge run on
 so its watchdog acts, then stops it and reads its summary and log. Then it walks the same trot
@@ -14,8 +18,11 @@ Reported (``--json`` keys): ``distance_m`` (the middle segment's travel until th
 bridge), ``rejected`` (messages the bridge refused), ``watchdog_damping_periods`` (control
 periods from the kill to the bridge's switch to damping; the motors get the damping command at
 the next tick: ``watchdog_damping_command_periods``), ``watchdog_after_last_command_periods``
-(from the last command the bridge accepted to the switch: by design 3, the bridge waking at
-that deadline; more by however late it wakes), ``start_lag_periods`` (how far the controller's
+(from the last command the bridge accepted to the switch: by design the hold window, the
+bridge waking at that deadline; more by however late it wakes), ``late_commands`` (applied
+more than ``late_after_periods`` after the previous one), ``max_command_gap_ms``,
+``command_gap_periods`` (the gaps' histogram), ``watchdog_trips_before_kill``, ``namespace``
+and ``realtime`` (what the bridge was granted), ``start_lag_periods`` (how far the controller's
 clock was ahead of the robot's physics when the first command was applied: the periods from
 the status that command answers to the tick that applied it), and the paths of the log and
 summaries.
@@ -47,8 +54,32 @@ NETNS_SETUP = ("ip link set lo up && ip link set lo multicast on && "
 
 
 def netns_prefix() -> list[str]:
-    """The command prefix running what follows in a fresh loopback-only network namespace."""
-    return ["unshare", "-rn", "sh", "-c", NETNS_SETUP, "sh"]
+    """The command prefix running what follows in a fresh loopback-only network namespace:
+    ``unshare -n`` as root (real-time scheduling stays allowed), else ``unshare -rn``."""
+    return ["unshare", netns_kind(), "sh", "-c", NETNS_SETUP, "sh"]
+
+
+def netns_kind() -> str:
+    """``-n`` as root, ``-rn`` (a user namespace too) otherwise."""
+    return "-n" if os.geteuid() == 0 else "-rn"
+
+
+def start_cpu_hogs(count: int, seconds: float) -> list:
+    """``count`` busy-loop processes that end by themselves after ``seconds`` (and with this
+    one: each polls its parent)."""
+    code = ("import os, time\n"
+            f"end = time.monotonic() + {float(seconds)!r}\n"
+            "parent = os.getppid()\n"
+            "while time.monotonic() < end and os.getppid() == parent:\n"
+            "    sum(range(10000))\n")
+    return [subprocess.Popen([sys.executable, "-c", code]) for _ in range(int(count))]
+
+
+def stop(processes) -> None:
+    for p in processes:
+        if p.poll() is None:
+            p.kill()
+        p.wait()
 
 
 def netns_available() -> str | None:
@@ -60,7 +91,7 @@ def netns_available() -> str | None:
     except (OSError, subprocess.TimeoutExpired) as e:
         return f"unshare failed: {e}"
     if result.returncode != 0:
-        return f"unshare -rn refused: {result.stderr.decode().strip()}"
+        return f"unshare {netns_kind()} refused: {result.stderr.decode().strip()}"
     return None
 
 
@@ -129,6 +160,8 @@ def run_inner(duration: float, out: Path, scenario_file=None, url: str = DEMO_UR
     driver = summary["driver"]
     times, positions = np.array(driver["times_s"]), np.array(driver["positions_m"])
     walked = positions[times <= kill_utime * 1e-6 + 1e-9]
+    trips_before_kill = sum(1 for c in summary["mode_changes"]
+                            if c["mode"] == "damping" and c["monotonic_s"] < kill_time)
     first, last = summary["first_command_monotonic_s"], summary["last_command_monotonic_s"]
     # The controller's clock starts at the status its first command answers; the physics
     # at the tick that applied that command.
@@ -146,15 +179,25 @@ def run_inner(duration: float, out: Path, scenario_file=None, url: str = DEMO_UR
                 watchdog_after_last_command_periods=(damping[0] - last) / period
                 if damping else None,
                 watchdog_trips=summary["watchdog_trips"],
+                watchdog_trips_before_kill=trips_before_kill,
+                late_commands=summary["late_commands"],
+                max_command_gap_ms=summary["max_command_gap_ms"],
+                command_gap_periods=summary["command_gap_periods"],
+                rejected_mode=summary["rejected_mode"],
+                realtime=summary["realtime"], namespace=f"unshare {netns_kind()}",
+                control_realtime="warning: running without real-time" not in
+                (out / "control.log").read_text(),
                 log=str(log_path), bridge_summary=str(summary_path))
 
 
 def run_demo(duration: float = 5.0, out="out/lcm_demo", scenario_file=None,
-             in_process: bool = True) -> dict:
-    """`tqbot lcm-demo`: re-runs itself inside a private namespace, then the one-process
-    reference; returns the report."""
+             in_process: bool = True, load: int = 0) -> dict:
+    """`tqbot lcm-demo`: re-runs itself inside a private namespace (beside ``load`` CPU hogs),
+    then the one-process reference; returns the report."""
     if not duration > 0:
         raise UserError(f"--duration must be positive, got {duration}")
+    if load < 0:
+        raise UserError(f"--load must not be negative, got {load}")
     why = netns_available()
     if why is not None:
         raise UserError(f"the demo needs a private network namespace: {why}")
@@ -165,12 +208,18 @@ def run_demo(duration: float = 5.0, out="out/lcm_demo", scenario_file=None,
     args = ["--duration", str(duration), "--out", str(out), "--report", str(report_path)]
     if scenario_file:
         args += ["--scenario", str(scenario_file)]
-    result = subprocess.run([*netns_prefix(), sys.executable, "-m", "tqbot_drake.hardware.demo",
-                             *args], capture_output=True, text=True)
+    hogs = start_cpu_hogs(load, 90.0 + 10.0 * duration)
+    try:
+        result = subprocess.run([*netns_prefix(), sys.executable, "-m",
+                                 "tqbot_drake.hardware.demo", *args], capture_output=True,
+                                text=True)
+    finally:
+        stop(hogs)
     if result.returncode != 0:
         raise UserError(f"the demo failed inside its namespace: {result.stderr.strip()[-2000:]}")
     report = json.loads(report_path.read_text())
     report_path.unlink()
+    report["load"] = int(load)
     if in_process:
         # Deferred: pydrake (not on the robot's computer).
         from tqbot_drake.scenario import load_scenario

@@ -5,6 +5,7 @@ Arrays are in actuator order (`tqbot_drake.hardware.config`), output side.
 
 import contextlib
 import gc
+import secrets
 
 import numpy as np
 
@@ -15,15 +16,22 @@ COMMAND_FIELDS = ("q", "dq", "kp", "kd", "tau_ff")  # the blocks of the 80-vecto
 MODE_NAMES = {tqbot_status_t.MODE_HOLD: "hold", tqbot_status_t.MODE_RUN: "run",
               tqbot_status_t.MODE_DAMPING: "damping", tqbot_status_t.MODE_PASSIVE: "passive",
               tqbot_status_t.MODE_ESTOP: "estop"}
-REJECTION_KINDS = ("decode", "size", "nonfinite", "order", "early", "future", "mode")
+REJECTION_KINDS = ("decode", "size", "nonfinite", "order", "early", "future", "mode",
+                   "controller")
 
 
-def make_command(utime: int, sequence: int, command80=None, mode: int = tqbot_command_t.MODE_RUN
-                 ) -> tqbot_command_t:
+def new_controller_id() -> int:
+    """A fresh nonzero 62-bit id for one controller run (the bridge follows one at a time)."""
+    return secrets.randbits(62) + 1
+
+
+def make_command(utime: int, sequence: int, command80=None, mode: int = tqbot_command_t.MODE_RUN,
+                 controller_id: int = 1) -> tqbot_command_t:
     """A command message from the stations' 80-vector [q | dq | kp | kd | τ_ff] (zeros when
-    None, e.g. for a MODE_DAMP or MODE_REARM message)."""
+    None, e.g. for a MODE_DAMP or MODE_REARM message), sent by ``controller_id``."""
     msg = tqbot_command_t()
     msg.utime, msg.sequence, msg.mode = int(utime), int(sequence), int(mode)
+    msg.controller_id = int(controller_id)
     msg.num_motors = NUM_MOTORS
     blocks = np.zeros((5, NUM_MOTORS)) if command80 is None else \
         np.asarray(command80, dtype=float).reshape(5, NUM_MOTORS)
@@ -47,8 +55,8 @@ def status_measured_joint_state(msg: tqbot_status_t) -> np.ndarray:
 
 @contextlib.contextmanager
 def no_gc_pauses():
-    """No garbage-collector pauses inside (a full collection can outlast the bridge's 3-period
-    watchdog): what was allocated before is collected once and frozen out of later
+    """No garbage-collector pauses inside (a full collection can outlast the bridge's hold
+    window): what was allocated before is collected once and frozen out of later
     collections, and automatic collection is off until the block ends. For the 300 Hz loops
     of the bridge and `tqbot control`."""
     gc.collect()
@@ -60,5 +68,6 @@ def no_gc_pauses():
         gc.enable()
 
 
-__all__ = ["no_gc_pauses", "make_command", "command_blocks", "status_measured_joint_state",
+__all__ = ["no_gc_pauses", "make_command", "new_controller_id", "command_blocks",
+           "status_measured_joint_state",
            "MODE_NAMES", "REJECTION_KINDS", "COMMAND_FIELDS", "tqbot_command_t", "tqbot_status_t"]

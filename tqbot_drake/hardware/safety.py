@@ -21,21 +21,33 @@ decoded (random bytes, another type's fingerprint), has another size than 16 mot
 NaN or inf, arrives before the bridge's first status (a stale controller still running), has a
 utime later than the latest status (it answers no status of this run) or a utime or sequence
 that does not increase (a MODE_REARM may restart the sequence: a new controller), or an
-unknown mode, or is a RUN command while the bridge is stopped. An accepted command is clamped
+unknown mode, or is a RUN command while the bridge is stopped, or comes from another
+controller than the one driving the robot (``controller``). An accepted command is clamped
 to the joint limits, |dq| ≤ speed_limit, 0 ≤ kp ≤ kp_max, 0 ≤ kd ≤ kd_max, |τ_ff| ≤
 effort_limit, and the winch targets move at most winch_rate_limit per second (the spine's 1
 rad/s); a command with anything clamped is counted in ``clamped``.
 
-The watchdog: in RUN, ``watchdog_periods`` control periods (10 ms at 300 Hz) after the last
-valid command the mode becomes DAMPING at that instant (the bridge wakes for it), and the next
-tick — within one period — sends the damping command: the bridge switches to damping 3
-periods after the last command it received from a controller that died, and the motors get it
-at most one period later. A bridge
-that is itself late (an overrun) does not count against the controller: the deadline is never
-earlier than ``watchdog_periods`` − 1 periods after the oldest status the controller has not
-answered yet (a command answers every status up to its utime), and with no unanswered status
-there is no deadline. Times come from the caller (the bridge's monotonic clock; tests pass
-their own).
+**One controller at a time.** Every command carries its controller's id (drawn anew by each
+controller run). The bridge follows the controller whose RUN command first took it out of
+HOLD; commands of any mode from any other id are refused (``rejected_controller``) — two
+controllers started by mistake cannot interleave their commands, nor can a second one stop or
+re-arm the robot while the first drives it. After a stop (watchdog, MODE_DAMP, passive,
+e-stop) an explicit MODE_REARM from any controller hands the robot to that controller. This
+guards against mistakes, not attackers: LCM has no authentication, and anyone who can send on
+the bus can forge an id (TTL 0 keeps the bus on the robot's computer).
+
+**The watchdog tells jitter from death.** In RUN, a valid command may come up to
+``hold_window_s`` after the last one and is applied — the last command is held (a zero-order
+hold) meanwhile, and a command that came more than ``late_after_periods`` after the last is
+counted in ``late_commands`` (the gaps' histogram is in `gap_histogram`). With no valid
+command for the whole window the mode becomes DAMPING at that instant (the bridge wakes for
+it), and the next tick — within one period — sends the damping command: a dead controller is
+damped ``hold_window_s`` after its last command, and the motors get it at most one period
+later. A bridge that is itself late (an overrun) does not count against the controller: the
+deadline is never earlier than ``hold_window_s`` − 1 period after the oldest status the
+controller has not answered yet (a command answers every status up to its utime), and with no
+unanswered status there is no deadline. Times come from the caller (the bridge's monotonic
+clock; tests pass their own).
 """
 
 import collections
@@ -53,6 +65,9 @@ HOLD, RUN, DAMPING, PASSIVE, ESTOP = (tqbot_status_t.MODE_HOLD, tqbot_status_t.M
                                       tqbot_status_t.MODE_DAMPING, tqbot_status_t.MODE_PASSIVE,
                                       tqbot_status_t.MODE_ESTOP)
 STOPPED = (DAMPING, PASSIVE, ESTOP)
+# Bin edges of the command-gap histogram [control periods]: on time, one or two periods
+# missed, then the hold window's range.
+GAP_EDGES_PERIODS = (1.5, 3.0, 6.0, 12.0, 24.0)
 
 
 @dataclasses.dataclass
@@ -94,7 +109,14 @@ class Supervisor:
         self.kd_max = np.asarray(config.kd_max, dtype=float)
         self.mode = HOLD
         self.counters = {f"rejected_{k}": 0 for k in REJECTION_KINDS}
-        self.counters.update(commands_applied=0, commands_clamped=0, watchdog_trips=0)
+        self.counters.update(commands_applied=0, commands_clamped=0, watchdog_trips=0,
+                             late_commands=0)
+        self.controller_id = None  # the controller driving the robot (None: not yet)
+        self._last_run_time = None  # when the last RUN command was applied
+        #: applied RUN commands by their gap to the previous one [periods]: bin upper edges
+        self.gap_edges = GAP_EDGES_PERIODS
+        self.gap_counts = [0] * (len(GAP_EDGES_PERIODS) + 1)
+        self.max_gap = 0.0  # [s]
         self.last_command_sequence = -1
         self._last_utime = None
         self._last_sequence = -1
@@ -156,6 +178,10 @@ class Supervisor:
                             tqbot_command_t.MODE_REARM):
             return "mode"
         restart = msg.mode == tqbot_command_t.MODE_REARM
+        handover = restart and self.mode in STOPPED  # an explicit re-arm after a stop
+        if self.controller_id is not None and msg.controller_id != self.controller_id \
+                and not handover:
+            return "controller"
         if self._last_utime is not None and msg.utime <= self._last_utime:
             return "order"
         if not restart and msg.sequence <= self._last_sequence:
@@ -174,11 +200,33 @@ class Supervisor:
                 self._set_mode(DAMPING)
             return None
         if restart:
-            if self.mode in STOPPED:
+            if handover:
+                self.controller_id = int(msg.controller_id)
                 self._enter_hold()
             return None
+        if self.controller_id is None:
+            self.controller_id = int(msg.controller_id)
+        self._note_gap()
         self._apply(blocks, msg.sequence)
         return None
+
+    def _note_gap(self) -> None:
+        """Counts a RUN command that came late, and its gap in the histogram."""
+        if self.mode == RUN and self._last_run_time is not None:
+            gap = self._now - self._last_run_time
+            self.max_gap = max(self.max_gap, gap)
+            periods = gap / self.period
+            self.gap_counts[int(np.searchsorted(self.gap_edges, periods))] += 1
+            if periods > self.config.late_after_periods:
+                self.counters["late_commands"] += 1
+        self._last_run_time = self._now
+
+    def gap_histogram(self) -> dict:
+        """Applied RUN commands by their gap to the previous one, in control periods."""
+        edges = [0.0, *self.gap_edges]
+        labels = [f"{a:g}-{b:g}" for a, b in zip(edges[:-1], edges[1:])]
+        labels.append(f">{edges[-1]:g}")
+        return dict(zip(labels, self.gap_counts))
 
     # -- the command that reaches the motors ----------------------------------------------
     def _apply(self, blocks: np.ndarray, sequence: int) -> None:
@@ -229,9 +277,9 @@ class Supervisor:
         """When the watchdog trips unless a valid command comes first (None: not armed)."""
         if self.mode != RUN or not self._unanswered or self._last_accept_time is None:
             return None
-        w = self.config.watchdog_periods
-        return max(self._last_accept_time + w * self.period,
-                   self._unanswered[0][1] + (w - 1) * self.period)
+        window = self.config.hold_window_s
+        return max(self._last_accept_time + window,
+                   self._unanswered[0][1] + window - self.period)
 
     def check_watchdog(self, now: float | None = None) -> bool:
         """Trips the watchdog (RUN → DAMPING) if its deadline has passed; True if it did."""
@@ -269,7 +317,8 @@ class Supervisor:
     def status_fields(self) -> dict:
         """The bridge's part of the status message."""
         return dict(mode=int(self.mode), last_command_sequence=self.last_command_sequence,
-                    rejected_total=self.total_rejected, **self.counters)
+                    rejected_total=self.total_rejected, controller_id=self.controller_id or 0,
+                    **self.counters)
 
 
 __all__ = ["Supervisor", "MotorCommand", "HOLD", "RUN", "DAMPING", "PASSIVE", "ESTOP"]

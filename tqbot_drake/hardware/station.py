@@ -27,7 +27,11 @@ from pydrake.systems.lcm import LcmPublisherSystem, LcmSubscriberSystem
 from tqbot_drake.actuators import COMMAND_SIZE, MEASURED_JOINT_STATE_SIZE
 from tqbot_drake.hardware.config import NUM_MOTORS
 from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
-from tqbot_drake.hardware.messages import make_command, status_measured_joint_state
+from tqbot_drake.hardware.messages import (
+    make_command,
+    new_controller_id,
+    status_measured_joint_state,
+)
 
 STATUS_SUBSCRIBER = "status_subscriber"
 COMMAND_PUBLISHER = "command_publisher"
@@ -83,10 +87,11 @@ class StatusDecoder(LeafSystem):
 
 class CommandEncoder(LeafSystem):
     """The 80-vector command → ``tqbot_command_t`` answering the latest status (its utime and
-    sequence), mode RUN."""
+    sequence), mode RUN, from ``controller_id`` (the bridge follows one controller)."""
 
-    def __init__(self):
+    def __init__(self, controller_id: int):
         super().__init__()
+        self.controller_id = int(controller_id)
         self._command = self.DeclareVectorInputPort("command", COMMAND_SIZE)
         self._status = self.DeclareAbstractInputPort("status", Value(tqbot_status_t()))
         self.DeclareAbstractOutputPort("message", lambda: Value(tqbot_command_t()), self._encode)
@@ -94,11 +99,13 @@ class CommandEncoder(LeafSystem):
     def _encode(self, context, output):
         status = self._status.Eval(context)
         output.set_value(make_command(status.utime, status.sequence,
-                                      self._command.Eval(context)))
+                                      self._command.Eval(context),
+                                      controller_id=self.controller_id))
 
 
 def make_hardware_station(scenario, lcm: DrakeLcm | None = None,
-                          publish_period: float | None = None):
+                          publish_period: float | None = None,
+                          controller_id: int | None = None):
     """The hardware station Diagram (named ``tqbot_hardware_station``); ports above.
 
     Args:
@@ -106,6 +113,8 @@ def make_hardware_station(scenario, lcm: DrakeLcm | None = None,
         lcm: the bus; None creates ``DrakeLcm(scenario.hardware.lcm_url)``. Tests pass one
             shared ``DrakeLcm("memq://")``.
         publish_period: [s] publish the command periodically; None: on forced publish only.
+        controller_id: the id every command carries (None: a fresh one,
+            `new_controller_id`): one per controller run.
     """
     hw = scenario.hardware
     lcm = lcm if lcm is not None else DrakeLcm(hw.lcm_url)
@@ -114,7 +123,8 @@ def make_hardware_station(scenario, lcm: DrakeLcm | None = None,
         hw.status_channel, tqbot_status_t, lcm))
     decoder = builder.AddNamedSystem("status_decoder", StatusDecoder())
     builder.Connect(subscriber.get_output_port(), decoder.GetInputPort("status"))
-    encoder = builder.AddNamedSystem("command_encoder", CommandEncoder())
+    encoder = builder.AddNamedSystem("command_encoder", CommandEncoder(
+        new_controller_id() if controller_id is None else controller_id))
     builder.Connect(subscriber.get_output_port(), encoder.GetInputPort("status"))
     if publish_period is None:
         publisher = LcmPublisherSystem.Make(hw.command_channel, tqbot_command_t, lcm,

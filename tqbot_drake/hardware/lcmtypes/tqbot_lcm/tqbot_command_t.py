@@ -7,7 +7,9 @@ DO NOT MODIFY BY HAND!!!!
 The controller's command to TQbot's 16 motors (12 leg joints leg-major LF, LR, RF, RR as
 shoulder, hip, knee; then the 4 spine winches), output side, at the control rate (300 Hz).
 tqbot_drake.hardware: the bridge rejects (and counts) a command of another size, with a
-non-finite entry, or whose utime or sequence does not increase.
+non-finite entry, or whose utime or sequence does not increase, and one from any controller
+but the one that armed it (controller_id; only an explicit re-arm after a stop hands the
+robot to another).
 """
 
 from io import BytesIO
@@ -15,11 +17,11 @@ import struct
 
 class tqbot_command_t(object):
 
-    __slots__ = ["utime", "sequence", "mode", "num_motors", "q", "dq", "kp", "kd", "tau_ff"]
+    __slots__ = ["utime", "sequence", "controller_id", "mode", "num_motors", "q", "dq", "kp", "kd", "tau_ff"]
 
-    __typenames__ = ["int64_t", "int64_t", "int8_t", "int32_t", "double", "double", "double", "double", "double"]
+    __typenames__ = ["int64_t", "int64_t", "int64_t", "int8_t", "int32_t", "double", "double", "double", "double", "double"]
 
-    __dimensions__ = [None, None, None, None, ["num_motors"], ["num_motors"], ["num_motors"], ["num_motors"], ["num_motors"]]
+    __dimensions__ = [None, None, None, None, None, ["num_motors"], ["num_motors"], ["num_motors"], ["num_motors"], ["num_motors"]]
 
     MODE_RUN = 1
     MODE_DAMP = 2
@@ -34,9 +36,15 @@ class tqbot_command_t(object):
         LCM Type: int64_t
         """
 
-        self.mode = 0
+        self.controller_id = 0
         """
         strictly increasing per controller run
+        LCM Type: int64_t
+        """
+
+        self.mode = 0
+        """
+        drawn anew by each controller run (nonzero): who sends this
         What the bridge should do: run this command, damp (kp 0, small kd), or re-arm after a
         watchdog, passive or tilt stop (back to holding the measured pose).
         LCM Type: int8_t
@@ -82,7 +90,7 @@ class tqbot_command_t(object):
         return buf.getvalue()
 
     def _encode_one(self, buf):
-        buf.write(struct.pack(">qqbi", self.utime, self.sequence, self.mode, self.num_motors))
+        buf.write(struct.pack(">qqqbi", self.utime, self.sequence, self.controller_id, self.mode, self.num_motors))
         buf.write(struct.pack('>%dd' % self.num_motors, *self.q[:self.num_motors]))
         buf.write(struct.pack('>%dd' % self.num_motors, *self.dq[:self.num_motors]))
         buf.write(struct.pack('>%dd' % self.num_motors, *self.kp[:self.num_motors]))
@@ -102,7 +110,7 @@ class tqbot_command_t(object):
     @staticmethod
     def _decode_one(buf):
         self = tqbot_command_t()
-        self.utime, self.sequence, self.mode, self.num_motors = struct.unpack(">qqbi", buf.read(21))
+        self.utime, self.sequence, self.controller_id, self.mode, self.num_motors = struct.unpack(">qqqbi", buf.read(29))
         self.q = struct.unpack('>%dd' % self.num_motors, buf.read(self.num_motors * 8))
         self.dq = struct.unpack('>%dd' % self.num_motors, buf.read(self.num_motors * 8))
         self.kp = struct.unpack('>%dd' % self.num_motors, buf.read(self.num_motors * 8))
@@ -113,7 +121,7 @@ class tqbot_command_t(object):
     @staticmethod
     def _get_hash_recursive(parents):
         if tqbot_command_t in parents: return 0
-        tmphash = (0xc1540bf1423eeb0f) & 0xffffffffffffffff
+        tmphash = (0x557b2a2fcadbe589) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None

@@ -14,11 +14,11 @@ import struct
 
 class tqbot_status_t(object):
 
-    __slots__ = ["utime", "sequence", "num_motors", "q", "dq", "tau_est", "temperature", "error_code", "imu_valid", "imu_quaternion", "imu_angular_velocity", "imu_acceleration", "mode", "last_command_sequence", "commands_applied", "commands_clamped", "rejected_total", "rejected_decode", "rejected_size", "rejected_nonfinite", "rejected_order", "rejected_early", "rejected_future", "rejected_mode", "watchdog_trips"]
+    __slots__ = ["utime", "sequence", "num_motors", "q", "dq", "tau_est", "temperature", "error_code", "imu_valid", "imu_quaternion", "imu_angular_velocity", "imu_acceleration", "mode", "last_command_sequence", "commands_applied", "commands_clamped", "rejected_total", "rejected_decode", "rejected_size", "rejected_nonfinite", "rejected_order", "rejected_early", "rejected_future", "rejected_mode", "rejected_controller", "watchdog_trips", "late_commands", "controller_id"]
 
-    __typenames__ = ["int64_t", "int64_t", "int32_t", "double", "double", "double", "double", "int32_t", "boolean", "double", "double", "double", "int8_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t"]
+    __typenames__ = ["int64_t", "int64_t", "int32_t", "double", "double", "double", "double", "int32_t", "boolean", "double", "double", "double", "int8_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t"]
 
-    __dimensions__ = [None, None, None, ["num_motors"], ["num_motors"], ["num_motors"], ["num_motors"], ["num_motors"], None, [4], [3], [3], None, None, None, None, None, None, None, None, None, None, None, None, None]
+    __dimensions__ = [None, None, None, ["num_motors"], ["num_motors"], ["num_motors"], ["num_motors"], ["num_motors"], None, [4], [3], [3], None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None]
 
     MODE_HOLD = 0
     MODE_RUN = 1
@@ -158,9 +158,23 @@ class tqbot_status_t(object):
         LCM Type: int64_t
         """
 
-        self.watchdog_trips = 0
+        self.rejected_controller = 0
         """
         unknown mode, or a RUN command while stopped
+        LCM Type: int64_t
+        """
+
+        self.watchdog_trips = 0
+        """
+        from a controller other than the one driving the robot
+        LCM Type: int64_t
+        """
+
+        self.late_commands = 0
+        """ LCM Type: int64_t """
+        self.controller_id = 0
+        """
+        applied, but more than late_after_periods after the last
         LCM Type: int64_t
         """
 
@@ -182,7 +196,7 @@ class tqbot_status_t(object):
         buf.write(struct.pack('>4d', *self.imu_quaternion[:4]))
         buf.write(struct.pack('>3d', *self.imu_angular_velocity[:3]))
         buf.write(struct.pack('>3d', *self.imu_acceleration[:3]))
-        buf.write(struct.pack(">bqqqqqqqqqqqq", self.mode, self.last_command_sequence, self.commands_applied, self.commands_clamped, self.rejected_total, self.rejected_decode, self.rejected_size, self.rejected_nonfinite, self.rejected_order, self.rejected_early, self.rejected_future, self.rejected_mode, self.watchdog_trips))
+        buf.write(struct.pack(">bqqqqqqqqqqqqqqq", self.mode, self.last_command_sequence, self.commands_applied, self.commands_clamped, self.rejected_total, self.rejected_decode, self.rejected_size, self.rejected_nonfinite, self.rejected_order, self.rejected_early, self.rejected_future, self.rejected_mode, self.rejected_controller, self.watchdog_trips, self.late_commands, self.controller_id))
 
     @staticmethod
     def decode(data: bytes):
@@ -207,13 +221,13 @@ class tqbot_status_t(object):
         self.imu_quaternion = struct.unpack('>4d', buf.read(32))
         self.imu_angular_velocity = struct.unpack('>3d', buf.read(24))
         self.imu_acceleration = struct.unpack('>3d', buf.read(24))
-        self.mode, self.last_command_sequence, self.commands_applied, self.commands_clamped, self.rejected_total, self.rejected_decode, self.rejected_size, self.rejected_nonfinite, self.rejected_order, self.rejected_early, self.rejected_future, self.rejected_mode, self.watchdog_trips = struct.unpack(">bqqqqqqqqqqqq", buf.read(97))
+        self.mode, self.last_command_sequence, self.commands_applied, self.commands_clamped, self.rejected_total, self.rejected_decode, self.rejected_size, self.rejected_nonfinite, self.rejected_order, self.rejected_early, self.rejected_future, self.rejected_mode, self.rejected_controller, self.watchdog_trips, self.late_commands, self.controller_id = struct.unpack(">bqqqqqqqqqqqqqqq", buf.read(121))
         return self
 
     @staticmethod
     def _get_hash_recursive(parents):
         if tqbot_status_t in parents: return 0
-        tmphash = (0x616017238ccd4d2d) & 0xffffffffffffffff
+        tmphash = (0xce10564503542c60) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None
