@@ -1,31 +1,43 @@
 # The two set-up commands of the README: `make run` and `make test`. Each creates .venv and
-# installs what it needs on first use.
+# installs what it needs on first use: `make run` the package alone (the main job needs no
+# torch, ray or test tools), `make test` also the learning extras, the test and docs tools.
 PYTHON ?= python3.11
 VENV := .venv
-STAMP := $(VENV)/.installed
+BASE := $(VENV)/.installed-base
+ALL := $(VENV)/.installed-all
 
-.PHONY: run test install lint clean
+.PHONY: run test install docs lint clean
 
-$(STAMP): pyproject.toml
+$(VENV)/bin/python:
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install --quiet --upgrade pip
-	$(VENV)/bin/pip install --quiet -e ".[rl,test]"
-	touch $(STAMP)
 
-install: $(STAMP)
+$(BASE): pyproject.toml | $(VENV)/bin/python
+	$(VENV)/bin/pip install --quiet -e .
+	touch $(BASE)
+
+$(ALL): pyproject.toml | $(VENV)/bin/python
+	$(VENV)/bin/pip install --quiet -e ".[rl,test,docs]"
+	touch $(ALL) $(BASE)
+
+install: $(ALL)
 
 # The main job on the default scenario: TQbot trots 20 s on flat ground (replay, plots and
 # metrics under out/walk), and the station's system diagram under out/diagrams.
-run: $(STAMP)
+run: $(BASE)
 	$(VENV)/bin/tqbot walk
 	$(VENV)/bin/tqbot diagram --out out/diagrams
 
-# The whole test suite (notebooks included).
-test: $(STAMP)
+# The whole test suite (notebooks and the docs build included).
+test: $(ALL)
 	LCM_DEFAULT_URL=memq:// $(VENV)/bin/python -m pytest -q
 
-lint: $(STAMP)
+# The documentation site (Sphinx, MyST, autodoc) under docs/_build/html.
+docs: $(ALL)
+	$(VENV)/bin/sphinx-build -W --keep-going -q -b html docs docs/_build/html
+
+lint: $(ALL)
 	$(VENV)/bin/ruff check .
 
 clean:
-	rm -rf out .pytest_cache
+	rm -rf out .pytest_cache docs/_build

@@ -290,7 +290,7 @@ class CableForces(LeafSystem):
 
     @property
     def cables(self):
-        """The `Cable`s, in output order."""
+        """The cables (`Cable`), in output order."""
         return self._cables
 
     @property

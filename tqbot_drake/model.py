@@ -10,7 +10,7 @@ Structure (names used by every other module):
 * ``middle`` is the floating base. The front and rear spine joints are each three revolute joints
   in series — ``{front,rear}_spine_pitch`` (y), ``_roll`` (x), ``_yaw`` (z) — through two light
   links, so that the segment's rotation relative to the middle is R_y·R_x·R_z (SPEC §2.3). Their
-  passive stiffness (the lumped tensegrity) is added as Drake ``RevoluteSpring``s by
+  passive stiffness (the lumped tensegrity) is added as Drake ``RevoluteSpring`` elements by
   :func:`add_tqbot` (URDF has no joint springs); their damping is in the URDF.
 * Legs ``LF``, ``LR``, ``RF``, ``RR``: ``{leg}_shoulder`` (x), ``{leg}_hip`` (y),
   ``{leg}_knee`` (y) joints, bodies ``{leg}_hip_link``, ``{leg}_thigh``, ``{leg}_calf`` and

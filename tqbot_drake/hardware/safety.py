@@ -263,7 +263,7 @@ class Supervisor:
 
     @property
     def last_accepted_utime(self) -> int | None:
-        """[us] utime of the last command accepted: the status it answers (None: none yet)."""
+        """[us] the time of the status the last accepted command answers (None: none yet)."""
         return self._last_utime
 
     def published(self, utime: int, now: float) -> None:
