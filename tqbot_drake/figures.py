@@ -1,13 +1,21 @@
 """Figures and rendered diagrams of the jobs: a walk's plots, the standing height, a Diagram
-as Graphviz ``.dot`` (and ``.svg`` where Graphviz's ``dot`` exists).
+as Graphviz ``.dot`` (and ``.svg`` where Graphviz's ``dot`` exists), a Meshcat replay as a
+headless-browser screenshot.
 
 matplotlib is imported inside each function: only the jobs that plot pay for loading it.
 """
 
 import shutil
+import subprocess
+import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
+
+CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+                  "--no-first-run", "--disable-background-networking",
+                  "--disable-component-update", "--disable-sync", "--hide-scrollbars")
 
 
 def render_diagram(diagram, out_dir: Path, name: str) -> list[Path]:
@@ -85,4 +93,34 @@ def plot_walk(result, out: Path) -> list[Path]:
     return [path]
 
 
-__all__ = ["render_diagram", "plot_stand", "plot_walk"]
+def screenshot_replay(html, png, seconds: float = 15.0, timeout: float = 180.0,
+                      size=(1280, 720)) -> float:
+    """Opens a Meshcat replay (``--html`` of `tqbot walk`) in headless Chromium (software
+    GL), lets it play ``seconds`` of virtual time and saves a screenshot; returns the wall
+    time it took [s]. Raises RuntimeError without Chromium, or when it takes longer than
+    ``timeout`` (a scene too heavy to render).
+
+    By hand: ``python -c "from tqbot_drake.figures import screenshot_replay;
+    screenshot_replay('out/walk/walk_trot.html', 'trot.png')"``.
+    """
+    browser = shutil.which("chromium") or shutil.which("chromium-browser")
+    if browser is None:
+        raise RuntimeError("no Chromium (Debian: apt-get install chromium)")
+    png = Path(png).resolve()
+    png.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as profile:
+        command = [browser, *CHROMIUM_FLAGS, f"--user-data-dir={profile}",
+                   f"--window-size={size[0]},{size[1]}",
+                   f"--virtual-time-budget={int(seconds * 1000)}", f"--screenshot={png}",
+                   Path(html).resolve().as_uri()]
+        start = time.perf_counter()
+        try:
+            subprocess.run(command, capture_output=True, timeout=timeout, check=True)
+        except subprocess.TimeoutExpired as e:
+            raise RuntimeError(f"{html} did not render within {timeout:g} s") from e
+    if not png.is_file():
+        raise RuntimeError(f"Chromium wrote no screenshot of {html}")
+    return time.perf_counter() - start
+
+
+__all__ = ["render_diagram", "plot_stand", "plot_walk", "screenshot_replay"]

@@ -267,8 +267,11 @@ def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuild
     imu = add_imu(builder, plant, plant.GetBodyByName("middle", instance), scenario.imu,
                   scenario.rates.imu_rate_hz, scenario.seed, "imu")
     if meshcat is not None:
+        # No proximity layer on rough ground: its 2304 collision boxes are what a browser
+        # would load besides the one illustration mesh (the layer is hidden by default).
         ApplyVisualizationConfig(VisualizationConfig(
             publish_period=1.0 / scenario.rates.visualization_rate_hz, publish_contacts=False,
+            publish_proximity=scenario.terrain.kind != "rough",
             enable_alpha_sliders=False), builder=builder, meshcat=meshcat)
         if not joints_spine:
             add_cable_visualizer(builder, plant, cables, meshcat, scenario, instance)
@@ -383,6 +386,23 @@ def meshcat_recording(station, meshcat):
         visualizer.PublishRecording()
 
 
+def frame_path(meshcat, positions, heading_offset=(1.4, 1.2, 0.9)) -> None:
+    """Points Meshcat's camera at the middle of a walk's path, far enough back that the whole
+    path (``positions``, (N, 3) [m]) stays in view: a replay then keeps the robot in frame
+    (measured: with the camera left on the start, a 20 s trot walked out of the frame at the
+    left edge by 15 s of play)."""
+    if meshcat is None or len(positions) == 0:
+        return
+    xyz = np.asarray(positions, dtype=float)
+    low, high = xyz.min(axis=0), xyz.max(axis=0)
+    centre = 0.5 * (low + high)
+    extent = float(np.linalg.norm((high - low)[:2]))
+    direction = np.asarray(heading_offset, dtype=float)
+    scale = max(1.0, 0.7 * extent / np.linalg.norm(direction[:2]) + 0.5)
+    target = np.array([centre[0], centre[1], max(centre[2] - 0.1, 0.2)])
+    meshcat.SetCameraPose(target + scale * direction, target)
+
+
 def get_plant(station):
     """The station's MultibodyPlant."""
     return station.GetSubsystemByName(PLANT_NAME)
@@ -454,4 +474,5 @@ def set_standing_state(station, root_context, scenario, xy=(0.0, 0.0), heading: 
 __all__ = ["make_station", "make_meshcat", "find_rough_terrain", "start_lift",
            "add_measured_joint_state", "MEASURED_JOINT_STATE_SIZE", "START_CLEARANCE",
            "meshcat_recording", "get_plant", "set_standing_state",
-           "set_held_command", "standing_command", "neutral_winch_command", "NUM_ACTUATORS"]
+           "set_held_command", "standing_command", "frame_path", "neutral_winch_command",
+           "NUM_ACTUATORS"]

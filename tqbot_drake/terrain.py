@@ -23,7 +23,8 @@ the tile's seed (`block_heights`). The flat ground under and around the tile sit
 import dataclasses
 
 import numpy as np
-from pydrake.geometry import Box
+from pydrake.common import MemoryFile
+from pydrake.geometry import Box, InMemoryMesh, Mesh
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import CoulombFriction
 
@@ -95,29 +96,91 @@ class RoughTerrain:
                         -self.terrain.height_range)
 
 
+VISUAL_BANDS = 5  # height bands of the illustration mesh's colours (lighter stands higher)
+
+
+def tile_mesh(terrain, heights) -> tuple[str, str]:
+    """(OBJ text, MTL text) of the whole tile as one mesh: every block's top, and one wall
+    per step between neighbours (and down to the ground at the tile's edge), so no two faces
+    overlap; its materials shade the tops in `VISUAL_BANDS` height bands."""
+    n, c = terrain.blocks_per_side, block_centres(terrain)
+    half = terrain.tile_size / n / 2
+    ground, r = -terrain.height_range, terrain.height_range
+    vertices, faces = [], {k: [] for k in range(VISUAL_BANDS)}
+
+    def quad(corners, band):
+        start = len(vertices) + 1
+        vertices.extend(corners)
+        faces[band].append((start, start + 1, start + 2, start + 3))
+
+    h = np.asarray(heights, dtype=float)
+    bands = np.clip(((h + r) / (2 * r) * VISUAL_BANDS).astype(int), 0, VISUAL_BANDS - 1)
+    for i in range(n):
+        for j in range(n):
+            x0, x1, y0, y1, z = c[i] - half, c[i] + half, c[j] - half, c[j] + half, h[i, j]
+            quad([(x0, y0, z), (x1, y0, z), (x1, y1, z), (x0, y1, z)], bands[i, j])
+            # Walls on this block's +x and +y edges (the neighbour's, or the ground's at the
+            # tile's edge), facing the lower side; -x and -y edges at the tile's edge only.
+            for di, dj in ((1, 0), (0, 1), (-1, 0), (0, -1)):
+                ni, nj = i + di, j + dj
+                inside = 0 <= ni < n and 0 <= nj < n
+                if inside and (di < 0 or dj < 0):
+                    continue  # drawn from the other block
+                other = h[ni, nj] if inside else ground
+                low, high = sorted((z, other))
+                if high - low < 1e-9:
+                    continue
+                if di:
+                    x = x1 if di > 0 else x0
+                    wall = [(x, y0, low), (x, y1, low), (x, y1, high), (x, y0, high)]
+                    if (z > other) != (di > 0):
+                        wall.reverse()
+                else:
+                    y = y1 if dj > 0 else y0
+                    wall = [(x0, y, low), (x0, y, high), (x1, y, high), (x1, y, low)]
+                    if (z > other) != (dj > 0):
+                        wall.reverse()
+                quad(wall, 0)  # walls in the darkest band
+    shade = np.array([0.55, 0.5, 0.45])
+    mtl, obj = [], ["mtllib tile.mtl"]
+    for k in range(VISUAL_BANDS):
+        tone = np.clip(shade * (0.7 + 0.6 * k / max(VISUAL_BANDS - 1, 1)), 0, 1)
+        mtl += [f"newmtl band{k}", "Kd {:.3f} {:.3f} {:.3f}".format(*tone), ""]
+    obj += [f"v {x:.5f} {y:.5f} {z:.5f}" for x, y, z in vertices]
+    for k, quads in faces.items():
+        if quads:
+            obj.append(f"usemtl band{k}")
+            obj += [f"f {a} {b} {c_} {d}" for a, b, c_, d in quads]
+    return "\n".join(obj) + "\n", "\n".join(mtl)
+
+
 def add_rough_terrain(plant, terrain, friction: CoulombFriction,
                       visual: bool = True) -> RoughTerrain:
     """Registers the tile's blocks on `plant`'s world body (before Finalize), heights from
-    ``terrain.seed``. With `visual` each block also gets an illustration box (for Meshcat)."""
+    ``terrain.seed``: a collision `Box` per block, and with `visual` one illustration mesh of
+    the whole tile (`tile_mesh`) — measured, 2304 separate block boxes kept a rough replay
+    from rendering within 3 min in headless Chromium with software GL, where one mesh renders
+    in seconds."""
     heights = block_heights(terrain, terrain.seed)
     n, c = terrain.blocks_per_side, block_centres(terrain)
     b = terrain.tile_size / n
     world = plant.world_body()
-    shade = np.array([0.55, 0.5, 0.45])
     ids = []
     for i in range(n):
         for j in range(n):
             h = heights[i, j]
             X = RigidTransform([c[i], c[j], h - BLOCK_DEPTH / 2])
-            name = f"block_{i}_{j}"
-            ids.append(plant.RegisterCollisionGeometry(world, X, Box(b, b, BLOCK_DEPTH), name,
-                                                       friction))
-            if visual:
-                tone = 0.8 + 2.0 * h  # lighter blocks stand higher
-                plant.RegisterVisualGeometry(world, X, Box(b, b, BLOCK_DEPTH), f"{name}_visual",
-                                             [*np.clip(shade * tone, 0, 1), 1.0])
+            ids.append(plant.RegisterCollisionGeometry(world, X, Box(b, b, BLOCK_DEPTH),
+                                                       f"block_{i}_{j}", friction))
+    if visual:
+        obj, mtl = tile_mesh(terrain, heights)
+        supporting = {"tile.mtl": MemoryFile(mtl, ".mtl", "tile.mtl")}
+        mesh = Mesh(InMemoryMesh(mesh_file=MemoryFile(obj, ".obj", "tile.obj"),
+                                 supporting_files=supporting))
+        plant.RegisterVisualGeometry(world, RigidTransform(), mesh, "tile_visual",
+                                     [0.55, 0.5, 0.45, 1.0])
     return RoughTerrain(terrain, plant.get_source_id(), ids, heights)
 
 
-__all__ = ["RoughTerrain", "add_rough_terrain", "block_heights", "block_centres",
+__all__ = ["RoughTerrain", "add_rough_terrain", "block_heights", "block_centres", "tile_mesh",
            "max_height_near", "BLOCK_DEPTH"]

@@ -21,6 +21,7 @@ from tqbot_drake.errors import UserError
 from tqbot_drake.metrics import roll_pitch_yaw
 from tqbot_drake.model import LEG_NAMES, MODEL_NAME
 from tqbot_drake.station import (
+    frame_path,
     get_plant,
     make_station,
     meshcat_recording,
@@ -304,7 +305,9 @@ def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
             if stop_on_fall and _fall_so_far(parts, context) is not None:
                 break
         wall = time.perf_counter() - start
-    return _result(scenario, schedule, parts, context, t, wall)
+    result = _result(scenario, schedule, parts, context, t, wall)
+    frame_path(meshcat, result.base_positions)  # the replay keeps the robot in view
+    return result
 
 
 def prepare_walk(parts, context, scenario, **pose) -> None:

@@ -13,6 +13,7 @@ resumes after a kill from whatever backend ran it.
   with ``ray start --head`` on one machine and ``ray start --address HEAD:6379`` on the others.
 """
 
+import contextlib
 import ctypes
 import json
 import os
@@ -65,6 +66,20 @@ def run_cells(function, cells, args=(), *, workers: int = 2, backend: str = "loc
             for future in as_completed(futures):
                 on_result(future.result())
         return
+    with ray_session(workers, address) as ray:
+        remote = ray.remote(num_cpus=1)(function)
+        pending = [remote.remote(cell, *args) for cell in cells]
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            on_result(ray.get(done[0]))
+
+
+@contextlib.contextmanager
+def ray_session(workers: int, address: str | None = None):
+    """Ray, connected for the block: to the cluster at ``address``, or a local Ray limited to
+    ``workers`` CPUs (never another local cluster found on the machine); an outer session is
+    reused and left running. A learner that runs cells every generation holds one session,
+    so its workers (and the Diagrams they built) live from one generation to the next."""
     # Deferred: ray (the optional [rl] extras).
     import ray
     started = not ray.is_initialized()
@@ -72,14 +87,10 @@ def run_cells(function, cells, args=(), *, workers: int = 2, backend: str = "loc
         if address:
             ray.init(address=address, log_to_driver=False)
         else:
-            ray.init(num_cpus=max(1, min(workers, os.cpu_count() or 1)),
+            ray.init(address="local", num_cpus=max(1, min(workers, os.cpu_count() or 1)),
                      include_dashboard=False, log_to_driver=False)
     try:
-        remote = ray.remote(num_cpus=1)(function)
-        pending = [remote.remote(cell, *args) for cell in cells]
-        while pending:
-            done, pending = ray.wait(pending, num_returns=1)
-            on_result(ray.get(done[0]))
+        yield ray
     finally:
         if started:
             ray.shutdown()
@@ -128,4 +139,4 @@ def run_study(out, cells, function, args=(), *, key: str = "key", workers: int =
     return rows, len(todo), reused
 
 
-__all__ = ["run_cells", "run_study", "worker_pool", "die_with_parent", "BACKENDS"]
+__all__ = ["run_cells", "run_study", "worker_pool", "ray_session", "die_with_parent", "BACKENDS"]

@@ -27,6 +27,7 @@ generation with ``resume=True``), ``history.json`` and ``policy.pt`` — the mea
 policy, loaded by everything that loads a PPO run's (`load_policy_system`).
 """
 
+import contextlib
 import json
 import os
 import pickle
@@ -38,7 +39,7 @@ import yaml
 from tqdm import tqdm
 
 from tqbot_drake.atomic import write_text_atomic
-from tqbot_drake.experiments.cells import run_cells, worker_pool
+from tqbot_drake.experiments.cells import ray_session, run_cells, worker_pool
 from tqbot_drake.rl.env import TqbotEnv
 from tqbot_drake.rl.policy import (
     POLICY_FILE,
@@ -311,6 +312,8 @@ def train_es(task: str, out, *, workers: int = 1, iterations: int = 10, config: 
     started = time.perf_counter()
     terrain_seed = ES_TERRAIN_SEED + 1000 * int(seed)
     pool = worker_pool(workers) if backend == "local" else None
+    session = ray_session(workers, address) if backend == "ray" else contextlib.nullcontext()
+    session.__enter__()
     bar = tqdm(range(state["generation"], state["generation"] + iterations), desc=task,
                unit="gen", disable=not progress)
     try:
@@ -365,6 +368,7 @@ def train_es(task: str, out, *, workers: int = 1, iterations: int = 10, config: 
     finally:
         if pool is not None:
             pool.shutdown(cancel_futures=True)
+        session.__exit__(None, None, None)
     last = history[-1] if history else {}
     summary = dict(task=task, algorithm="es", iterations=len(history),
                    last_iteration=state["generation"] - 1, env_steps=last.get("env_steps", 0),

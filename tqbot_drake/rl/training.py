@@ -340,9 +340,9 @@ class RayCollector:
         self._ray = ray
         if not ray.is_initialized():
             if address:
-                ray.init(address=address)
+                ray.init(address=address, log_to_driver=False)
             else:
-                ray.init(num_cpus=max(1, min(workers, os.cpu_count() or 1)),
+                ray.init(address="local", num_cpus=max(1, min(workers, os.cpu_count() or 1)),
                          include_dashboard=False, log_to_driver=False)
         remote = ray.remote(num_cpus=1)(EnvGroup)
         self._slices = split_envs(num_envs, workers)

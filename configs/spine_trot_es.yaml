@@ -1,0 +1,13 @@
+# The ES run of spine-trot: the spine's offsets, amplitudes and phases as a linear function
+# of the commanded speed, on top of the library trot's own spine motion.
+# tqbot train --task spine-trot --algorithm es --config configs/spine_trot_es.yaml
+env:
+  prior: trot_spine_motion
+es:
+  population: 12
+  sigma0: 0.3
+  episodes_per_candidate: 4     # commands stratified over the range, one per quarter
+  episode_s: 10.0
+  inputs: {spine: [command]}    # 9 x 1 + 9 = 18 parameters
+  fitness: {spine: tracking}
+  fall_penalty_m: 1.0

@@ -1,0 +1,231 @@
+"""The sample-efficient half of the learning stack: priors, the ES learner, the exported policy
+file, paired evaluation, the terrain curriculum and the learning configuration's checks."""
+
+import json
+import pickle
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("cma")
+
+from tqbot_drake.rl.tasks import ConfigError, load_config, make_task  # noqa: E402
+from tqbot_drake.scenario import load_scenario  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+SMALL_TILE = "terrain: {blocks_per_side: 12, tile_size: 3.0}"
+FAST_ES = ("env: {start_range: 0.5, prior: constant_offsets}\n"
+           "es: {population: 3, episodes_per_candidate: 2, episode_s: 0.3}")
+
+
+@pytest.fixture(scope="module")
+def small_scenario():
+    return load_scenario(data=SMALL_TILE)
+
+
+# -- priors ---------------------------------------------------------------------------------
+
+def test_prior_is_resolved_into_the_config_and_mapped_to_each_tasks_actions():
+    config = load_config(data="env: {prior: constant_offsets}")
+    prior = json.loads((ROOT / "tqbot_drake/rl/priors/constant_offsets.json").read_text())
+    assert config["env"]["prior_feedback"] == prior["feedback_rad"]
+    offset = make_task("feedback-offset", config)
+    scale = config["env"]["action_scale"]["offset"]
+    np.testing.assert_allclose(offset.prior_action(config) * scale,
+                               prior["feedback_rad"][:15], atol=1e-12)
+    # feedback-all takes the same prior in its offset block (its F^r, F^v parts are zero).
+    every = make_task("feedback-all", config).prior_action(config)
+    np.testing.assert_allclose(every[:15], offset.prior_action(config))
+    assert not np.any(every[15:])
+    # A prior the scales cannot reach is refused, naming the prior.
+    small = load_config(data="env: {prior: constant_offsets, action_scale: {offset: 0.01}}")
+    if np.abs(prior["feedback_rad"][:15]).max() > 0.01:
+        with pytest.raises(ConfigError, match="beyond the action space"):
+            offset.prior_action(small)
+    with pytest.raises(ConfigError, match="no prior file"):
+        load_config(data="env: {prior: nothing_here}")
+    assert make_task("feedback-offset").prior_action(load_config()).tolist() == [0.0] * 15
+
+
+def test_the_prior_is_applied_inside_the_policy_system(small_scenario):
+    """Learned part zero → the action is the prior (clipped), in training and deployment."""
+    from tqbot_drake.rl.env import TqbotEnv
+    config = load_config(data="env: {prior: constant_offsets, episode_s: 0.2}")
+    env = TqbotEnv("feedback-offset", small_scenario, config, terrain_seed=3)
+    env.reset(seed=1)
+    _, _, _, _, info = env.step(np.zeros(15))
+    expected = np.clip(env.task.prior_action(config), -1, 1)
+    np.testing.assert_allclose(info["action"], expected)
+    _, _, _, _, info = env.step(np.full(15, 0.1))
+    np.testing.assert_allclose(info["action"], np.clip(expected + 0.1, -1, 1))
+
+
+# -- the ES learner ---------------------------------------------------------------------------
+
+def test_linear_actor_equals_its_exported_module_and_starts_at_zero():
+    from tqbot_drake.rl.es import FeatureSpec, LinearActor
+    from tqbot_drake.rl.policy import actor_observation_size
+    config = load_config()
+    task = make_task("feedback-offset", config)
+    spec = FeatureSpec(task, config)
+    assert spec.num_features == 2 + 3 + 2 and spec.num_parameters == 15 * 8
+    actor = LinearActor(spec)
+    x = np.random.default_rng(0).normal(size=actor_observation_size(task))
+    assert not np.any(actor(x))  # θ = 0: the prior alone
+    theta = np.random.default_rng(1).normal(size=spec.num_parameters)
+    actor.set(theta)
+    module = torch.jit.script(actor.torch_module())
+    out = module(torch.tensor(x, dtype=torch.float32)[None])[0].numpy()
+    np.testing.assert_allclose(out, actor(x), rtol=1e-5, atol=1e-5)
+    # The features are the observation's attitude, rates and the LF hip's cos/sin, scaled.
+    f = actor.features(x)
+    np.testing.assert_allclose(f[:2], x[32:34] / 0.1)
+    np.testing.assert_allclose(f[5:], x[[37, 41]])
+    spine = FeatureSpec(make_task("spine-trot", config), config)
+    assert spine.num_parameters == 9 * 2  # the command alone (and a bias)
+
+
+def test_every_candidate_of_a_generation_runs_the_same_episodes():
+    from tqbot_drake.rl.es import generation_episodes
+    config = load_config(data="es: {episodes_per_candidate: 4}")
+    spine = make_task("spine-trot", config)
+    a = generation_episodes(spine, config, 0, 5)
+    assert a == generation_episodes(spine, config, 0, 5)  # a pure function of (seed, gen)
+    assert a != generation_episodes(spine, config, 0, 6)
+    assert len({e["tile_seed"] for e in a}) == 1  # one tile per generation
+    low, high = spine.command_range
+    quarters = [(e["command"] - low) / (high - low) * 4 for e in a]
+    assert [int(q) for q in quarters] == [0, 1, 2, 3]  # stratified over the range
+
+
+def test_es_trains_resumes_and_exports_a_policy_the_leafsystem_loads(tmp_path, small_scenario):
+    from tqbot_drake.rl.es import STATE_FILE, LinearActor, train_es
+    from tqbot_drake.rl.policy import load_policy_system
+    config = load_config(data=FAST_ES)
+    out = tmp_path / "es"
+    first = train_es("feedback-offset", out, workers=2, iterations=2, config=config,
+                     scenario_yaml=SMALL_TILE, progress=False)
+    assert first["last_iteration"] == 1 and first["parameters"] == 120
+    history = json.loads((out / "history.json").read_text())
+    assert [h["iteration"] for h in history] == [0, 1]
+    assert all(h["env_steps"] > 0 and np.isfinite(h["mean_reward"]) for h in history)
+    second = train_es("feedback-offset", out, iterations=1, resume=True, progress=False)
+    assert second["last_iteration"] == 2 and second["env_steps"] > first["env_steps"]
+    with pytest.raises(FileExistsError):
+        train_es("feedback-offset", out, iterations=1, config=config, progress=False)
+    # The exported mean is what the deployed LeafSystem runs: the same actions as numpy.
+    state = pickle.loads((out / STATE_FILE).read_bytes())
+    system = load_policy_system(out, small_scenario)
+    assert system.metadata["learner"] == "es" and system.metadata["iteration"] == 2
+    spec = __import__("tqbot_drake.rl.es", fromlist=["FeatureSpec"]).FeatureSpec(
+        system.task, system.config)
+    x = np.random.default_rng(2).normal(size=system.get_output_port(2).size())
+    np.testing.assert_allclose(system._actor(x), LinearActor(spec, state["optimizer"].mean)(x),
+                               rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(system.prior, system.task.prior_action(config))
+
+
+def test_es_generation_zero_is_the_prior(tmp_path, small_scenario):
+    """The distribution's mean starts at θ = 0: generation 0's mean candidate is the prior
+    itself, on the generation's episodes."""
+    import yaml
+
+    from tqbot_drake.rl.es import generation_episodes, run_candidate
+    config = load_config(data=FAST_ES)
+    cell = dict(index=0, task="feedback-offset", config=yaml.safe_dump(config, sort_keys=True),
+                scenario=SMALL_TILE, terrain_seed=11, theta=[0.0] * 120,
+                episodes=generation_episodes(make_task("feedback-offset", config), config, 0, 0),
+                terrain_scale=None)
+    a, b = run_candidate(cell), run_candidate(cell)
+    assert a["episodes"] == b["episodes"]  # deterministic: the same episodes, the same result
+    assert a["fitness"] == pytest.approx(np.mean(
+        [e["forward_m"] - (1.0 if e["fell"] else 0.0) for e in a["episodes"]]))
+
+
+# -- evaluation -------------------------------------------------------------------------------
+
+def test_paired_difference_interval_covers_and_separates():
+    from tqbot_drake.rl.evaluate import paired_difference
+    rng = np.random.default_rng(0)
+    base = [dict(forward_m=v) for v in rng.normal(0, 1, 60)]
+    same = paired_difference(base, base, "forward_m")
+    assert same["mean"] == 0 and same["ci95"] == [0.0, 0.0]
+    better = [dict(forward_m=e["forward_m"] + 0.3 + 0.1 * rng.normal()) for e in base]
+    d = paired_difference(better, base, "forward_m")
+    assert d["ci95"][0] > 0.25 and d["ci95"][1] < 0.35 and d["ahead"] >= 55
+    with pytest.raises(ValueError, match="differ in number"):
+        paired_difference(better[:3], base, "forward_m")
+
+
+def test_evaluate_against_the_constant_prior_on_the_same_episodes(tmp_path, small_scenario):
+    from tqbot_drake.rl.es import train_es
+    from tqbot_drake.rl.evaluate import evaluate
+    out = tmp_path / "es"
+    train_es("feedback-offset", out, workers=1, iterations=1, config=load_config(data=FAST_ES),
+             scenario_yaml=SMALL_TILE, progress=False)
+    result = evaluate(out, episodes=2, seed=3, scenario=small_scenario, duration=0.3,
+                      baseline="constant")
+    assert result["baseline_arm"].startswith("constant")
+    c = result["comparison"]
+    assert set(c) >= {"forward_m", "distance_m", "falls", "baseline_falls"}
+    assert len(c["forward_m"]["ci95"]) == 2
+    for e in result["episodes"]:  # the same start, heading and tile in both arms
+        assert (e["policy"]["tile"], e["policy"]["heading"]) == (e["baseline"]["tile"],
+                                                                  e["baseline"]["heading"])
+
+
+# -- the curriculum ---------------------------------------------------------------------------
+
+def test_terrain_curriculum_raises_and_lowers_the_blocks(small_scenario):
+    from tqbot_drake.rl.env import TqbotEnv
+    config = load_config(data="env: {episode_s: 0.2, terrain_redraw_episodes: 1, "
+                         "curriculum: {enabled: true, levels: 4, start_level: 2, "
+                         "promote_forward_m: -10.0}}")
+    env = TqbotEnv("feedback-offset", small_scenario, config, terrain_seed=9)
+    env.reset(seed=1)
+    assert env.tile_scale == pytest.approx(0.5)  # level 2 of 4
+    full = 0.5 * np.abs(env.terrain.heights).max()
+    while True:  # an episode without a fall that "went far enough" (any forward here)
+        *_, terminated, truncated, info = env.step(np.zeros(15))
+        if terminated or truncated:
+            break
+    assert env.curriculum_level == (1 if terminated else 3)
+    env.reset()
+    assert env.tile_scale == pytest.approx(env.curriculum_level / 4)
+    assert np.abs(env.terrain.heights).max() == pytest.approx(
+        full / 0.5 * env.tile_scale, rel=1e-9)
+
+
+# -- bad input --------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("text, field", [
+    ("ppo: {algorithm: {learning_rate: -1}}", "ppo.algorithm.learning_rate"),
+    ("env: {episode_s: [1, 2]}", "env.episode_s"),
+    ("es: {population: 1}", "es.population"),
+    ("es: {inputs: {feedback: [tail]}}", "es.inputs.feedback"),
+    ("env: {commands: {trot: [0.3, 0.1]}}", "env.commands.trot"),
+    ("env: {prior: nothing_here}", "env.prior"),
+    ("ppo: {algorithm: {gamma: 1.5}}", "ppo.algorithm.gamma"),
+])
+def test_bad_learning_configurations_are_one_line_naming_the_field(text, field, tmp_path,
+                                                                   capsys):
+    from tqbot_drake.cli import main
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    assert main(["train", "--task", "feedback-offset", "--config", str(path),
+                 "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("tqbot: error: ") and field in err[0]
+
+
+def test_a_command_outside_the_trained_range_is_refused(capsys):
+    from tqbot_drake.cli import main
+    assert main(["walk", "--policy", str(ROOT / "policies/spine_trot"), "--command", "-5",
+                 "--duration", "0.1", "--json"]) == 2
+    err = capsys.readouterr().err
+    assert "outside the spine-trot policy's trained range" in err and "\n" == err[-1]
+    assert main(["walk", "--policy", str(ROOT / "policies/feedback_offset"), "--command",
+                 "0.1", "--duration", "0.1", "--json"]) == 2
+    assert "takes no speed command" in capsys.readouterr().err

@@ -1,0 +1,64 @@
+"""The ``--address`` path against a real two-node Ray cluster on this machine: a head and a
+second node started with ``ray start`` (token authentication, as ray 2.60 turns it on, every
+node on 127.0.0.1) inside a network namespace of the test's own (loopback only: Ray's GCS
+listens on every interface it has), both stopped by the test. The ES learner and a cell
+study run their cells there."""
+
+import json
+import os
+import secrets
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from tqbot_drake.hardware.demo import netns_available
+
+pytest.importorskip("ray")
+pytest.importorskip("cma")
+ROOT = Path(__file__).resolve().parent.parent
+NO_NETNS = netns_available()
+PORT = 6393
+
+
+@pytest.mark.skipif(NO_NETNS is not None, reason=f"no private network namespace: {NO_NETNS}")
+def test_es_and_a_sweep_run_on_a_two_node_cluster(tmp_path):
+    bin_dir = Path(sys.executable).parent
+    config = tmp_path / "es.yaml"
+    config.write_text("es: {population: 2, episodes_per_candidate: 1, episode_s: 0.3}\n")
+    address = f"127.0.0.1:{PORT}"
+    tqbot = f"{sys.executable} -m tqbot_drake.cli"
+    script = f"""
+        set -e
+        ip link set lo up
+        export PATH={bin_dir}:$PATH
+        stop() {{ ray stop --force > /dev/null 2>&1 || true; }}
+        trap stop EXIT
+        ray start --head --node-ip-address=127.0.0.1 --port={PORT} --num-cpus=1 \\
+            --include-dashboard=false --disable-usage-stats > {tmp_path}/head.log 2>&1
+        ray start --address={address} --node-ip-address=127.0.0.1 --num-cpus=1 \\
+            --disable-usage-stats > {tmp_path}/node.log 2>&1
+        python -c "import ray; ray.init(address='{address}', log_to_driver=False); \\
+print(sum(n['Alive'] for n in ray.nodes()))" > {tmp_path}/nodes.txt
+        {tqbot} train --task spine-trot --algorithm es --iterations 2 --workers 2 \\
+            --config {config} --backend ray --address {address} --out {tmp_path}/es --json \\
+            > {tmp_path}/es.json
+        {tqbot} sweep-roll-yaw --amplitudes 5 --phases 2 --study-amplitudes --repeats 0 \\
+            --duration 0.3 --backend ray --address {address} --out {tmp_path}/sweep --json \\
+            > {tmp_path}/sweep.json
+    """
+    token = secrets.token_hex(32)  # every node and the driver share it: the cluster's token
+    env = dict(os.environ, RAY_AUTH_MODE="token", RAY_AUTH_TOKEN=token,
+               PYTHONPATH=str(ROOT), RAY_USAGE_STATS_ENABLED="0")
+    prefix = ["unshare", "-n" if os.geteuid() == 0 else "-rn"]
+    result = subprocess.run([*prefix, "sh", "-c", script], capture_output=True, text=True,
+                            cwd=ROOT, env=env, timeout=600)
+    assert result.returncode == 0, (result.stderr[-3000:] +
+                                    (tmp_path / "head.log").read_text()[-1000:])
+    assert (tmp_path / "nodes.txt").read_text().strip() == "2"
+    es = json.loads((tmp_path / "es.json").read_text())
+    assert es["last_iteration"] == 1 and es["env_steps"] > 0
+    assert (tmp_path / "es" / "policy.pt").is_file()
+    sweep = json.loads((tmp_path / "sweep.json").read_text())
+    assert sweep["computed"] == 4
