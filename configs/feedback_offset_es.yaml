@@ -1,12 +1,16 @@
 # The ES run of feedback-offset: a linear policy on top of the best constant offsets.
-# tqbot train --task feedback-offset --algorithm es --config configs/feedback_offset_es.yaml
+# tqbot train --task feedback-offset --algorithm es --config configs/feedback_offset_es.yaml \
+#     --scenario aligned --workers 2 --iterations 1000 --max-wall 7200
 env:
   prior: constant_offsets       # tqbot prior-search's result (tqbot_drake/rl/priors)
 es:
-  population: 16
+  population: 12
   sigma0: 0.15
-  episodes_per_candidate: 6     # on one tile per generation, own starts and headings
+  episodes_per_candidate: 4     # on one tile per generation, own starts and headings
   episode_s: 10.0
-  inputs: {feedback: [attitude, angular_velocity, gait_phase]}  # 7 features x 15 + 15 = 120
+  # The body's roll and pitch (balance on the blocks) and the gait's phase as cos/sin (an
+  # offset that follows the stride: more knee in swing where the feet catch the block faces):
+  # 4 features x 15 + 15 = 75 parameters.
+  inputs: {feedback: [attitude, gait_phase]}
   fitness: {feedback: forward}
   fall_penalty_m: 1.0

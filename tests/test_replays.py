@@ -60,11 +60,13 @@ def test_camera_frames_the_whole_path():
         assert np.degrees(np.arccos(np.clip(ray @ axis, -1, 1))) < 30
 
 
-@pytest.mark.skipif(shutil.which("chromium") is None, reason="no Chromium (apt-get install "
-                    "chromium; .ci/run installs it)")
+@pytest.mark.skipif(shutil.which("chromium") is None or shutil.which("chromedriver") is None,
+                    reason="no Chromium or chromedriver (apt-get install chromium "
+                    "chromium-driver; .ci/run installs them)")
 def test_flat_and_rough_replays_render_in_headless_chromium(tmp_path):
     """A flat trot and a rough-ground walk (a 12 × 12 tile here) recorded as `tqbot walk
     --html` does, opened in headless Chromium with software GL: both render."""
+    pytest.importorskip("selenium")
     from PIL import Image
 
     from tqbot_drake.figures import screenshot_replay
@@ -77,6 +79,6 @@ def test_flat_and_rough_replays_render_in_headless_chromium(tmp_path):
         html = tmp_path / f"{name}.html"
         html.write_text(meshcat.StaticHtml())
         png = tmp_path / f"{name}.png"
-        screenshot_replay(html, png, seconds=1.0, timeout=300)
+        assert screenshot_replay(html, png, seconds=1.0, timeout=120) < 120
         image = np.asarray(Image.open(png).convert("L"), dtype=float)
         assert image.std() > 5, name  # a scene, not a blank page

@@ -6,7 +6,6 @@ matplotlib is imported inside each function: only the jobs that plot pay for loa
 """
 
 import shutil
-import subprocess
 import tempfile
 import time
 from pathlib import Path
@@ -96,31 +95,52 @@ def plot_walk(result, out: Path) -> list[Path]:
 def screenshot_replay(html, png, seconds: float = 15.0, timeout: float = 180.0,
                       size=(1280, 720)) -> float:
     """Opens a Meshcat replay (``--html`` of `tqbot walk`) in headless Chromium (software
-    GL), lets it play ``seconds`` of virtual time and saves a screenshot; returns the wall
-    time it took [s]. Raises RuntimeError without Chromium, or when it takes longer than
-    ``timeout`` (a scene too heavy to render).
+    GL, through chromedriver), lets it play ``seconds`` after it has loaded and saves a
+    screenshot; returns the time the page took to load [s]. Raises RuntimeError without
+    Chromium, chromedriver or selenium, or when the page does not load within ``timeout``
+    (a scene too heavy to render). Chromium's own ``--virtual-time-budget`` is no use here:
+    it never settles on a page holding a mesh (measured).
 
     By hand: ``python -c "from tqbot_drake.figures import screenshot_replay;
     screenshot_replay('out/walk/walk_trot.html', 'trot.png')"``.
     """
+    try:
+        # Deferred: selenium (a test tool; only this check needs a browser).
+        from selenium import webdriver
+        from selenium.common.exceptions import TimeoutException, WebDriverException
+    except ImportError as e:
+        raise RuntimeError("no selenium (pip install selenium)") from e
     browser = shutil.which("chromium") or shutil.which("chromium-browser")
-    if browser is None:
-        raise RuntimeError("no Chromium (Debian: apt-get install chromium)")
+    driver_path = shutil.which("chromedriver")
+    if browser is None or driver_path is None:
+        raise RuntimeError("no Chromium or chromedriver (Debian: apt-get install chromium "
+                           "chromium-driver)")
     png = Path(png).resolve()
     png.parent.mkdir(parents=True, exist_ok=True)
+    options = webdriver.ChromeOptions()
+    options.binary_location = browser
+    for flag in (*CHROMIUM_FLAGS, f"--window-size={size[0]},{size[1]}"):
+        options.add_argument(flag)
     with tempfile.TemporaryDirectory() as profile:
-        command = [browser, *CHROMIUM_FLAGS, f"--user-data-dir={profile}",
-                   f"--window-size={size[0]},{size[1]}",
-                   f"--virtual-time-budget={int(seconds * 1000)}", f"--screenshot={png}",
-                   Path(html).resolve().as_uri()]
-        start = time.perf_counter()
+        options.add_argument(f"--user-data-dir={profile}")
         try:
-            subprocess.run(command, capture_output=True, timeout=timeout, check=True)
-        except subprocess.TimeoutExpired as e:
-            raise RuntimeError(f"{html} did not render within {timeout:g} s") from e
-    if not png.is_file():
-        raise RuntimeError(f"Chromium wrote no screenshot of {html}")
-    return time.perf_counter() - start
+            driver = webdriver.Chrome(service=webdriver.ChromeService(driver_path),
+                                      options=options)
+        except WebDriverException as e:
+            raise RuntimeError(f"Chromium did not start: {e.msg}") from e
+        try:
+            driver.set_page_load_timeout(timeout)
+            start = time.perf_counter()
+            try:
+                driver.get(Path(html).resolve().as_uri())
+            except TimeoutException as e:
+                raise RuntimeError(f"{html} did not load within {timeout:g} s") from e
+            loaded = time.perf_counter() - start
+            time.sleep(seconds)  # the replay plays
+            driver.save_screenshot(str(png))
+        finally:
+            driver.quit()
+    return loaded
 
 
 __all__ = ["render_diagram", "plot_stand", "plot_walk", "screenshot_replay"]

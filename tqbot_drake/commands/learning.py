@@ -5,7 +5,13 @@ from pathlib import Path
 
 import yaml
 
-from tqbot_drake.commands.common import aligned, positive_float, positive_int, scenario
+from tqbot_drake.commands.common import (
+    aligned,
+    positive_float,
+    positive_int,
+    scenario,
+    scenario_path,
+)
 from tqbot_drake.errors import UserError
 
 
@@ -27,8 +33,19 @@ def _run_config(args):
     return config, config_path, 0 if seed is None else seed
 
 
+def _scenario_text(args) -> str | None:
+    """The --scenario file's YAML (a preset name resolves to its file), for runs that record
+    their scenario in their config.yaml."""
+    path = scenario_path(args)
+    if path is None:
+        return None
+    if not Path(path).is_file():
+        raise UserError(f"--scenario {args.scenario!r}: no such file or preset")
+    return Path(path).read_text()
+
+
 def cmd_train(args) -> dict:
-    scenario_yaml = Path(args.scenario).read_text() if args.scenario else None
+    scenario_yaml = _scenario_text(args)
     out = Path(args.out or f"out/train/{args.task}")
     config, config_path, seed = _run_config(args)
     common = dict(workers=args.workers, iterations=args.iterations, config=config,
@@ -120,7 +137,7 @@ def cmd_export_policy(args) -> dict:
 def cmd_prior_search(args) -> dict:
     # Deferred: pydrake (not on the robot's computer), and the [rl] extras.
     from tqbot_drake.experiments.learning import constant_offset_search, write_prior
-    scenario_yaml = Path(args.scenario).read_text() if args.scenario else None
+    scenario_yaml = _scenario_text(args)
     search = constant_offset_search(Path(args.out), args.episodes, args.duration, args.workers,
                                     scenario_yaml=scenario_yaml)
     result = {k: search[k] for k in ("action", "offsets_rad", "score", "mean_forward_m",
