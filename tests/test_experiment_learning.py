@@ -37,12 +37,19 @@ def test_feedback_experiment_small_grid(tmp_path):
     assert all(a["episodes"] == 2 for a in arms.values())
     trials = report["constant_search"]["trials"]
     assert [t["group"] for t in trials] == ["none"] + ["front_knees"] * 4
-    best = max(t["mean_distance_m"] for t in trials)
-    assert report["constant_search"]["mean_distance_m"] == pytest.approx(best)
+    # The search keeps what the task rewards: net forward minus a fall penalty, not distance.
+    best = max(t["score"] for t in trials)
+    assert report["constant_search"]["score"] == pytest.approx(best)
+    for t in trials:
+        assert t["score"] == pytest.approx(t["mean_forward_m"] - 1.0 * t["falls"] / 1)
+    # Every arm is compared with the constant and with no feedback on the same episodes.
+    assert set(arms["feedback_offset"]["against_constant"]) >= {"forward_m", "distance_m"}
+    assert len(arms["constant_offset"]["against_no_feedback"]["forward_m"]["ci95"]) == 2
     assert len(report["mean_actions"]["feedback_offset"]) == 15
     # The same episodes in every arm: the same starts (tile, heading).
-    cells = {p.stem: json.loads(p.read_text()) for p in (tmp_path / "cells").glob("*.json")}
-    headings = [[e["heading"] for e in cells[n]["episodes"]] for n in arms]
+    cells = [json.loads(p.read_text()) for p in (tmp_path / "cells").glob("*@*.json")]
+    headings = [[e["heading"] for c in cells if c["arm"] == n for e in c["episodes"]]
+                for n in arms]
     assert all(h == headings[0] for h in headings)
     for figure in ("feedback_distance.png", "feedback_offsets.png"):
         assert (tmp_path / figure).stat().st_size > 1000

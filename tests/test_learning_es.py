@@ -13,6 +13,7 @@ pytest.importorskip("cma")
 
 from tqbot_drake.rl.tasks import ConfigError, load_config, make_task  # noqa: E402
 from tqbot_drake.scenario import load_scenario  # noqa: E402
+from tqbot_drake.terrain import block_heights  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SMALL_TILE = "terrain: {blocks_per_side: 12, tile_size: 3.0}"
@@ -182,20 +183,23 @@ def test_terrain_curriculum_raises_and_lowers_the_blocks(small_scenario):
     from tqbot_drake.rl.env import TqbotEnv
     config = load_config(data="env: {episode_s: 0.2, terrain_redraw_episodes: 1, "
                          "curriculum: {enabled: true, levels: 4, start_level: 2, "
-                         "promote_forward_m: -10.0}}")
+                         "promote_forward_m: 0.0}}")
     env = TqbotEnv("feedback-offset", small_scenario, config, terrain_seed=9)
     env.reset(seed=1)
     assert env.tile_scale == pytest.approx(0.5)  # level 2 of 4
-    full = 0.5 * np.abs(env.terrain.heights).max()
-    while True:  # an episode without a fall that "went far enough" (any forward here)
+    np.testing.assert_allclose(env.terrain.heights,
+                               0.5 * block_heights(env.scenario.terrain, env.tile_key))
+    while True:
         *_, terminated, truncated, info = env.step(np.zeros(15))
         if terminated or truncated:
             break
-    assert env.curriculum_level == (1 if terminated else 3)
-    env.reset()
+    episode = info["episode"]
+    expected = 1 if episode["fell"] else (3 if episode["forward_m"] >= 0 else 2)
+    assert env.curriculum_level == expected == episode["curriculum_level"]
+    env.reset()  # the next tile, at the new level
     assert env.tile_scale == pytest.approx(env.curriculum_level / 4)
-    assert np.abs(env.terrain.heights).max() == pytest.approx(
-        full / 0.5 * env.tile_scale, rel=1e-9)
+    np.testing.assert_allclose(env.terrain.heights, env.tile_scale * block_heights(
+        env.scenario.terrain, env.tile_key))
 
 
 # -- bad input --------------------------------------------------------------------------------

@@ -73,10 +73,13 @@ def test_console_script_entry_point():
     assert "stand" in out and "bench" in out
 
 
-def test_bench_json_carries_every_key(capsys):
-    # Tiny timings: this checks the JSON contract of `tqbot bench`, not the speed.
+def test_bench_json_carries_every_key(capsys, tmp_path):
+    # Tiny timings and a small rough tile: this checks the JSON contract of `tqbot bench`,
+    # not the speed.
+    small = tmp_path / "small.yaml"
+    small.write_text("terrain: {blocks_per_side: 12, tile_size: 3.0}")
     assert main(["bench", "--json", "--duration", "0.05", "--walk-duration", "0.2",
-                 "--repeats", "1"]) == 0
+                 "--repeats", "1", "--scenario", str(small)]) == 0
     results = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     for step in ("1ms", "2ms"):
         assert set(results[step]) == {
@@ -87,8 +90,11 @@ def test_bench_json_carries_every_key(capsys):
     for key in ("cable_step_us", "cable_cost_ratio", "cable_calc_us", "cpg_update_us",
                 "cpg_alone_23s_wall_s", "controller_tick_us", "run_walk_overhead_ratio",
                 "policy_tick_us",
-                "rl_env_steps_per_s", "rl_env_overhead_ratio", "rl_vector_scaling"):
+                "rl_env_steps_per_s", "rl_env_overhead_ratio", "rl_vector_scaling",
+                "es_generation_scaling"):
         assert key in results
+    assert set(results["rl_env_steps_per_s_at"]) == {"1/1000 s", "1/600 s", "1/500 s",
+                                                     "1/300 s"}
 
 
 @pytest.mark.parametrize("choice", ["mimalloc", "system"])
@@ -100,7 +106,8 @@ def test_tqbot_runs_on_the_chosen_allocator(choice):
     env = {k: v for k, v in os.environ.items() if not k.startswith("TQBOT_ALLOCATOR")}
     env["TQBOT_ALLOCATOR"] = choice
     out = subprocess.run([sys.executable, "-m", "tqbot_drake.cli", "bench", "--json",
-                          "--duration", "0.02", "--repeats", "1"], capture_output=True,
+                          "--duration", "0.02", "--repeats", "1", "--no-learning"],
+                         capture_output=True,
                          text=True, check=True, env=env, timeout=300).stdout
     assert json.loads(out.strip().splitlines()[-1])["allocator"] == choice
 

@@ -261,8 +261,9 @@ def bench_controller(scenario, duration: float = 10.0, repeats: int = 3) -> dict
 
 
 def run_benchmarks(scenario, duration: float = 2.0, repeats: int = 3,
-                   walk_duration: float = 20.0) -> dict:
-    """Every benchmark, as the JSON object of `tqbot bench --json`."""
+                   walk_duration: float = 20.0, learning: bool = True) -> dict:
+    """Every benchmark, as the JSON object of `tqbot bench --json` (without ``learning``, not
+    the learning envs' and learners' figures)."""
     # One set of timings per step serves both the station and the cable figures (the cables'
     # from the 1 ms one).
     results = {}
@@ -275,7 +276,9 @@ def run_benchmarks(scenario, duration: float = 2.0, repeats: int = 3,
     results.update(bench_run_walk(scenario, walk_duration, repeats))
     results.update(bench_cpg(scenario, repeats))
     results.update(bench_controller(scenario, repeats=repeats))
-    if importlib.util.find_spec("torch") is None:  # the learning extras (tqbot-drake[rl])
+    if not learning:
+        results["rl"] = "not run (--no-learning)"
+    elif importlib.util.find_spec("torch") is None:  # the learning extras (tqbot-drake[rl])
         results["rl"] = "not installed"
     else:
         results.update(run_rl_benchmarks(scenario, repeats, duration))

@@ -105,7 +105,7 @@ def screenshot_replay(html, png, seconds: float = 15.0, timeout: float = 180.0,
     screenshot_replay('out/walk/walk_trot.html', 'trot.png')"``.
     """
     try:
-        # Deferred: selenium (a test tool; only this check needs a browser).
+        # Deferred: selenium (a test tool: only this check drives a browser).
         from selenium import webdriver
         from selenium.common.exceptions import TimeoutException, WebDriverException
     except ImportError as e:

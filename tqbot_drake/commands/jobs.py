@@ -106,7 +106,7 @@ def cmd_bench(args) -> dict:
     # Deferred: pydrake (not on the robot's computer).
     from tqbot_drake.bench import run_benchmarks
     return run_benchmarks(scenario(args), duration=args.duration, repeats=args.repeats,
-                          walk_duration=args.walk_duration)
+                          walk_duration=args.walk_duration, learning=not args.no_learning)
 
 
 def register(add) -> None:
@@ -129,6 +129,8 @@ def register(add) -> None:
                    help="timings per figure (median)")
     p.add_argument("--walk-duration", type=positive_float, default=20.0,
                    help="[s] simulated per walking timing (the jobs walk 20 s)")
+    p.add_argument("--no-learning", action="store_true",
+                   help="skip the learning envs' and learners' figures")
     add("model", cmd_model, "regenerate models/tqbot/*.urdf from the scenario")
     p = add("walk", cmd_walk, "walk a gait on flat ground (no options: trot, replay, plots and "
             "metrics under out/walk)", text=lambda r, a: aligned(r, 20))

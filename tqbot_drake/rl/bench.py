@@ -1,12 +1,16 @@
 """Learning benchmarks for `tqbot bench` (ratios measured in one run, interleaved)."""
 
+import copy
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+import yaml
 
+from tqbot_drake.experiments.cells import run_cells, worker_pool
 from tqbot_drake.rl.env import PRIVILEGED_SIZE, TqbotEnv
+from tqbot_drake.rl.es import FeatureSpec, generation_episodes, run_candidate
 from tqbot_drake.rl.policy import TorchActor, actor_observation_size
 from tqbot_drake.rl.tasks import load_config, make_task
 
@@ -99,14 +103,71 @@ def bench_policy_tick(calls: int = 2000) -> dict:
     return dict(policy_tick_us=(time.perf_counter() - start) / calls * 1e6)
 
 
+STEPS_PER_S = (1000, 600, 500, 300)  # the plant steps `tqbot step-check` compares
+
+
+def bench_env_steps(scenario, steps: int = 100, repeats: int = 3,
+                    steps_per_s=STEPS_PER_S) -> dict:
+    """``rl_env_steps_per_s_at``: one feedback-offset env on its rough tile (one core) at
+    each plant step 1/n s, interleaved, medians; the robot trots without feedback, falls and
+    starts again as in training."""
+    envs = {}
+    for n in steps_per_s:
+        s = copy.deepcopy(scenario)
+        s.rates.plant_time_step = s.plant.time_step = 1.0 / n
+        envs[n] = TqbotEnv("feedback-offset", s)
+    walls = {n: [] for n in envs}
+    for k in range(repeats):
+        for n, env in envs.items():
+            walls[n].append(_env_steps(env, steps, k))
+    return dict(rl_env_steps_per_s_at={f"1/{n} s": steps / float(np.median(w))
+                                       for n, w in walls.items()})
+
+
+def bench_es_generation(scenario, population: int = 8, episode_s: float = 2.0) -> dict:
+    """``es_generation_scaling``: one ES generation of feedback-offset (``population``
+    candidates and the mean, one episode of ``episode_s`` each, the same cells) on 2 worker
+    processes over 1. Each pool first runs the generation once (the workers build their envs),
+    then it is timed."""
+    config = load_config(data=f"es: {{population: {population}, episodes_per_candidate: 1, "
+                              f"episode_s: {episode_s}}}")
+    task = make_task("feedback-offset", config)
+    n = FeatureSpec(task, config).num_parameters
+    rng = np.random.default_rng(0)
+    episodes = generation_episodes(task, config, 0, 0)
+    t = scenario.terrain  # the workers build their scenario from this (Drake objects do not
+    scenario_yaml = yaml.safe_dump(dict(  # cross processes): the step and the tile
+        rates=dict(plant_time_step=float(scenario.rates.plant_time_step)),
+        terrain=dict(tile_size=float(t.tile_size), blocks_per_side=int(t.blocks_per_side),
+                     height_range=float(t.height_range))))
+    cells = [dict(index=i, task=task.name, config=yaml.safe_dump(config, sort_keys=True),
+                  scenario=scenario_yaml, terrain_seed=12345,
+                  theta=(0.1 * rng.standard_normal(n)).tolist(), episodes=episodes,
+                  terrain_scale=None) for i in range(population + 1)]
+    walls = {}
+    for workers in (1, 2):
+        with worker_pool(workers) as pool:
+            run_cells(run_candidate, cells, workers=workers, pool=pool,
+                      on_result=lambda row: None)
+            start = time.perf_counter()
+            run_cells(run_candidate, cells, workers=workers, pool=pool,
+                      on_result=lambda row: None)
+            walls[workers] = time.perf_counter() - start
+    return dict(es_generation_s_1_worker=walls[1], es_generation_s_2_workers=walls[2],
+                es_generation_scaling=walls[1] / walls[2])
+
+
 def run_rl_benchmarks(scenario, repeats: int = 3, duration: float = 2.0) -> dict:
     """Every learning benchmark; the env timings run `duration` simulated seconds (50 policy
     steps a second, at least 10)."""
     steps = max(10, int(round(duration * 50)))
     results = bench_policy_tick()
     results.update(bench_env(scenario, steps=steps, repeats=repeats))
+    results.update(bench_env_steps(scenario, steps=steps, repeats=repeats))
     results.update(bench_vector(steps=steps, repeats=repeats))
+    results.update(bench_es_generation(scenario, episode_s=duration))
     return results
 
 
-__all__ = ["run_rl_benchmarks", "bench_env", "bench_vector", "bench_policy_tick"]
+__all__ = ["run_rl_benchmarks", "bench_env", "bench_env_steps", "bench_vector",
+           "bench_es_generation", "bench_policy_tick", "STEPS_PER_S"]

@@ -47,14 +47,7 @@ from tqbot_drake.rl.policy import (
     observation_layout,
     save_policy_file,
 )
-from tqbot_drake.rl.tasks import (
-    ConfigError,
-    check_config,
-    load_config,
-    make_task,
-    resolve_prior,
-    upgrade_config,
-)
+from tqbot_drake.rl.tasks import ConfigError, make_task, run_configuration
 from tqbot_drake.scenario import load_scenario
 
 STATE_FILE = "es_state.pkl"
@@ -269,28 +262,11 @@ def train_es(task: str, out, *, workers: int = 1, iterations: int = 10, config: 
 
     out = Path(out)
     saved = out / "config.yaml"
-    if resume:
-        if not (out / STATE_FILE).exists():
-            raise FileNotFoundError(f"--resume: no {STATE_FILE} in {out}")
-        if config is not None or config_path is not None:
-            raise ConfigError("--resume continues with the run's saved config.yaml; "
-                              "do not pass --config")
-        run = yaml.safe_load(saved.read_text())
-        if run["task"] != task:
-            raise ConfigError(f"--resume: {out} trains {run['task']}, not {task}")
-        config, seed, scenario_yaml = upgrade_config(run["config"]), run["seed"], run["scenario"]
-        check_config(config)
+    config, run = run_configuration(task, out, config, config_path, resume, STATE_FILE)
+    state = None
+    if run is not None:
+        seed, scenario_yaml = run["seed"], run["scenario"]
         state = pickle.loads((out / STATE_FILE).read_bytes())
-    else:
-        if (out / STATE_FILE).exists() or (out / "model_latest.pt").exists():
-            raise FileExistsError(f"{out} already holds a training run; use --resume or "
-                                  "another --out")
-        if config is not None:
-            config = resolve_prior(upgrade_config(config))
-            check_config(config)
-        else:
-            config = load_config(config_path)
-        state = None
     if iterations < 0:
         raise ConfigError(f"iterations must not be negative, got {iterations}")
     task_spec = make_task(task, config)

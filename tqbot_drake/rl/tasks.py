@@ -308,9 +308,9 @@ def _check_range(name: str, value, rule) -> None:
     ok = dict(positive=lambda v: v > 0, nonnegative=lambda v: v >= 0,
               count=lambda v: v >= 1, unit=lambda v: 0 <= v <= 1)[rule](value)
     if not ok:
-        words = dict(positive="positive", nonnegative="not negative", count="at least 1",
-                     unit="between 0 and 1")[rule]
-        raise ConfigError(f"{name} = {value!r} must be {words}")
+        words = dict(positive="be positive", nonnegative="not be negative",
+                     count="be at least 1", unit="be between 0 and 1")[rule]
+        raise ConfigError(f"{name} = {value!r} must {words}")
 
 
 def check_config(config: dict) -> None:
@@ -373,7 +373,43 @@ def check_config(config: dict) -> None:
             raise ConfigError(f"es.population = {es['population']} must be at least 2")
 
 
-__all__ = ["Task", "make_task", "load_config", "check_config", "without_spine_motion",
+RUN_CHECKPOINTS = ("model_latest.pt", "es_state.pkl")  # what makes a folder a training run
+
+
+def run_configuration(task: str, out: Path, config: dict | None, config_path, resume: bool,
+                      checkpoint: str) -> tuple[dict, dict | None]:
+    """(configuration, the saved run or None) of a training run in ``out``.
+
+    With ``resume`` the run's saved ``config.yaml`` (its configuration, seed, scenario, env
+    count) is returned and a ``--config`` is refused, as is another task's run or a folder
+    without ``checkpoint``. Without it a folder already holding a run is refused, and the
+    configuration is ``config`` (a dict, e.g. a run's, completed and checked) or
+    ``config_path`` layered over the defaults."""
+    out = Path(out)
+    if resume:
+        if not (out / checkpoint).exists():
+            raise FileNotFoundError(f"--resume: no {checkpoint} in {out}")
+        if config is not None or config_path is not None:
+            raise ConfigError("--resume continues with the run's saved config.yaml; "
+                              "do not pass --config")
+        run = yaml.safe_load((out / "config.yaml").read_text())
+        if run["task"] != task:
+            raise ConfigError(f"--resume: {out} trains {run['task']}, not {task}")
+        config = upgrade_config(run["config"])
+        check_config(config)
+        return config, run
+    if any((out / name).exists() for name in RUN_CHECKPOINTS):
+        raise FileExistsError(f"{out} already holds a training run; use --resume or another "
+                              "--out")
+    if config is not None:
+        config = resolve_prior(upgrade_config(config))
+        check_config(config)
+        return config, None
+    return load_config(config_path), None
+
+
+__all__ = ["Task", "make_task", "run_configuration", "RUN_CHECKPOINTS", "load_config",
+           "check_config", "without_spine_motion",
            "default_config", "resolve_prior", "load_prior", "prior_path", "upgrade_config",
            "PRIORS_DIR", "FEATURE_GROUPS", "FITNESS",
            "ConfigError", "TASK_NAMES", "FEEDBACK_VARIANTS", "SPINE_GAITS", "FAMILIES"]

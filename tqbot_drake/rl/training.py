@@ -42,14 +42,7 @@ from tqbot_drake.atomic import write_text_atomic
 from tqbot_drake.experiments.cells import die_with_parent
 from tqbot_drake.rl.env import TqbotEnv
 from tqbot_drake.rl.policy import POLICY_FILE, save_policy_file
-from tqbot_drake.rl.tasks import (
-    ConfigError,
-    check_config,
-    load_config,
-    make_task,
-    resolve_prior,
-    upgrade_config,
-)
+from tqbot_drake.rl.tasks import ConfigError, make_task, run_configuration, upgrade_config
 from tqbot_drake.scenario import load_scenario
 
 CHECKPOINT = "model_latest.pt"
@@ -488,27 +481,10 @@ def train(task: str, out: str | Path, *, envs: int = 2, workers: int = 1, iterat
     torch.set_num_threads(1)
     out = Path(out)
     saved = out / "config.yaml"
-    if resume:
-        if not (out / CHECKPOINT).exists():
-            raise FileNotFoundError(f"--resume: no {CHECKPOINT} in {out}")
-        run = yaml.safe_load(saved.read_text())
-        if run["task"] != task:
-            raise ConfigError(f"--resume: {out} trains {run['task']}, not {task}")
-        if config is not None or config_path is not None:
-            raise ConfigError("--resume continues with the run's saved config.yaml; "
-                              "do not pass --config")
-        config, seed = upgrade_config(run["config"]), run["seed"]
-        envs, scenario_yaml = run["envs"], run["scenario"]
-        check_config(config)
+    config, run = run_configuration(task, out, config, config_path, resume, CHECKPOINT)
+    if run is not None:
+        seed, envs, scenario_yaml = run["seed"], run["envs"], run["scenario"]
     else:
-        if (out / CHECKPOINT).exists():
-            raise FileExistsError(f"{out} already holds a training run; use --resume or "
-                                  "another --out")
-        if config is not None:
-            config = resolve_prior(upgrade_config(config))
-            check_config(config)
-        else:
-            config = load_config(config_path)
         out.mkdir(parents=True, exist_ok=True)
         write_text_atomic(saved, yaml.safe_dump(dict(
             task=task, seed=seed, envs=envs, scenario=scenario_yaml, config=config),
