@@ -211,7 +211,8 @@ def test_function_local_imports_defer_a_heavy_dependency_and_say_why():
 # What the robot's computer runs has no pydrake (HARDWARE_NOTES): the command line (for
 # `tqbot bridge`) and the bridge's own modules must not load it at import.
 DRAKE_FREE = ("cli", "commands", "commands.common", "commands.jobs", "commands.learning",
-              "commands.studies", "commands.benches", "commands.robot", "hardware.bridge",
+              "commands.learning_studies", "commands.studies", "commands.benches",
+              "commands.robot", "hardware.bridge",
               "hardware.drivers", "hardware.safety", "hardware.config", "hardware.messages",
               "hardware.a1_protocol", "hardware.sim_driver", "errors", "atomic", "metrics")
 

@@ -19,11 +19,18 @@ import sys  # noqa: E402
 
 # Drake-free imports only at module level: `tqbot bridge` runs on the robot, without pydrake.
 from tqbot_drake.allocator import reexec_with_mimalloc  # noqa: E402
-from tqbot_drake.commands import benches, jobs, learning, robot, studies  # noqa: E402
+from tqbot_drake.commands import (  # noqa: E402
+    benches,
+    jobs,
+    learning,
+    learning_studies,
+    robot,
+    studies,
+)
 from tqbot_drake.commands.common import Outcome, aligned  # noqa: E402
 from tqbot_drake.errors import ScenarioError, UserError  # noqa: E402
 
-COMMAND_MODULES = (jobs, learning, studies, benches, robot)  # in `tqbot --help` order
+COMMAND_MODULES = (jobs, learning, learning_studies, studies, benches, robot)  # --help order
 
 # Top-level modules of the `[rl]` extras: without them `train`, `evaluate` and `--policy` say
 # how to install them instead of a traceback.

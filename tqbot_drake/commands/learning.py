@@ -1,5 +1,6 @@
-"""`tqbot train`, `evaluate`, `experiment`, `export-policy`, `prior-search`, `step-check`:
-the learning commands (they need the ``[rl]`` extras: `tqbot` says so when they are missing)."""
+"""`tqbot train`, `evaluate`, `export-policy`: the learning commands (they need the ``[rl]``
+extras: `tqbot` says so when they are missing). The learning studies are in
+`tqbot_drake.commands.learning_studies`."""
 
 from pathlib import Path
 
@@ -15,7 +16,7 @@ from tqbot_drake.commands.common import (
 from tqbot_drake.errors import UserError
 
 
-def _run_config(args):
+def run_config(args):
     """(config, config_path, seed) of ``--config``: a run's resolved config.yaml repeats that
     run (its configuration and seed); any other YAML layers over the defaults."""
     config, config_path, seed = None, args.config, args.seed
@@ -33,7 +34,7 @@ def _run_config(args):
     return config, config_path, 0 if seed is None else seed
 
 
-def _scenario_text(args) -> str | None:
+def scenario_text(args) -> str | None:
     """The --scenario file's YAML (a preset name resolves to its file), for runs that record
     their scenario in their config.yaml."""
     path = scenario_path(args)
@@ -45,9 +46,9 @@ def _scenario_text(args) -> str | None:
 
 
 def cmd_train(args) -> dict:
-    scenario_yaml = _scenario_text(args)
+    scenario_yaml = scenario_text(args)
     out = Path(args.out or f"out/train/{args.task}")
-    config, config_path, seed = _run_config(args)
+    config, config_path, seed = run_config(args)
     common = dict(workers=args.workers, iterations=args.iterations, config=config,
                   config_path=config_path, resume=args.resume, backend=args.backend,
                   address=args.address, seed=seed, scenario_yaml=scenario_yaml,
@@ -89,95 +90,10 @@ def _evaluate_text(result, args) -> str:
     return "\n".join(lines)
 
 
-def cmd_experiment(args) -> dict:
-    # Deferred: pydrake (not on the robot's computer), and the [rl] extras.
-    from tqbot_drake.experiments.learning import run_experiment
-    kwargs = {}
-    if args.episodes is not None:
-        kwargs["episodes" if args.kind == "feedback" else "episodes_per_speed"] = args.episodes
-    if args.run:
-        if args.kind != "feedback":
-            raise UserError("--run adds runs to the feedback experiment only")
-        kwargs["runs"] = {Path(p).name: p for p in args.run}
-    report = run_experiment(args.kind, args.evaluate_only, args.out, args.workers,
-                            args.max_wall, **kwargs)
-    if args.kind == "spine":  # the per-episode rows stay in spine.json
-        report = {k: v if k != "gaits" else {
-            g: {"summary": d["summary"], "per_speed": d["per_speed"]} for g, d in v.items()}
-            for k, v in report.items()}
-    return report
-
-
-def _experiment_text(report, args) -> str:
-    if args.kind == "feedback":
-        lines = [f"{'arm':>20} {'distance [m]':>16} {'forward [m]':>12} {'falls':>6} "
-                 f"{'stability':>9}  forward − constant [95 % CI]"]
-        for name, arm in report["arms"].items():
-            vs = arm.get("against_constant", {}).get("forward_m")
-            ci = (f"{vs['mean']:+.3f} [{vs['ci95'][0]:+.3f}, {vs['ci95'][1]:+.3f}]"
-                  if vs else "")
-            lines.append(f"{name:>20} {arm['mean_distance_m']:8.2f} ± "
-                         f"{arm['std_distance_m']:5.2f} {arm['mean_forward_m']:12.2f} "
-                         f"{arm['falls']:>6} {arm['mean_stability_value']:9.3f}  {ci}")
-        return "\n".join(lines)
-    lines = [f"{'gait':>12} {'arm':>16} {'rmse [m/s]':>10} {'speed':>7} {'falls':>6}"]
-    for name, gait in report["gaits"].items():
-        for arm, row in gait["summary"].items():
-            lines.append(f"{name:>12} {arm:>16} {row['tracking_rmse_mps']:10.3f} "
-                         f"{row['mean_speed_mps']:7.3f} {row['falls']:>6}")
-    return "\n".join(lines)
-
-
 def cmd_export_policy(args) -> dict:
     # Deferred: rsl_rl (the optional [rl] extras); pydrake (not on the robot's computer).
     from tqbot_drake.rl.training import export_checkpoint
     return dict(policy=str(export_checkpoint(args.checkpoint, args.out)))
-
-
-def cmd_prior_search(args) -> dict:
-    # Deferred: pydrake (not on the robot's computer), and the [rl] extras.
-    from tqbot_drake.experiments.learning import constant_offset_search, write_prior
-    scenario_yaml = _scenario_text(args)
-    search = constant_offset_search(Path(args.out), args.episodes, args.duration, args.workers,
-                                    scenario_yaml=scenario_yaml)
-    result = {k: search[k] for k in ("action", "offsets_rad", "score", "mean_forward_m",
-                                     "mean_distance_m", "falls")}
-    if args.write:
-        # Deferred: pydrake (not on the robot's computer).
-        from tqbot_drake.rl.tasks import prior_path
-        command = (f"tqbot prior-search --episodes {args.episodes} --duration "
-                   f"{args.duration:g}" + (f" --scenario {args.scenario}" if args.scenario
-                                           else ""))
-        result["prior"] = str(write_prior(search, prior_path(args.write), command))
-    return result
-
-
-def cmd_step_check(args) -> dict:
-    # Deferred: pydrake (not on the robot's computer), and the [rl] extras.
-    from tqbot_drake.experiments.step_check import run_step_check
-    from tqbot_drake.rl.tasks import load_config, load_prior, make_task
-    config = load_config()
-    prior = load_prior(args.prior)
-    config["env"]["prior_feedback"] = prior["feedback_rad"]
-    constant = make_task("feedback-offset", config).prior_action(config)
-    return run_step_check(args.out, {"no_feedback": None, args.prior: constant.tolist()},
-                          [1.0 / n for n in args.steps], args.episodes, args.duration,
-                          args.shift, args.workers, progress=not args.json)
-
-
-def _step_check_text(report, args) -> str:
-    lines = []
-    for arm, entry in report["arms"].items():
-        lines.append(f"{arm}:")
-        for row in entry["steps"][1:] + [entry["shifted"]]:
-            lines.append(f"  {row['label']:>24}: falls {row['falls']} (1 ms "
-                         f"{row['reference_falls']}), flips {row['fall_flips']}/"
-                         f"{row['episodes']}, distance error median "
-                         f"{row['distance_rel_error_median']:.1%}, forward "
-                         f"{row['mean_forward_m']:+.3f} m (1 ms "
-                         f"{row['reference_mean_forward_m']:+.3f}), "
-                         f"{row['wall_per_episode_s']:.1f} s/episode")
-    return "\n".join(lines)
 
 
 def register(add) -> None:
@@ -224,50 +140,12 @@ def register(add) -> None:
                    help="[s] per episode (default 20)")
     p.add_argument("--out", help="directory for evaluation.json and the plots")
     p.add_argument("--json", action="store_true")
-    p = add("experiment", cmd_experiment, "the learning studies: feedback (experiment 3, "
-            "rough ground) or spine (experiment 2, speed command); trains, then evaluates",
-            text=_experiment_text)
-    p.add_argument("kind", choices=("feedback", "spine"))
-    p.add_argument("--evaluate-only", action="store_true",
-                   help="evaluate the shipped policies/ instead of training new ones")
-    p.add_argument("--episodes", type=positive_int, default=None,
-                   help="feedback: held-out episodes per arm (50); spine: episodes per speed (2)")
-    p.add_argument("--run", action="append", default=None,
-                   help="feedback: also evaluate this run folder as an arm (repeatable)")
-    p.add_argument("--workers", type=positive_int, default=2)
-    p.add_argument("--max-wall", type=positive_float, default=None,
-                   help="[s] training budget per policy (shipped: feedback 900, spine 540)")
-    p.add_argument("--out", help="default out/experiment_KIND")
-    p.add_argument("--json", action="store_true")
     p = add("export-policy", cmd_export_policy, "export a PPO checkpoint (model_*.pt or a run "
             "folder) as a deployable policy.pt (TorchScript)", text=lambda r, a: r["policy"])
     p.add_argument("checkpoint", help="model_<it>.pt, or a run folder (its model_latest.pt)")
     p.add_argument("--out", help="the policy file (default policy.pt beside the checkpoint)")
     p.add_argument("--json", action="store_true")
-    p = add("prior-search", cmd_prior_search, "the best constant offsets for the feedback "
-            "tasks: a grouped coordinate search scored by net forward displacement",
-            text=lambda r, a: aligned(r, 16))
-    p.add_argument("--episodes", type=positive_int, default=8, help="episodes per candidate")
-    p.add_argument("--duration", type=positive_float, default=20.0, help="[s] per episode")
-    p.add_argument("--workers", type=positive_int, default=2)
-    p.add_argument("--out", default="out/prior_search", help="resumable cells")
-    p.add_argument("--write", help="keep the result as this prior (a name in "
-                   "tqbot_drake/rl/priors, or a .json path)")
-    p.add_argument("--json", action="store_true")
-    p = add("step-check", cmd_step_check, "which plant step keeps the rough-ground evaluation "
-            "episodes' outcomes: the same episodes at each step against 1 ms",
-            text=_step_check_text)
-    p.add_argument("--steps", type=positive_float, nargs="+", default=[1000, 600, 500, 300],
-                   help="plant steps as steps per second (the first is the reference)")
-    p.add_argument("--prior", default="constant_offsets", help="the constant arm's prior")
-    p.add_argument("--episodes", type=positive_int, default=20)
-    p.add_argument("--duration", type=positive_float, default=20.0, help="[s] per episode")
-    p.add_argument("--shift", type=positive_float, default=0.001,
-                   help="[m] the reference step's start shift (the episodes' own sensitivity)")
-    p.add_argument("--workers", type=positive_int, default=2)
-    p.add_argument("--out", default="out/step_check")
-    p.add_argument("--json", action="store_true")
 
 
-__all__ = ["register", "cmd_train", "cmd_evaluate", "cmd_experiment", "cmd_export_policy",
-           "cmd_prior_search", "cmd_step_check"]
+__all__ = ["register", "cmd_train", "cmd_evaluate", "cmd_export_policy", "run_config",
+           "scenario_text"]

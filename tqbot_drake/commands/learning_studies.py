@@ -1,0 +1,174 @@
+"""The learning studies: `tqbot experiment feedback|spine`, `prior-search`, `step-check`,
+`stall-analysis` (they need the ``[rl]`` extras)."""
+
+from pathlib import Path
+
+from tqbot_drake.commands.common import aligned, positive_float, positive_int
+from tqbot_drake.commands.learning import scenario_text
+from tqbot_drake.errors import UserError
+
+
+def cmd_experiment(args) -> dict:
+    # Deferred: pydrake (not on the robot's computer), and the [rl] extras.
+    from tqbot_drake.experiments.learning import run_experiment
+    kwargs = {}
+    if args.episodes is not None:
+        kwargs["episodes" if args.kind == "feedback" else "episodes_per_speed"] = args.episodes
+    if args.run:
+        if args.kind != "feedback":
+            raise UserError("--run adds runs to the feedback experiment only")
+        kwargs["runs"] = {Path(p).name: p for p in args.run}
+    report = run_experiment(args.kind, args.evaluate_only, args.out, args.workers,
+                            args.max_wall, **kwargs)
+    if args.kind == "spine":  # the per-episode rows stay in spine.json
+        report = {k: v if k != "gaits" else {
+            g: {"summary": d["summary"], "per_speed": d["per_speed"]} for g, d in v.items()}
+            for k, v in report.items()}
+    return report
+
+
+def _experiment_text(report, args) -> str:
+    if args.kind == "feedback":
+        lines = [f"{'arm':>20} {'distance [m]':>16} {'forward [m]':>12} {'falls':>6} "
+                 f"{'stability':>9}  forward − constant [95 % CI]"]
+        for name, arm in report["arms"].items():
+            vs = arm.get("against_constant", {}).get("forward_m")
+            ci = (f"{vs['mean']:+.3f} [{vs['ci95'][0]:+.3f}, {vs['ci95'][1]:+.3f}]"
+                  if vs else "")
+            lines.append(f"{name:>20} {arm['mean_distance_m']:8.2f} ± "
+                         f"{arm['std_distance_m']:5.2f} {arm['mean_forward_m']:12.2f} "
+                         f"{arm['falls']:>6} {arm['mean_stability_value']:9.3f}  {ci}")
+        return "\n".join(lines)
+    lines = [f"{'gait':>12} {'arm':>16} {'rmse [m/s]':>10} {'speed':>7} {'falls':>6}"]
+    for name, gait in report["gaits"].items():
+        for arm, row in gait["summary"].items():
+            lines.append(f"{name:>12} {arm:>16} {row['tracking_rmse_mps']:10.3f} "
+                         f"{row['mean_speed_mps']:7.3f} {row['falls']:>6}")
+    return "\n".join(lines)
+
+
+def cmd_prior_search(args) -> dict:
+    # Deferred: pydrake (not on the robot's computer), and the [rl] extras.
+    from tqbot_drake.experiments.learning import constant_offset_search, write_prior
+    scenario_yaml = scenario_text(args)
+    search = constant_offset_search(Path(args.out), args.episodes, args.duration, args.workers,
+                                    scenario_yaml=scenario_yaml)
+    result = {k: search[k] for k in ("action", "offsets_rad", "score", "mean_forward_m",
+                                     "mean_distance_m", "falls")}
+    if args.write:
+        # Deferred: pydrake (not on the robot's computer).
+        from tqbot_drake.rl.tasks import prior_path
+        command = (f"tqbot prior-search --episodes {args.episodes} --duration "
+                   f"{args.duration:g}" + (f" --scenario {args.scenario}" if args.scenario
+                                           else ""))
+        result["prior"] = str(write_prior(search, prior_path(args.write), command))
+    return result
+
+
+def cmd_step_check(args) -> dict:
+    # Deferred: pydrake (not on the robot's computer), and the [rl] extras.
+    from tqbot_drake.experiments.step_check import run_step_check
+    from tqbot_drake.rl.tasks import load_config, load_prior, make_task
+    config = load_config()
+    prior = load_prior(args.prior)
+    config["env"]["prior_feedback"] = prior["feedback_rad"]
+    constant = make_task("feedback-offset", config).prior_action(config)
+    return run_step_check(args.out, {"no_feedback": None, args.prior: constant.tolist()},
+                          [1.0 / n for n in args.steps], args.episodes, args.duration,
+                          args.shift, args.workers, progress=not args.json)
+
+
+def cmd_stall_analysis(args) -> dict:
+    # Deferred: pydrake (not on the robot's computer), and the [rl] extras.
+    from tqbot_drake.experiments.stall import run_stall_analysis
+    from tqbot_drake.rl.tasks import load_config, load_prior, make_task
+    arms = {"no_feedback": None}
+    for name in args.prior:
+        config = load_config()
+        config["env"]["prior_feedback"] = load_prior(name)["feedback_rad"]
+        arms[name] = make_task("feedback-offset", config).prior_action(config).tolist()
+    return run_stall_analysis(args.out, arms, args.episodes, args.duration,
+                              scenario_yaml=scenario_text(args))
+
+
+def _stall_text(report, args) -> str:
+    lines = [f"neighbouring blocks' steps: median {report['neighbour_step_median_m']:.3f} m, "
+             f"p90 {report['neighbour_step_p90_m']:.3f} m"]
+    for arm, a in report["arms"].items():
+        lines.append(f"{arm}: {a['swings']} swings, max clearance median "
+                     f"{a['clearance_median_m']:.3f} m (p90 {a['clearance_p90_m']:.3f}); "
+                     f"{a['swings_with_face_contact']:.0%} of swings touch a block face; "
+                     f"stance slip p90 {a['stance_slip_speed_p90_mps']:.3f} m/s; falls "
+                     f"{a['falls']}, forward {a['mean_forward_m']:+.3f} m")
+    lines.append(f"stall.json and stall.png in {args.out}")
+    return "\n".join(lines)
+
+
+def _step_check_text(report, args) -> str:
+    lines = []
+    for arm, entry in report["arms"].items():
+        lines.append(f"{arm}:")
+        for row in entry["steps"][1:] + [entry["shifted"]]:
+            lines.append(f"  {row['label']:>24}: falls {row['falls']} (1 ms "
+                         f"{row['reference_falls']}), flips {row['fall_flips']}/"
+                         f"{row['episodes']}, distance error median "
+                         f"{row['distance_rel_error_median']:.1%}, forward "
+                         f"{row['mean_forward_m']:+.3f} m (1 ms "
+                         f"{row['reference_mean_forward_m']:+.3f}), "
+                         f"{row['wall_per_episode_s']:.1f} s/episode")
+    return "\n".join(lines)
+
+
+def register(add) -> None:
+    """Adds this module's commands (``add(name, function, help, text=...)`` → subparser)."""
+    p = add("experiment", cmd_experiment, "the learning studies: feedback (experiment 3, "
+            "rough ground) or spine (experiment 2, speed command); trains, then evaluates",
+            text=_experiment_text)
+    p.add_argument("kind", choices=("feedback", "spine"))
+    p.add_argument("--evaluate-only", action="store_true",
+                   help="evaluate the shipped policies/ instead of training new ones")
+    p.add_argument("--episodes", type=positive_int, default=None,
+                   help="feedback: held-out episodes per arm (50); spine: episodes per speed (2)")
+    p.add_argument("--run", action="append", default=None,
+                   help="feedback: also evaluate this run folder as an arm (repeatable)")
+    p.add_argument("--workers", type=positive_int, default=2)
+    p.add_argument("--max-wall", type=positive_float, default=None,
+                   help="[s] training budget per policy (shipped: feedback 900, spine 540)")
+    p.add_argument("--out", help="default out/experiment_KIND")
+    p.add_argument("--json", action="store_true")
+    p = add("prior-search", cmd_prior_search, "the best constant offsets for the feedback "
+            "tasks: a grouped coordinate search scored by net forward displacement",
+            text=lambda r, a: aligned(r, 16))
+    p.add_argument("--episodes", type=positive_int, default=8, help="episodes per candidate")
+    p.add_argument("--duration", type=positive_float, default=20.0, help="[s] per episode")
+    p.add_argument("--workers", type=positive_int, default=2)
+    p.add_argument("--out", default="out/prior_search", help="resumable cells")
+    p.add_argument("--write", help="keep the result as this prior (a name in "
+                   "tqbot_drake/rl/priors, or a .json path)")
+    p.add_argument("--json", action="store_true")
+    p = add("stall-analysis", cmd_stall_analysis, "why the trot stalls on the blocks: swing "
+            "clearance against the steps between blocks, block-face contacts, slip",
+            text=_stall_text)
+    p.add_argument("--prior", action="append", default=["constant_offsets"],
+                   help="also measure the trot with this stored prior (repeatable)")
+    p.add_argument("--episodes", type=positive_int, default=10)
+    p.add_argument("--duration", type=positive_float, default=20.0, help="[s] per episode")
+    p.add_argument("--out", default="out/stall")
+    p.add_argument("--json", action="store_true")
+    p = add("step-check", cmd_step_check, "which plant step keeps the rough-ground evaluation "
+            "episodes' outcomes: the same episodes at each step against 1 ms",
+            text=_step_check_text)
+    p.add_argument("--steps", type=positive_float, nargs="+", default=[1000, 600, 500, 300],
+                   help="plant steps as steps per second (the first is the reference)")
+    p.add_argument("--prior", default="constant_offsets", help="the constant arm's prior")
+    p.add_argument("--episodes", type=positive_int, default=20)
+    p.add_argument("--duration", type=positive_float, default=20.0, help="[s] per episode")
+    p.add_argument("--shift", type=positive_float, default=0.001,
+                   help="[m] the reference step's start shift (the episodes' own sensitivity)")
+    p.add_argument("--workers", type=positive_int, default=2)
+    p.add_argument("--out", default="out/step_check")
+    p.add_argument("--json", action="store_true")
+
+
+
+__all__ = ["register"]
