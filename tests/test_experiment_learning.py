@@ -74,7 +74,16 @@ def test_spine_experiment_small_grid(tmp_path):
     assert commands == sorted(commands) and len(commands) == 2
     assert all(len(p["spine_action"]) == 9 for p in gait["per_speed"])
     assert np.isfinite(gait["summary"]["policy"]["tracking_rmse_mps"])
+    assert "speed_slope" in gait["summary"]["policy"]
     assert (tmp_path / "spine_speed.png").is_file()
+
+
+def test_speed_slope_against_a_hand_case():
+    from tqbot_drake.experiments.learning import speed_slope
+    slope, se = speed_slope([0.1, 0.2, 0.3, 0.4], [0.05, 0.10, 0.15, 0.20])
+    assert slope == pytest.approx(0.5) and se == pytest.approx(0.0, abs=1e-12)
+    flat, _ = speed_slope([0.1, 0.2, 0.3], [0.1, 0.1, 0.1])
+    assert flat == pytest.approx(0.0, abs=1e-12)
 
 
 def test_experiment_names_a_missing_policy(tmp_path, capsys):

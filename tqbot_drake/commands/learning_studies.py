@@ -39,11 +39,13 @@ def _experiment_text(report, args) -> str:
                          f"{arm['std_distance_m']:5.2f} {arm['mean_forward_m']:12.2f} "
                          f"{arm['falls']:>6} {arm['mean_stability_value']:9.3f}  {ci}")
         return "\n".join(lines)
-    lines = [f"{'gait':>12} {'arm':>16} {'rmse [m/s]':>10} {'speed':>7} {'falls':>6}"]
+    lines = [f"{'gait':>12} {'arm':>16} {'rmse [m/s]':>10} {'speed':>7} {'slope':>13} "
+             f"{'falls':>6}"]
     for name, gait in report["gaits"].items():
         for arm, row in gait["summary"].items():
             lines.append(f"{name:>12} {arm:>16} {row['tracking_rmse_mps']:10.3f} "
-                         f"{row['mean_speed_mps']:7.3f} {row['falls']:>6}")
+                         f"{row['mean_speed_mps']:7.3f} {row['speed_slope']:6.2f} ± "
+                         f"{row['speed_slope_se']:4.2f} {row['falls']:>6}")
     return "\n".join(lines)
 
 

@@ -419,7 +419,9 @@ def run_spine_experiment(out="out/experiment_spine", speeds: int = 5, episodes_p
         for arm in ("policy", "no_spine_motion"):
             r = [x for x in rows if x["arm"] == arm]
             err = np.array([x["achieved"] - x["command"] for x in r])
+            slope, slope_se = speed_slope([x["command"] for x in r], [x["achieved"] for x in r])
             summary[arm] = dict(tracking_rmse_mps=float(np.sqrt(np.mean(err ** 2))),
+                                speed_slope=slope, speed_slope_se=slope_se,
                                 mean_abs_error_mps=float(np.mean(np.abs(err))),
                                 mean_speed_mps=float(np.mean([x["achieved"] for x in r])),
                                 falls=int(sum(x["fell"] for x in r)),
@@ -442,6 +444,18 @@ def run_spine_experiment(out="out/experiment_spine", speeds: int = 5, episodes_p
     write_text_atomic(out / "spine.json", json.dumps(report, indent=2) + "\n")
     _plot_spine(report, out)
     return report
+
+
+def speed_slope(commands, achieved) -> tuple[float, float]:
+    """(slope, its standard error) of the least-squares line of achieved against commanded
+    speed: 1 is perfect tracking, 0 a policy that ignores its command."""
+    c, v = np.asarray(commands, dtype=float), np.asarray(achieved, dtype=float)
+    if len(c) < 3 or np.ptp(c) == 0:
+        return float("nan"), float("nan")
+    slope, intercept = np.polyfit(c, v, 1)
+    residual = v - (slope * c + intercept)
+    se = np.sqrt(residual @ residual / (len(c) - 2) / np.sum((c - c.mean()) ** 2))
+    return float(slope), float(se)
 
 
 def _plot_spine(report, out: Path) -> None:
@@ -520,5 +534,6 @@ def run_experiment(kind: str, evaluate_only: bool = False, out=None, workers: in
 
 
 __all__ = ["run_experiment", "run_feedback_experiment", "run_spine_experiment",
-           "constant_offset_search", "train_policies", "run_episodes", "FEEDBACK_POLICIES",
+           "constant_offset_search", "train_policies", "run_episodes", "speed_slope",
+           "FEEDBACK_POLICIES",
            "SPINE_POLICIES"]
