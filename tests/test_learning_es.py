@@ -233,3 +233,34 @@ def test_a_command_outside_the_trained_range_is_refused(capsys):
     assert main(["walk", "--policy", str(ROOT / "policies/feedback_offset"), "--command",
                  "0.1", "--duration", "0.1", "--json"]) == 2
     assert "takes no speed command" in capsys.readouterr().err
+
+
+def test_walking_a_shipped_policy_needs_no_rsl_rl(tmp_path):
+    """`tqbot walk --policy` with rsl-rl (and tensordict, the trainers' other half)
+    unimportable: the policy file loads with torch alone."""
+    import subprocess
+    import sys
+    import textwrap
+    small = tmp_path / "small.yaml"
+    small.write_text(SMALL_TILE)
+    code = textwrap.dedent(f"""
+        import builtins, sys
+        _real = builtins.__import__
+        def _guard(name, *args, **kwargs):
+            if name.split(".")[0] in ("rsl_rl", "tensordict"):
+                raise ModuleNotFoundError(f"No module named {{name!r}} (blocked)", name=name)
+            return _real(name, *args, **kwargs)
+        builtins.__import__ = _guard
+        from tqbot_drake.cli import main
+        rc = main(["walk", "--policy", {str(ROOT / "policies/feedback_offset")!r},
+                   "--terrain", "rough", "--duration", "0.3", "--scenario", {str(small)!r},
+                   "--json"])
+        print("LOADED", sorted(m for m in sys.modules if m.split(".")[0] in
+                                ("rsl_rl", "tensordict")))
+        sys.exit(rc)
+    """)
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            cwd=ROOT, timeout=600)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert json.loads(result.stdout.splitlines()[0])["duration_s"] > 0
+    assert result.stdout.strip().splitlines()[-1] == "LOADED []"
