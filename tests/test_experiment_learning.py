@@ -10,6 +10,7 @@ pytest.importorskip("torch")
 
 ROOT = Path(__file__).resolve().parent.parent
 POLICIES = ROOT / "policies"
+SMALL_TILE = "terrain: {blocks_per_side: 12, tile_size: 3.0}"  # fast builds; same code
 
 
 def _shipped(names, tmp_path) -> Path:
@@ -31,7 +32,7 @@ def test_feedback_experiment_small_grid(tmp_path):
     report = run_feedback_experiment(tmp_path, episodes=2, duration=1.0, workers=1,
                                      search_episodes=1, search_duration=0.5,
                                      policies=("feedback_offset",), root=root,
-                                     search_groups=("front_knees",))
+                                     search_groups=("front_knees",), scenario_yaml=SMALL_TILE)
     arms = report["arms"]
     assert set(arms) == {"no_feedback", "constant_offset", "feedback_offset"}
     assert all(a["episodes"] == 2 for a in arms.values())
@@ -58,7 +59,7 @@ def test_feedback_experiment_small_grid(tmp_path):
     again = run_feedback_experiment(tmp_path, episodes=2, duration=1.0, workers=1,
                                     search_episodes=1, search_duration=0.5,
                                     policies=("feedback_offset",), root=root,
-                                    search_groups=("front_knees",))
+                                    search_groups=("front_knees",), scenario_yaml=SMALL_TILE)
     assert again["arms"] == report["arms"]
     assert {p: p.stat().st_mtime_ns for p in before} == before
 

@@ -277,7 +277,8 @@ def test_policy_leafsystem_equals_forward_pass_and_the_env(trained, small_scenar
 
 def test_walking_diagram_with_policy_and_cli_errors(trained, small_scenario):
     from tqbot_drake.cli import main
-    from tqbot_drake.rl.policy import load_policy_system, walk_policy
+    from tqbot_drake.rl.policy import load_policy_system
+    from tqbot_drake.rl.walk import walk_policy
     from tqbot_drake.walking import make_walking_diagram
     out = trained[0]
     policy = load_policy_system(out, small_scenario)
@@ -381,7 +382,7 @@ SHIPPED = sorted((Path(__file__).resolve().parent.parent / "policies").glob("*/p
 
 @pytest.mark.parametrize("checkpoint", SHIPPED, ids=[p.parent.name for p in SHIPPED])
 def test_shipped_policy_walks_2_s_in_the_walking_diagram(checkpoint, small_scenario):
-    from tqbot_drake.rl.policy import walk_policy
+    from tqbot_drake.rl.walk import walk_policy
     result = walk_policy(small_scenario, checkpoint.parent, duration=2.0, stop_on_fall=False)
     assert result.duration_s == pytest.approx(2.0)
     assert np.all(np.isfinite(result.base_positions))
@@ -395,7 +396,7 @@ def test_every_shipped_policy_runs_on_both_grounds_and_both_spines(terrain, spin
     LeafSystem in the loop), on flat and rough ground, with either spine model: 0.5 s each."""
     import copy
 
-    from tqbot_drake.rl.policy import walk_policy
+    from tqbot_drake.rl.walk import walk_policy
     if not SHIPPED:
         pytest.skip("no shipped policies")
     scenario = copy.deepcopy(small_scenario)

@@ -106,7 +106,8 @@ def test_tqbot_runs_on_the_chosen_allocator(choice):
     env = {k: v for k, v in os.environ.items() if not k.startswith("TQBOT_ALLOCATOR")}
     env["TQBOT_ALLOCATOR"] = choice
     out = subprocess.run([sys.executable, "-m", "tqbot_drake.cli", "bench", "--json",
-                          "--duration", "0.02", "--repeats", "1", "--no-learning"],
+                          "--duration", "0.02", "--walk-duration", "0.2", "--repeats", "1",
+                          "--no-learning"],
                          capture_output=True,
                          text=True, check=True, env=env, timeout=300).stdout
     assert json.loads(out.strip().splitlines()[-1])["allocator"] == choice

@@ -23,10 +23,11 @@ spine also ``spine.joint_command`` (12), and ``setpoints`` (15), ``phases`` (16)
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import AffineSystem, MatrixGain
+from pydrake.systems.primitives import AffineSystem, ConstantVectorSource, MatrixGain
 
 from tqbot_drake.actuators import default_gains
-from tqbot_drake.cpg import FEEDBACK_SIZE, NUM_OUTPUTS, add_cpg
+from tqbot_drake.cpg import FEEDBACK_SIZE, NUM_OUTPUTS, add_cpg, load_gait
+from tqbot_drake.errors import UserError
 from tqbot_drake.leg_kinematics import CONTROLLER_SIGN, ControllerJointMap
 from tqbot_drake.metrics import roll_pitch_yaw  # noqa: F401 (re-exported)
 from tqbot_drake.spine_drive import LEG_COMMAND_SIZE, command_merge_matrix, make_spine_drive
@@ -161,5 +162,79 @@ def affine_map(D, y0):
                         np.zeros((n_out, 0)), D, np.asarray(y0, dtype=float))
 
 
-__all__ = ["make_controller", "leg_command_map", "spine_joint_map", "ImuAttitudeEstimate",
-           "roll_pitch_yaw", "affine_map", "FEEDBACK_SIZE"]
+def gait_schedule(gait, yaw_offset: float | None = None):
+    """[(0, Gait)] for a gait name (or Gait), optionally turning with a spine yaw offset."""
+    gait = load_gait(gait) if isinstance(gait, str) else gait
+    if yaw_offset is not None:
+        gait = gait.with_yaw_offset(yaw_offset)
+    return [(0.0, gait)]
+
+
+FEEDBACK_SIGNALS = {  # a feedback system's input ports → where they are wired from
+    "measured_joint_state": ("station", "tqbot.measured_joint_state"),
+    "imu.attitude": ("station", "imu.attitude"),
+    "imu.angular_velocity": ("station", "imu.angular_velocity"),
+    "phases": ("controller", "phases"),
+    "stance_weight": ("controller", "stance_weight"),
+}
+
+
+def add_controller(builder, station, scenario, schedule, topology: str = "divergent_2",
+                   initial_phases=None, feedback=None, command: float | None = None) -> dict:
+    """Adds the controller (and the feedback system) around a station already in
+    ``builder``: the simulated one or the hardware one (`make_station(hardware=True)`) alike,
+    through the ports both have (``tqbot.command`` in; ``imu.*`` and
+    ``tqbot.measured_joint_state`` out). Arguments as `make_walking_diagram`'s. Returns
+    {station, controller, feedback}."""
+    if schedule is None:
+        raise ValueError("the controller needs a gait schedule (gait_schedule(name), or a "
+                         "policy's own: PolicySystem.gait_schedule())")
+    controller = builder.AddNamedSystem("controller", make_controller(
+        scenario, schedule, topology, initial_phases))
+    builder.Connect(controller.GetOutputPort("tqbot.command"),
+                    station.GetInputPort("tqbot.command"))
+    if station.HasInputPort("spine.joint_command"):
+        builder.Connect(controller.GetOutputPort("spine.joint_command"),
+                        station.GetInputPort("spine.joint_command"))
+    for name in ("imu.attitude", "imu.angular_velocity"):
+        builder.Connect(station.GetOutputPort(name), controller.GetInputPort(name))
+    parts = dict(station=station, controller=controller, feedback=None)
+    if feedback is not None:
+        if not hasattr(feedback, "GetOutputPort"):  # a factory
+            feedback = feedback(scenario)
+        parts["feedback"] = _add_feedback(builder, feedback, station, controller, command)
+    return parts
+
+
+def _add_feedback(builder, feedback, station, controller, command):
+    """Wires a feedback system between the station's measurements and the controller."""
+    if not feedback.HasOutputPort("feedback") or \
+            feedback.GetOutputPort("feedback").size() != FEEDBACK_SIZE:
+        raise ValueError(f"the feedback system {feedback.get_name()!r} needs a 'feedback' "
+                         f"output of {FEEDBACK_SIZE}")
+    feedback = builder.AddSystem(feedback)
+    sources = dict(station=station, controller=controller)
+    for k in range(feedback.num_input_ports()):
+        port = feedback.get_input_port(k)
+        name = port.get_name()
+        if name in FEEDBACK_SIGNALS:
+            system, output = FEEDBACK_SIGNALS[name]
+            builder.Connect(sources[system].GetOutputPort(output), port)
+        elif name == "command" and command is not None:
+            if not np.isfinite(command):
+                raise UserError(f"feedback command {command!r} m/s is not finite")
+            source = builder.AddNamedSystem("policy_command",
+                                            ConstantVectorSource(np.full(port.size(), command)))
+            builder.Connect(source.get_output_port(), port)
+        else:
+            builder.ExportInput(port, f"policy.{name}")
+    if command is not None and not feedback.HasInputPort("command"):
+        raise UserError(f"the feedback system {feedback.get_name()!r} takes no speed command")
+    builder.Connect(feedback.GetOutputPort("feedback"), controller.GetInputPort("feedback"))
+    return feedback
+
+
+
+__all__ = ["make_controller", "add_controller", "gait_schedule", "FEEDBACK_SIGNALS",
+           "leg_command_map", "spine_joint_map", "ImuAttitudeEstimate", "roll_pitch_yaw",
+           "affine_map", "FEEDBACK_SIZE"]

@@ -12,12 +12,14 @@ import time
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
+from pydrake.systems.primitives import VectorLogSink
 
 from tqbot_drake import metrics
-from tqbot_drake.controller import make_controller
-from tqbot_drake.cpg import FEEDBACK_SIZE, load_gait
-from tqbot_drake.errors import UserError
+from tqbot_drake.controller import (  # the controller's wiring, used here and on the robot
+    FEEDBACK_SIGNALS,
+    add_controller,
+    gait_schedule,
+)
 from tqbot_drake.metrics import roll_pitch_yaw
 from tqbot_drake.model import LEG_NAMES, MODEL_NAME
 from tqbot_drake.station import (
@@ -97,23 +99,6 @@ class BodyContactMonitor(LeafSystem):
         self.samples.append((context.get_time(), trunk))
 
 
-def gait_schedule(gait, yaw_offset: float | None = None):
-    """[(0, Gait)] for a gait name (or Gait), optionally turning with a spine yaw offset."""
-    gait = load_gait(gait) if isinstance(gait, str) else gait
-    if yaw_offset is not None:
-        gait = gait.with_yaw_offset(yaw_offset)
-    return [(0.0, gait)]
-
-
-FEEDBACK_SIGNALS = {  # a feedback system's input ports → where walking wires them from
-    "measured_joint_state": ("station", "tqbot.measured_joint_state"),
-    "imu.attitude": ("station", "imu.attitude"),
-    "imu.angular_velocity": ("station", "imu.angular_velocity"),
-    "phases": ("controller", "phases"),
-    "stance_weight": ("controller", "stance_weight"),
-}
-
-
 def make_walking_diagram(scenario, schedule, meshcat=None, topology: str = "divergent_2",
                          initial_phases=None, feedback=None, command: float | None = None,
                          loggers: bool = True, visual: bool = True):
@@ -148,61 +133,6 @@ def make_walking_diagram(scenario, schedule, meshcat=None, topology: str = "dive
     diagram = builder.Build()
     diagram.set_name("tqbot_walking")
     return diagram, parts
-
-
-def add_controller(builder, station, scenario, schedule, topology: str = "divergent_2",
-                   initial_phases=None, feedback=None, command: float | None = None) -> dict:
-    """Adds the controller (and the feedback system) around a station already in
-    ``builder``: the simulated one or the hardware one (`make_station(hardware=True)`) alike,
-    through the ports both have (``tqbot.command`` in; ``imu.*`` and
-    ``tqbot.measured_joint_state`` out). Arguments as `make_walking_diagram`'s. Returns
-    {station, controller, feedback}."""
-    if schedule is None:
-        raise ValueError("the controller needs a gait schedule (gait_schedule(name), or a "
-                         "policy's own: PolicySystem.gait_schedule())")
-    controller = builder.AddNamedSystem("controller", make_controller(
-        scenario, schedule, topology, initial_phases))
-    builder.Connect(controller.GetOutputPort("tqbot.command"),
-                    station.GetInputPort("tqbot.command"))
-    if station.HasInputPort("spine.joint_command"):
-        builder.Connect(controller.GetOutputPort("spine.joint_command"),
-                        station.GetInputPort("spine.joint_command"))
-    for name in ("imu.attitude", "imu.angular_velocity"):
-        builder.Connect(station.GetOutputPort(name), controller.GetInputPort(name))
-    parts = dict(station=station, controller=controller, feedback=None)
-    if feedback is not None:
-        if not hasattr(feedback, "GetOutputPort"):  # a factory
-            feedback = feedback(scenario)
-        parts["feedback"] = _add_feedback(builder, feedback, station, controller, command)
-    return parts
-
-
-def _add_feedback(builder, feedback, station, controller, command):
-    """Wires a feedback system between the station's measurements and the controller."""
-    if not feedback.HasOutputPort("feedback") or \
-            feedback.GetOutputPort("feedback").size() != FEEDBACK_SIZE:
-        raise ValueError(f"the feedback system {feedback.get_name()!r} needs a 'feedback' "
-                         f"output of {FEEDBACK_SIZE}")
-    feedback = builder.AddSystem(feedback)
-    sources = dict(station=station, controller=controller)
-    for k in range(feedback.num_input_ports()):
-        port = feedback.get_input_port(k)
-        name = port.get_name()
-        if name in FEEDBACK_SIGNALS:
-            system, output = FEEDBACK_SIGNALS[name]
-            builder.Connect(sources[system].GetOutputPort(output), port)
-        elif name == "command" and command is not None:
-            if not np.isfinite(command):
-                raise UserError(f"feedback command {command!r} m/s is not finite")
-            source = builder.AddNamedSystem("policy_command",
-                                            ConstantVectorSource(np.full(port.size(), command)))
-            builder.Connect(source.get_output_port(), port)
-        else:
-            builder.ExportInput(port, f"policy.{name}")
-    if command is not None and not feedback.HasInputPort("command"):
-        raise UserError(f"the feedback system {feedback.get_name()!r} takes no speed command")
-    builder.Connect(feedback.GetOutputPort("feedback"), controller.GetInputPort("feedback"))
-    return feedback
 
 
 def _add_loggers(builder, station, controller) -> dict:
@@ -273,7 +203,7 @@ def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
         initial_phases: (16,) CPG start phases (default: the gait's lags).
         feedback: a feedback system, or a factory ``scenario → System`` (called with the
             overridden scenario: a policy's reference pose depends on the spine model), in the
-            loop (see `make_walking_diagram`); `tqbot_drake.rl.policy.walk_policy` walks a
+            loop (see `make_walking_diagram`); `tqbot_drake.rl.walk.walk_policy` walks a
             trained policy with its own gait.
         command: [m/s] the feedback system's speed command input.
         start_xy: [m] where the middle segment starts (on flat ground any start is the same

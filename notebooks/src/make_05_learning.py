@@ -46,7 +46,8 @@ summary = train("feedback-offset", run, envs=2, workers=2, iterations=2 if FAST 
 summary"""),
     new_markdown_cell("## The checkpoint as a LeafSystem in the walking diagram, and a replay"),
     new_code_cell("""from tqbot_drake.figures import render_diagram
-from tqbot_drake.rl.policy import load_policy_system, walk_policy
+from tqbot_drake.rl.policy import load_policy_system
+from tqbot_drake.rl.walk import walk_policy
 from tqbot_drake.station import make_meshcat
 from tqbot_drake.walking import make_walking_diagram
 policy = load_policy_system(run, scenario)  # the exported policy.pt: torch alone

@@ -52,7 +52,7 @@ def cmd_walk(args) -> dict:
     walk = dict(meshcat=meshcat, spine_model=args.spine, configuration=args.config)
     if args.policy:
         # Deferred: pydrake (not on the robot's computer).
-        from tqbot_drake.rl.policy import walk_policy
+        from tqbot_drake.rl.walk import walk_policy
         result = walk_policy(s, args.policy, args.duration, args.speed_command,
                              args.allow_untrained_command, **walk)
     else:

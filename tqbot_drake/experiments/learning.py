@@ -281,23 +281,24 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 50,
                             policies=FEEDBACK_POLICIES, root: Path = POLICIES,
                             search_duration: float = 20.0,
                             search_groups=tuple(OFFSET_GROUPS), runs: dict | None = None,
-                            chunk: int = 10) -> dict:
+                            chunk: int = 10, scenario_yaml: str | None = None) -> dict:
     """Experiment 3 on the shipped policies (see the module docstring): every arm — no
     feedback, the best constant offsets, each shipped policy and each of ``runs`` (name →
     run folder: the runs tried) — on the same ``episodes`` held-out episodes; paired
     differences against the constant and against no feedback with 95 % bootstrap intervals.
-    Writes ``feedback.json``, ``feedback_distance.png`` and ``feedback_offsets.png``."""
+    Writes ``feedback.json``, ``feedback_distance.png`` and ``feedback_offsets.png``.
+    ``scenario_yaml`` layers over the default scenario in every cell (tests: a small tile)."""
     # Deferred: pydrake (not on the robot's computer).
     out = Path(out)
+    folders = {name: _policy_folder(name, root) for name in policies}  # refused before work
+    folders.update({name: Path(folder) for name, folder in (runs or {}).items()})
     search = constant_offset_search(out, search_episodes, search_duration, workers,
-                                    search_groups)
+                                    search_groups, scenario_yaml)
     base = dict(task="feedback-offset", terrain_seed=EVAL_TERRAIN_SEED, seed=0,
-                duration=duration)
+                duration=duration, scenario=scenario_yaml)
     cells = (_chunked(base, "no_feedback", episodes, chunk)
              + _chunked(dict(base, constant=search["action"]), "constant_offset", episodes,
                         chunk))
-    folders = {name: _policy_folder(name, root) for name in policies}
-    folders.update({name: Path(folder) for name, folder in (runs or {}).items()})
     tasks, feedback_maps, learners = {}, {}, {}
     for name, folder in folders.items():
         _, info = load_policy_file(folder)

@@ -24,15 +24,14 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from tqbot_drake.controller import add_controller, gait_schedule
 from tqbot_drake.errors import UserError
 from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
 from tqbot_drake.hardware.messages import MODE_NAMES, make_command, no_gc_pauses
 from tqbot_drake.hardware.realtime import request_realtime
 from tqbot_drake.hardware.safety import STOPPED
-from tqbot_drake.hardware.station import COMMAND_PUBLISHER, STATUS_SUBSCRIBER
+from tqbot_drake.hardware.station import COMMAND_PUBLISHER, STATUS_SUBSCRIBER, make_hardware_station
 from tqbot_drake.rl.policy import load_policy_system, policy_command
-from tqbot_drake.station import make_station
-from tqbot_drake.walking import add_controller, gait_schedule
 
 
 class NoRobotError(UserError):
@@ -46,7 +45,7 @@ def make_control_diagram(scenario, gait="trot", policy=None, command=None, lcm=N
     (`tqbot_drake.rl.policy.policy_command`: its range's middle when None; outside the
     trained range refused unless ``allow_outside``)."""
     builder = DiagramBuilder()
-    station = builder.AddNamedSystem("station", make_station(scenario, hardware=True, lcm=lcm))
+    station = builder.AddNamedSystem("station", make_hardware_station(scenario, lcm))
     feedback, schedule = None, gait_schedule(gait)
     if policy is not None:
         feedback = load_policy_system(policy, scenario)

@@ -36,7 +36,6 @@ from tqbot_drake.metrics import roll_pitch_yaw
 from tqbot_drake.model import NUM_ACTUATORS
 from tqbot_drake.rl.tasks import ConfigError, check_config, make_task, upgrade_config
 from tqbot_drake.spine_statics import neutral_winch_command
-from tqbot_drake.walking import run_walk
 
 HIP_OSCILLATORS = np.arange(8, 12)  # SPEC §4.1: 8-11 are the hips, LF, LR, RF, RR
 POLICY_FILE = "policy.pt"  # the exported actor in a run folder (TorchScript + metadata)
@@ -297,19 +296,6 @@ def policy_command(task, command: float | None, allow_outside: bool = False) -> 
     return float(command)
 
 
-def walk_policy(scenario, path, duration: float = 20.0, command: float | None = None,
-                allow_outside: bool = False, **kwargs):
-    """`run_walk` with an exported policy in the loop (its task's gait; ``command``: see
-    `policy_command`). ``kwargs`` go to `run_walk` (meshcat, spine_model, start_xy, ...)."""
-    task = load_policy_metadata_task(path)
-    command = policy_command(task, command, allow_outside)
-
-    def feedback(s):
-        return load_policy_system(path, s)
-    return run_walk(scenario, duration=duration, schedule=task.gait_schedule(),
-                    feedback=feedback, command=command, **kwargs)
-
-
 def load_policy_metadata_task(path):
     """The `Task` of an exported policy (reads its file)."""
     _, info = load_policy_file(path)
@@ -319,5 +305,5 @@ def load_policy_metadata_task(path):
 __all__ = ["PolicySystem", "FeedbackPolicy", "SpinePolicy", "load_policy_system",
            "TorchActor", "actor_observation", "actor_observation_size", "observation_layout",
            "check_action", "reference_positions", "save_policy_file", "load_policy_file",
-           "policy_file", "policy_command", "walk_policy", "load_policy_metadata_task",
+           "policy_file", "policy_command", "load_policy_metadata_task",
            "POLICY_FILE"]
