@@ -94,3 +94,25 @@ def test_experiment_names_a_missing_policy(tmp_path, capsys):
         run_feedback_experiment(tmp_path, episodes=1, duration=0.2, workers=1,
                                 search_episodes=1, search_duration=0.2,
                                 policies=("feedback_nothing",), search_groups=())
+
+
+def test_step_check_and_stall_analysis_small_grids(tmp_path):
+    from tqbot_drake.experiments.stall import neighbour_steps, run_stall_analysis
+    from tqbot_drake.experiments.step_check import compare_episodes, run_step_check
+    report = run_step_check(tmp_path / "step", {"none": None}, steps=(1 / 1000, 1 / 300),
+                            episodes=2, duration=0.3, workers=1, progress=False,
+                            base_scenario=SMALL_TILE)
+    rows = report["arms"]["none"]
+    assert [r["label"] for r in rows["steps"]] == ["1/1000 s", "1/300 s"]
+    assert rows["shifted"]["episodes"] == 2 and 0 <= rows["shifted"]["fall_flips"] <= 2
+    same = compare_episodes([dict(fell=True, distance_m=1.0, forward_m=0.5)] * 3,
+                            [dict(fell=True, distance_m=1.0, forward_m=0.5)] * 3)
+    assert same["fall_flips"] == 0 and same["distance_rel_error_median"] == 0
+    stall = run_stall_analysis(tmp_path / "stall", {"none": None}, episodes=1, duration=1.0,
+                               scenario_yaml=SMALL_TILE)
+    arm = stall["arms"]["none"]
+    assert arm["swings"] >= 1 and 0 <= arm["swings_with_face_contact"] <= 1
+    assert (tmp_path / "stall" / "stall.png").is_file()
+    # Neighbouring steps of a hand-made tile: |0 - 0.02|, |0.02 - 0.05| and the column pairs.
+    steps = neighbour_steps(np.array([[0.0, 0.02], [0.05, 0.05]]))
+    assert sorted(np.round(steps, 6)) == [0.0, 0.02, 0.03, 0.05]

@@ -264,3 +264,21 @@ def test_walking_a_shipped_policy_needs_no_rsl_rl(tmp_path):
     assert result.returncode == 0, result.stderr[-2000:]
     assert json.loads(result.stdout.splitlines()[0])["duration_s"] > 0
     assert result.stdout.strip().splitlines()[-1] == "LOADED []"
+
+
+def test_ppo_actor_with_a_prior_starts_at_exactly_zero():
+    """PPO gets the prior too: its actor's last layer zeroed, the learned part of the action
+    is 0 for any observation (iteration 0 acts as the prior), whatever the normaliser does."""
+    pytest.importorskip("rsl_rl")
+    from tqbot_drake.rl.env import PRIVILEGED_SIZE
+    from tqbot_drake.rl.policy import actor_observation_size
+    from tqbot_drake.rl.training import build_model, make_models_cfg, zero_last_layer
+    config = load_config(data="env: {prior: constant_offsets}")
+    task = make_task("feedback-offset", config)
+    sizes = {"policy": actor_observation_size(task), "privileged": PRIVILEGED_SIZE}
+    model = build_model(make_models_cfg(config), "actor", sizes, task.num_actions)
+    module = model.as_jit().eval()
+    x = torch.randn(5, sizes["policy"]) * 3
+    assert module(x).abs().max() > 0  # a fresh actor's mean is not zero
+    zero_last_layer(model, task.num_actions)
+    assert torch.equal(model.as_jit().eval()(x), torch.zeros(5, task.num_actions))

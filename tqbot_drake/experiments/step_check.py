@@ -34,20 +34,22 @@ def step_label(step: float) -> str:
 
 
 def step_cells(arms: dict, steps, episodes: int, duration: float, shift: float,
-               seed: int = 0) -> list[dict]:
+               seed: int = 0, base_scenario: str | None = None) -> list[dict]:
     """One evaluation cell per (arm, step), plus each arm at the first step shifted by
-    ``shift`` [m] in x. ``arms``: name → constant action (None: no feedback)."""
+    ``shift`` [m] in x. ``arms``: name → constant action (None: no feedback);
+    ``base_scenario``: YAML the plant step is layered onto (without ``rates``)."""
+    base_yaml = (base_scenario.strip() + "\n") if base_scenario else ""
     cells = []
     for arm, constant in arms.items():
         base = dict(task="feedback-offset", terrain_seed=EVAL_TERRAIN_SEED, seed=seed,
                     num_episodes=episodes, duration=duration, arm=arm,
                     constant=None if constant is None else [float(x) for x in constant])
         for k, step in enumerate(steps):
-            cells.append(dict(base, name=f"{arm}_step{k}", step=float(step),
-                              scenario=f"rates: {{plant_time_step: {float(step)!r}}}"))
+            cells.append(dict(base, name=f"{arm}_step{k}", step=float(step), scenario=base_yaml
+                              + f"rates: {{plant_time_step: {float(step)!r}}}"))
         cells.append(dict(base, name=f"{arm}_shifted", step=float(steps[0]), shifted=True,
-                          start_shift=[float(shift), 0.0],
-                          scenario=f"rates: {{plant_time_step: {float(steps[0])!r}}}"))
+                          start_shift=[float(shift), 0.0], scenario=base_yaml
+                          + f"rates: {{plant_time_step: {float(steps[0])!r}}}"))
     return cells
 
 
@@ -76,12 +78,12 @@ def compare_episodes(reference, other) -> dict:
 
 def run_step_check(out, arms: dict, steps=DEFAULT_STEPS, episodes: int = 20,
                    duration: float = 20.0, shift: float = 0.001, workers: int = 2,
-                   progress: bool = True) -> dict:
+                   progress: bool = True, base_scenario: str | None = None) -> dict:
     """Runs the check (module docstring); writes ``step_check.json`` in ``out`` (cells kept
     under ``out/cells``: a killed check resumes). Returns the report."""
     out = Path(out)
     steps = [float(s) for s in steps]
-    cells = step_cells(arms, steps, episodes, duration, shift)
+    cells = step_cells(arms, steps, episodes, duration, shift, base_scenario=base_scenario)
     rows, _, _ = run_study(out, cells, run_episodes, key="name", workers=workers,
                            progress=progress, desc="step check")
     by_name = {row["name"]: row for row in rows}
