@@ -10,7 +10,7 @@ pytest.importorskip("torch")
 
 ROOT = Path(__file__).resolve().parent.parent
 POLICIES = ROOT / "policies"
-SMALL_TILE = "terrain: {blocks_per_side: 12, tile_size: 3.0}"  # fast builds; same code
+from conftest import SMALL_TILE  # noqa: E402
 
 
 def _shipped(names, tmp_path) -> Path:

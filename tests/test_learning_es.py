@@ -12,18 +12,13 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("cma")
 
 from tqbot_drake.rl.tasks import ConfigError, load_config, make_task  # noqa: E402
-from tqbot_drake.scenario import load_scenario  # noqa: E402
 from tqbot_drake.terrain import block_heights  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
-SMALL_TILE = "terrain: {blocks_per_side: 12, tile_size: 3.0}"
+from conftest import SMALL_TILE  # noqa: E402
+
 FAST_ES = ("env: {start_range: 0.5, prior: constant_offsets}\n"
            "es: {population: 3, episodes_per_candidate: 2, episode_s: 0.3}")
-
-
-@pytest.fixture(scope="module")
-def small_scenario():
-    return load_scenario(data=SMALL_TILE)
 
 
 # -- priors ---------------------------------------------------------------------------------

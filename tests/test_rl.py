@@ -14,6 +14,8 @@ import pytest
 gym = pytest.importorskip("gymnasium")
 torch = pytest.importorskip("torch")
 
+from conftest import SMALL_TILE  # noqa: E402
+
 from tqbot_drake.rl import env_id  # noqa: E402
 from tqbot_drake.rl import rewards as R  # noqa: E402
 from tqbot_drake.rl.env import TqbotEnv  # noqa: E402
@@ -26,16 +28,8 @@ from tqbot_drake.rl.tasks import (  # noqa: E402
 from tqbot_drake.scenario import load_scenario  # noqa: E402
 from tqbot_drake.terrain import block_heights  # noqa: E402
 
-# A small rough tile (12 × 12 blocks of 0.25 m, ±5 cm) keeps the tests' builds fast; the
-# env code is the same for the 48 × 48 tile.
-SMALL_TILE = "terrain: {blocks_per_side: 12, tile_size: 3.0}"
 FAST = ("env: {episode_s: 1.0, start_range: 0.5, terrain_redraw_episodes: 2}\n"
         "ppo: {num_steps_per_env: 4}")
-
-
-@pytest.fixture(scope="module")
-def small_scenario():
-    return load_scenario(data=SMALL_TILE)
 
 
 @pytest.fixture(scope="module")
