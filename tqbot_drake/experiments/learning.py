@@ -144,7 +144,7 @@ def _checkpoint_id(folder: Path) -> str:
 def _policy_folder(name: str, root: Path = POLICIES) -> Path:
     folder = Path(root) / name
     if not (folder / "policy.pt").is_file():
-        raise UserError(f"no shipped policy {name!r} (policies/{name}/model_latest.pt): "
+        raise UserError(f"no shipped policy {name!r} (policies/{name}/policy.pt): "
                         f"train it with `tqbot experiment ...` without --evaluate-only")
     return folder
 
@@ -163,7 +163,7 @@ def _write_policy_evaluation(folder: Path, task: str, terrain: str, policy_episo
     result = dict(policy=aggregate(policy_episodes), baseline=aggregate(baseline_episodes),
                   episodes=[dict(policy=a, baseline=b)
                             for a, b in zip(policy_episodes, baseline_episodes)],
-                  checkpoint=str(Path(folder) / "model_latest.pt"), task=task, terrain=terrain)
+                  checkpoint=str(policy_file(folder)), task=task, terrain=terrain)
     write_text_atomic(Path(folder) / "evaluation.json", json.dumps(result, indent=2) + "\n")
     plot_evaluation(result, Path(folder), *traces, Path(folder))
 
