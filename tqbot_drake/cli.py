@@ -55,7 +55,8 @@ def build_parser() -> argparse.ArgumentParser:
         """A subcommand: ``func(args)`` returns its result (a dict, printed here), an exit
         status (it printed for itself) or an `Outcome`; ``text(result, args)`` renders the
         result without ``--json`` (default: aligned ``key: value`` lines)."""
-        p = sub.add_parser(name, help=help_text, description=help_text)
+        # argparse %-formats a help string but not a description.
+        p = sub.add_parser(name, help=help_text, description=help_text.replace("%%", "%"))
         p.add_argument("--scenario", help="scenario YAML layered over the defaults")
         p.set_defaults(func=func, text=text)
         return p
