@@ -56,6 +56,7 @@ class Bridge:
             self.log = lcm.EventLog(str(log_path), "w", overwrite=True)
         self.latencies = []     # [s] status published → its command received
         self.overruns = 0
+        self.max_tick_late_s = 0.0  # the latest a period's step started after its tick
         self.mode_times = []    # (monotonic time, mode name)
         self.first_command_time = self.last_command_time = None  # of the applied commands
         self.first_command_utime = None  # [us] the status the first applied command answers
@@ -174,6 +175,7 @@ class Bridge:
                     ready, _, _ = select.select([fileno], [], [], wait)
                     if ready:
                         self.lc.handle_timeout(0)
+                self.max_tick_late_s = max(self.max_tick_late_s, -remaining)
                 if -remaining > self.period:
                     self.overruns += 1
                     next_tick = time.monotonic()  # late by a whole period: do not catch up
@@ -201,6 +203,7 @@ class Bridge:
         latencies = np.array(self.latencies) * 1e3
         p50, p99 = np.percentile(latencies, [50, 99]) if len(latencies) else (None, None)
         result = dict(wall_s=wall, statuses=self.sequence + 1, overruns=self.overruns,
+                      max_tick_late_ms=self.max_tick_late_s * 1e3,
                       **{k: v for k, v in self.supervisor.status_fields().items()
                          if k != "mode"},
                       mode=MODE_NAMES[self.supervisor.mode],

@@ -21,7 +21,10 @@ the next tick: ``watchdog_damping_command_periods``), ``watchdog_after_last_comm
 (from the last command the bridge accepted to the switch: by design the hold window, the
 bridge waking at that deadline; more by however late it wakes), ``late_commands`` (applied
 more than ``late_after_periods`` after the previous one), ``max_command_gap_ms``,
-``command_gap_periods`` (the gaps' histogram), ``watchdog_trips_before_kill``, ``namespace``
+``command_gap_periods`` (the gaps' histogram), ``overruns`` and ``max_tick_late_periods`` (how
+late the bridge's worst period started: a bridge simulating the robot on a busy host is
+itself late, and its watchdog acts at its first tick after the deadline),
+``watchdog_trips_before_kill``, ``namespace``
 and ``realtime`` (what the bridge was granted), ``start_lag_periods`` (how far the controller's
 clock was ahead of the robot's physics when the first command was applied: the periods from
 the status that command answers to the tick that applied it), and the paths of the log and
@@ -173,6 +176,7 @@ def run_inner(duration: float, out: Path, scenario_file=None, url: str = DEMO_UR
                 commands_per_s=(summary["commands_applied"] - 1) / (last - first),
                 latency_ms_p50=summary["latency_ms_p50"], latency_ms_p99=summary["latency_ms_p99"],
                 rejected=summary["rejected_total"], overruns=summary["overruns"],
+                max_tick_late_periods=summary["max_tick_late_ms"] * 1e-3 / period,
                 watchdog_damping_periods=(damping[0] - kill_time) / period if damping else None,
                 watchdog_damping_command_periods=(damping_status - kill_time) / period
                 if damping_status else None,
