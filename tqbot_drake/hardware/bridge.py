@@ -262,8 +262,9 @@ def run_bridge(driver_name: str, scenario_file=None, lcm_url=None, duration=None
                log_path=None, summary_path=None, lc=None,
                realtime_priority: int | None = None) -> dict:
     """`tqbot bridge`: builds the driver and the LCM instance, asks for real-time scheduling
-    (``realtime_priority``, default the scenario's ``hardware.realtime_priority``; the
-    summary's ``realtime`` says what was granted), runs, writes the summary."""
+    (``realtime_priority``, default the scenario's ``hardware.realtime_priority``, or none for
+    a driver whose ``realtime_by_default`` is False: the sim driver; the summary's
+    ``realtime`` says what was granted and why not), runs, writes the summary."""
     config = load_hardware_config(scenario_file)
     priority = config.realtime_priority if realtime_priority is None else realtime_priority
     driver = make_driver(driver_name, config, scenario_file)
@@ -272,7 +273,12 @@ def run_bridge(driver_name: str, scenario_file=None, lcm_url=None, duration=None
               file=sys.stderr)
     lc = lc if lc is not None else lcm.LCM(lcm_url or config.lcm_url)
     bridge = Bridge(config, driver, lc, log_path)
+    if realtime_priority is None and not getattr(driver, "realtime_by_default", True):
+        priority = 0  # the sim driver: see SimDriver.realtime_by_default
     bridge.realtime = request_realtime(priority, "bridge")  # after the build: it may allocate
+    if priority == 0 and realtime_priority is None and config.realtime_priority > 0:
+        bridge.realtime["reason"] = (f"not requested for the {driver_name} driver (it simulates "
+                                     "the robot in the loop; --rt-priority N asks anyway)")
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, bridge.stop)
     try:

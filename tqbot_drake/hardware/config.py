@@ -82,9 +82,10 @@ class HardwareConfig:
     # The watchdog's hold window [s]: a command may come this late after the last one and is
     # still applied (the last one is held meanwhile); with none for this long, damping. A
     # dead controller is damped after hold_window_s + one period. 40 ms = 12 periods: the
-    # longest command gap measured over two-process trots was 10 ms quiet and 23 ms with
-    # both cores busy (README, "On the robot"); a hiccup of that size must not stop the
-    # robot, a dead controller must (at 1 m/s the robot travels 4 cm meanwhile).
+    # longest command gap measured over 5 s two-process trots (`tqbot lcm-demo --json`,
+    # docs/robot.md) was 13 ms quiet and 24-28 ms beside a busy loop on each core, on a host
+    # whose sim bridge managed only 140-240 periods a second; a hiccup of that size must not
+    # stop the robot, a dead controller must (at 1 m/s the robot travels 4 cm meanwhile).
     hold_window_s: float = 0.04
     late_after_periods: float = 1.5  # a command this long after the last one counts as late
     # Real-time scheduling for `tqbot bridge` (the controller runs one below): SCHED_FIFO at

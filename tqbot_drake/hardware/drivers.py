@@ -47,6 +47,7 @@ class A1Driver:
     """
 
     has_imu = False
+    realtime_by_default = True  # serial I/O: the loop sleeps in every period
 
     def __init__(self, config: HardwareConfig, serial_factory=None):
         self.config = config
