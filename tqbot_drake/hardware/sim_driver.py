@@ -34,10 +34,10 @@ class SimDriver:
     # The robot's physics runs inside the loop, so on a slow or busy host a period can cost
     # more than a period and the loop never sleeps: then a SCHED_FIFO bridge is stopped for
     # 50 ms a second by Linux's real-time throttling (kernel.sched_rt_runtime_us 950000 of
-    # 1000000). Measured on a 2-core host whose sim bridge managed 170-186 periods a second:
+    # 1000000). Measured on a 2-core host whose sim bridge managed 169-225 periods a second:
     # with SCHED_FIFO its worst period started 16-18 periods late and the watchdog tripped in
-    # 5 of 5 demos; without, 2.5 periods late and no trip. So `run_bridge` asks for real-time
-    # scheduling for this driver only when told to (`--rt-priority`).
+    # 6 of 6 demos; without, 2.5-5.6 periods late and no trip in 4. So `run_bridge` asks
+    # for real-time scheduling for this driver only when told to (`--rt-priority`).
     realtime_by_default = False
 
     def __init__(self, scenario_file=None, scenario=None):
