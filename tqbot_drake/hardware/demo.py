@@ -126,6 +126,8 @@ def run_inner(duration: float, out: Path, scenario_file=None, url: str = DEMO_UR
     def on_status(channel, data):
         msg = tqbot_status_t.decode(data)
         latest["utime"] = msg.utime
+        if msg.mode == tqbot_status_t.MODE_RUN and "run_utime" not in latest:
+            latest["run_utime"] = msg.utime  # the robot walks from here
 
     lc.subscribe(hw.status_channel, on_status)
     kill_time = kill_utime = None
@@ -136,7 +138,10 @@ def run_inner(duration: float, out: Path, scenario_file=None, url: str = DEMO_UR
             if bridge.poll() is not None or control.poll() is not None:
                 raise UserError(f"a demo process ended early (bridge rc {bridge.poll()}, "
                                 f"control rc {control.poll()}); see {out}/*.log")
-            if latest.get("utime", 0) * 1e-6 >= duration:
+            # `duration` of walking, however long the controller took to start (beside busy
+            # loops it came up 2.2 s after the bridge, once more than a 2 s demo's duration).
+            if "run_utime" in latest and (latest["utime"] - latest["run_utime"]) * 1e-6 \
+                    >= duration:
                 kill_time, kill_utime = time.monotonic(), latest["utime"]
                 control.send_signal(signal.SIGKILL)
                 break
