@@ -266,19 +266,22 @@ def run_bridge(driver_name: str, scenario_file=None, lcm_url=None, duration=None
     a driver whose ``realtime_by_default`` is False: the sim driver; the summary's
     ``realtime`` says what was granted and why not), runs, writes the summary."""
     config = load_hardware_config(scenario_file)
-    priority = config.realtime_priority if realtime_priority is None else realtime_priority
     driver = make_driver(driver_name, config, scenario_file)
+    priority, skipped = realtime_priority, None
+    if priority is None:  # the scenario's, unless the driver simulates the robot
+        default = config.realtime_priority
+        priority = default if driver.realtime_by_default else 0
+        if default > 0 and not driver.realtime_by_default:
+            skipped = (f"not requested for the {driver_name} driver (it simulates the robot in "
+                       "the loop; --rt-priority N asks anyway)")
     if not driver.has_imu:
         print("tqbot bridge: warning: no IMU on this driver: the tilt e-stop is unavailable",
               file=sys.stderr)
     lc = lc if lc is not None else lcm.LCM(lcm_url or config.lcm_url)
     bridge = Bridge(config, driver, lc, log_path)
-    if realtime_priority is None and not getattr(driver, "realtime_by_default", True):
-        priority = 0  # the sim driver: see SimDriver.realtime_by_default
     bridge.realtime = request_realtime(priority, "bridge")  # after the build: it may allocate
-    if priority == 0 and realtime_priority is None and config.realtime_priority > 0:
-        bridge.realtime["reason"] = (f"not requested for the {driver_name} driver (it simulates "
-                                     "the robot in the loop; --rt-priority N asks anyway)")
+    if skipped:
+        bridge.realtime["reason"] = skipped  # see SimDriver.realtime_by_default
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, bridge.stop)
     try:
