@@ -140,6 +140,30 @@ def test_es_generation_zero_is_the_prior(tmp_path, small_scenario):
         [e["forward_m"] - (1.0 if e["fell"] else 0.0) for e in a["episodes"]]))
 
 
+def test_a_generation_split_into_candidate_episode_cells_scores_as_whole_candidates(
+        small_scenario):
+    """`generation_results` runs one cell per (candidate, episode) on the workers, so the
+    cells balance; each candidate's fitness, steps and episodes are those of the candidate
+    run whole, in the generation's episode order."""
+    import yaml
+
+    from tqbot_drake.rl.es import generation_episodes, generation_results, run_candidate
+    config = load_config(data=FAST_ES)
+    task = make_task("feedback-offset", config)
+    episodes = generation_episodes(task, config, 0, 3)
+    assert len(episodes) == 2
+    common = dict(task=task.name, config=yaml.safe_dump(config, sort_keys=True),
+                  scenario=SMALL_TILE, terrain_seed=11, terrain_scale=None)
+    thetas = [np.zeros(120), np.random.default_rng(1).normal(0, 0.3, 120)]
+    results = generation_results(thetas, episodes, common, workers=2)
+    for i, theta in enumerate(thetas):
+        whole = run_candidate(dict(common, index=i, theta=theta.tolist(), episodes=episodes))
+        assert results[i]["episodes"] == whole["episodes"]
+        assert results[i]["fitness"] == pytest.approx(whole["fitness"])
+        assert results[i]["env_steps"] == whole["env_steps"]
+    assert results[0]["episodes"] != results[1]["episodes"]  # the policies differ
+
+
 # -- evaluation -------------------------------------------------------------------------------
 
 def test_paired_difference_interval_covers_and_separates():

@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from tqbot_drake.experiments.cells import run_cells, worker_pool
+from tqbot_drake.experiments.cells import worker_pool
 from tqbot_drake.rl.env import PRIVILEGED_SIZE, TqbotEnv
-from tqbot_drake.rl.es import FeatureSpec, generation_episodes, run_candidate
+from tqbot_drake.rl.es import FeatureSpec, generation_episodes, generation_results
 from tqbot_drake.rl.policy import TorchActor, actor_observation_size
 from tqbot_drake.rl.tasks import load_config, make_task
 
@@ -124,34 +124,32 @@ def bench_env_steps(scenario, steps: int = 100, repeats: int = 3,
                                        for n, w in walls.items()})
 
 
-def bench_es_generation(scenario, population: int = 8, episode_s: float = 2.0) -> dict:
+def bench_es_generation(scenario, population: int = 8, episodes: int = 2,
+                        episode_s: float = 1.0) -> dict:
     """``es_generation_scaling``: one ES generation of feedback-offset (``population``
-    candidates and the mean, one episode of ``episode_s`` each, the same cells) on 2 worker
-    processes over 1. Each pool first runs the generation once (the workers build their envs),
-    then it is timed."""
-    config = load_config(data=f"es: {{population: {population}, episodes_per_candidate: 1, "
-                              f"episode_s: {episode_s}}}")
+    candidates and the mean, ``episodes`` episodes of ``episode_s`` each: the learner's cells,
+    one per candidate and episode, `generation_results`) on 2 worker processes over 1. Each
+    pool first runs the generation once (the workers build their envs), then it is timed."""
+    config = load_config(data=f"es: {{population: {population}, episodes_per_candidate: "
+                              f"{episodes}, episode_s: {episode_s}}}")
     task = make_task("feedback-offset", config)
     n = FeatureSpec(task, config).num_parameters
     rng = np.random.default_rng(0)
-    episodes = generation_episodes(task, config, 0, 0)
+    generation = generation_episodes(task, config, 0, 0)
     t = scenario.terrain  # the workers build their scenario from this (Drake objects do not
     scenario_yaml = yaml.safe_dump(dict(  # cross processes): the step and the tile
         rates=dict(plant_time_step=float(scenario.rates.plant_time_step)),
         terrain=dict(tile_size=float(t.tile_size), blocks_per_side=int(t.blocks_per_side),
                      height_range=float(t.height_range))))
-    cells = [dict(index=i, task=task.name, config=yaml.safe_dump(config, sort_keys=True),
-                  scenario=scenario_yaml, terrain_seed=12345,
-                  theta=(0.1 * rng.standard_normal(n)).tolist(), episodes=episodes,
-                  terrain_scale=None) for i in range(population + 1)]
+    common = dict(task=task.name, config=yaml.safe_dump(config, sort_keys=True),
+                  scenario=scenario_yaml, terrain_seed=12345, terrain_scale=None)
+    thetas = [0.1 * rng.standard_normal(n) for _ in range(population + 1)]
     walls = {}
     for workers in (1, 2):
         with worker_pool(workers) as pool:
-            run_cells(run_candidate, cells, workers=workers, pool=pool,
-                      on_result=lambda row: None)
+            generation_results(thetas, generation, common, workers=workers, pool=pool)
             start = time.perf_counter()
-            run_cells(run_candidate, cells, workers=workers, pool=pool,
-                      on_result=lambda row: None)
+            generation_results(thetas, generation, common, workers=workers, pool=pool)
             walls[workers] = time.perf_counter() - start
     return dict(es_generation_s_1_worker=walls[1], es_generation_s_2_workers=walls[2],
                 es_generation_scaling=walls[1] / walls[2])

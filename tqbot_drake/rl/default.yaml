@@ -37,12 +37,14 @@ env:
   # Spine task: commanded forward speed [m/s], uniform per episode. SPEC's ranges (0.35-1.5
   # m/s) are 3-10x what the CPG gaits reach on our model. Measured, 20 s on flat ground, mean
   # forward speed with the spine still / with the library's spine motion: walk 0.120 / 0.121,
-  # trot 0.038 / 0.096 (0.28 at the roll-yaw sweep's best cell), pace 0.218 / (none), bound
-  # 0.195 / (none). Range: from half the still-spine speed to 1.5x the best measured one (for
-  # the trot, the sweep's best): what spine motion could plausibly add or take away.
+  # trot 0.038 / 0.096, pace 0.218 / (none), bound 0.195 / (none). Range: from half the
+  # still-spine speed to 1.5x the still one, except the trot's: what constant spine motion
+  # was measured to reach (a probe of 5° roll-yaw motion, 64 phase cells, 10 s each: 0.006 to
+  # 0.124 m/s forward, docs/learning.md; the range of earlier runs, 0.02-0.28, took its top
+  # from the roll-yaw sweep's travel distance, which counts sideways wandering too).
   commands:
     walk: [0.06, 0.18]
-    trot: [0.02, 0.28]
+    trot: [0.03, 0.11]
     pace: [0.11, 0.33]
     bound: [0.10, 0.29]
   tracking_sigma_sq: 0.01       # [m²/s²] exp(-(c - v)²/σ²); thesis 0.25 at ~5x our speeds

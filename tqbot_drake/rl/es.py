@@ -11,15 +11,16 @@ as cos/sin, ...). θ = (W, b) starts at zero — generation 0 is the prior — a
 (separable by default: ``es.diagonal``) searches it (Mania et al. 2018 and Iscen et al. 2019
 train such policies in hundreds of rollouts; PPO's [512, 256, 128] actor has 10⁵ weights).
 
-A generation: the optimiser proposes ``es.population`` candidates; each is one cell (a worker
-process, or a Ray task) that runs ``es.episodes_per_candidate`` episodes of ``es.episode_s``
-— the **same** episodes for every candidate of the generation (one tile drawn for the
-generation, the same starts, headings and commands), so candidates differ by their policy,
-not their luck. The distribution's mean runs the same episodes too: its fitness is the
-learning curve, and it is the policy the run exports. Fitness (``es.fitness``): ``forward``
-(net forward displacement in the start heading, minus ``es.fall_penalty_m`` per fall),
-``tracking`` (minus the mean |achieved − commanded speed| over the command range, minus the
-penalty per fall) or ``reward`` (the env's episode reward, PPO's objective).
+A generation: the optimiser proposes ``es.population`` candidates; each runs
+``es.episodes_per_candidate`` episodes of ``es.episode_s``, one cell (a worker process, or a
+Ray task) per candidate and episode, so the cells balance over the workers — the **same**
+episodes for every candidate of the generation (one tile drawn for the generation, the same
+starts, headings and commands), so candidates differ by their policy, not their luck. The
+distribution's mean runs the same episodes too: its fitness is the learning curve, and it is
+the policy the run exports. Fitness (``es.fitness``): ``forward`` (net forward displacement in
+the start heading, minus ``es.fall_penalty_m`` per fall), ``tracking`` (minus the mean
+|achieved − commanded speed| over the command range, minus the penalty per fall) or
+``reward`` (the env's episode reward, PPO's objective).
 
 After every generation the run folder gets ``es_state.pkl`` (the optimiser, the curriculum
 level, the generator's state; written atomically: a killed run resumes from the last finished
@@ -211,8 +212,29 @@ def run_candidate(cell) -> dict:
                 break
     scores = [episode_fitness(e, fitness_kind, penalty, env.task.command_range)
               for e in episodes]
-    return dict(index=cell["index"], fitness=float(np.mean(scores)), env_steps=steps,
-                episodes=episodes)
+    return dict(index=cell["index"], episode=cell.get("episode"),
+                fitness=float(np.mean(scores)), env_steps=steps, episodes=episodes)
+
+
+def generation_results(thetas, episodes, common: dict, **run) -> dict:
+    """Every candidate θ of ``thetas`` on every episode of ``episodes``: {i: the candidate's
+    row (fitness = mean over its episodes, env_steps, episodes in order)}. One cell per
+    (candidate, episode), so a generation's cells balance over the workers whatever the
+    population (with one cell per candidate, 9 cells on 2 workers take 5 rounds: 1.8x at best);
+    ``run``: `run_cells`' workers, backend, address, pool."""
+    cells = [dict(common, index=i, episode=j, theta=[float(v) for v in theta],
+                  episodes=[episode])
+             for i, theta in enumerate(thetas) for j, episode in enumerate(episodes)]
+    rows = {}
+    run_cells(run_candidate, cells, on_result=lambda row: rows.__setitem__(
+        (row["index"], row["episode"]), row), **run)
+    results = {}
+    for i in range(len(thetas)):
+        parts = [rows[(i, j)] for j in range(len(episodes))]
+        results[i] = dict(index=i, fitness=float(np.mean([r["fitness"] for r in parts])),
+                          env_steps=sum(r["env_steps"] for r in parts),
+                          episodes=[e for r in parts for e in r["episodes"]])
+    return results
 
 
 def generation_episodes(task, config, seed: int, generation: int) -> list[dict]:
@@ -300,13 +322,10 @@ def train_es(task: str, out, *, workers: int = 1, iterations: int = 10, config: 
             scale = (state["level"] / int(curriculum["levels"])
                      if curriculum["enabled"] and task_spec.terrain == "rough" else None)
             thetas = [*candidates, optimizer.mean]
-            cells = [dict(index=i, task=task, config=config_text, scenario=scenario_yaml,
-                          terrain_seed=terrain_seed, theta=[float(v) for v in theta],
-                          episodes=episodes, terrain_scale=scale)
-                     for i, theta in enumerate(thetas)]
-            results = {}
-            run_cells(run_candidate, cells, workers=workers, backend=backend, address=address,
-                      pool=pool, on_result=lambda row: results.__setitem__(row["index"], row))
+            results = generation_results(thetas, episodes, dict(
+                task=task, config=config_text, scenario=scenario_yaml,
+                terrain_seed=terrain_seed, terrain_scale=scale), workers=workers,
+                backend=backend, address=address, pool=pool)
             fitness = [results[i]["fitness"] for i in range(len(candidates))]
             optimizer.tell(candidates, [-f for f in fitness])  # pycma minimises
             mean_result = results[len(candidates)]
@@ -357,5 +376,6 @@ def train_es(task: str, out, *, workers: int = 1, iterations: int = 10, config: 
     return summary
 
 
-__all__ = ["train_es", "run_candidate", "LinearActor", "FeatureSpec", "generation_episodes",
-           "episode_fitness", "export_mean", "STATE_FILE", "ES_TERRAIN_SEED", "FEATURE_SCALE"]
+__all__ = ["train_es", "run_candidate", "generation_results", "LinearActor", "FeatureSpec",
+           "generation_episodes", "episode_fitness", "export_mean", "STATE_FILE",
+           "ES_TERRAIN_SEED", "FEATURE_SCALE"]
