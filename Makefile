@@ -28,9 +28,11 @@ run: $(BASE)
 	$(VENV)/bin/tqbot walk
 	$(VENV)/bin/tqbot diagram --out out/diagrams
 
-# The whole test suite (notebooks and the docs build included).
+# The whole test suite (notebooks and the docs build included): one pytest process per core
+# at once, each a shard balanced by tests/durations.json (tests/run_shards.py; one process:
+# TQBOT_TEST_SHARDS=1 make test).
 test: $(ALL)
-	LCM_DEFAULT_URL=memq:// $(VENV)/bin/python -m pytest -q
+	LCM_DEFAULT_URL=memq:// $(VENV)/bin/python tests/run_shards.py -q
 
 # The documentation site (Sphinx, MyST, autodoc) under docs/_build/html.
 docs: $(ALL)

@@ -116,3 +116,41 @@ def test_step_check_and_stall_analysis_small_grids(tmp_path):
     # Neighbouring steps of a hand-made tile: |0 - 0.02|, |0.02 - 0.05| and the column pairs.
     steps = neighbour_steps(np.array([[0.0, 0.02], [0.05, 0.05]]))
     assert sorted(np.round(steps, 6)) == [0.0, 0.02, 0.03, 0.05]
+
+
+def test_spine_action_reaches_every_phase_shift_at_the_default_scale():
+    """A negative amplitude is the motion shifted by π, so ±π/2 of phase reaches every
+    shift: the action's motion F^r cos(φ + F^v) equals A cos(φ + ψ) for every ψ."""
+    import math
+
+    from tqbot_drake.experiments.spine_probe import spine_action
+    from tqbot_drake.rl.tasks import load_config
+    config = load_config()
+    scale = config["env"]["spine_action_scale"]
+    phi = np.linspace(0, 2 * np.pi, 50)
+    for shift in np.linspace(0, 2 * np.pi, 17)[:-1]:
+        a = spine_action(config, {"yaw": (0.087, shift)})
+        assert np.all(np.abs(a) <= 1 + 1e-12) and a[3:5] == [0.0, 0.0]
+        amplitude, phase = a[5] * scale["amplitude"], a[8] * scale["phase"]
+        np.testing.assert_allclose(amplitude * np.cos(phi + phase),
+                                   0.087 * np.cos(phi + shift), atol=1e-12)
+    with pytest.raises(Exception, match="amplitude"):
+        spine_action(config, {"roll": (0.2, 0.0)})
+    config["env"]["spine_action_scale"]["phase"] = 0.5
+    with pytest.raises(Exception, match="phase scale"):
+        spine_action(config, {"roll": (0.05, math.pi / 2)})
+
+
+def test_spine_probe_small_grid(tmp_path):
+    from tqbot_drake.experiments.spine_probe import run_spine_probe
+    report = run_spine_probe(tmp_path, "spine-trot", ("roll", "yaw"), 5.0, phases=2,
+                             episodes=1, duration=0.5, curve=(0.5,), workers=1)
+    assert report["grid_cells"] == 4 and len(report["curve"]) == 1
+    speeds = [r["mean_speed_mps"] for r in report["rows"] if r["kind"] == "grid"]
+    assert report["fastest"]["mean_speed_mps"] == max(speeds)
+    assert len(set(np.round(speeds, 6))) > 1  # the spine motion changes the speed
+    assert (tmp_path / "probe.csv").is_file() and Path(report["figure"]).is_file()
+    # Resumable: a second run computes nothing and reports the same.
+    again = run_spine_probe(tmp_path, "spine-trot", ("roll", "yaw"), 5.0, phases=2,
+                            episodes=1, duration=0.5, curve=(0.5,), workers=1)
+    assert again["rows"] == report["rows"]

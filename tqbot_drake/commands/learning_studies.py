@@ -1,5 +1,5 @@
-"""The learning studies: `tqbot experiment feedback|spine`, `prior-search`, `step-check`,
-`stall-analysis` (they need the ``[rl]`` extras)."""
+"""The learning studies: `tqbot experiment feedback|spine`, `prior-search`, `spine-probe`,
+`step-check`, `stall-analysis` (they need the ``[rl]`` extras)."""
 
 from pathlib import Path
 
@@ -93,6 +93,30 @@ def cmd_stall_analysis(args) -> dict:
                               scenario_yaml=scenario_text(args))
 
 
+def cmd_spine_probe(args) -> dict:
+    # Deferred: pydrake (not on the robot's computer), and the [rl] extras.
+    from tqbot_drake.experiments.spine_probe import run_spine_probe
+    return run_spine_probe(args.out, args.task, args.spine.split(","), args.amplitude_deg,
+                           args.phases, args.episodes, args.duration, args.seed,
+                           workers=args.workers)
+
+
+def _spine_probe_text(report, args) -> str:
+    def cell(r):
+        shifts = ", ".join(f"{o} {r[f'{o}_shift_pi']:g}π" for o in report["oscillators"]
+                           if f"{o}_shift_pi" in r)
+        return f"{r['mean_speed_mps']:+.3f} m/s ({shifts or 'still'})"
+    curve = ", ".join(f"{r['amplitude_deg']:g}°: {r['mean_speed_mps']:+.3f}"
+                      for r in report["curve"])
+    return "\n".join([
+        f"{report['task']}, {report['grid_cells']} cells of {report['amplitude_deg']:g}° "
+        f"spine motion, {report['duration_s']:g} s: still {cell(report['still'])}",
+        f"fastest {cell(report['fastest'])}; slowest {cell(report['slowest'])}; cells with a "
+        f"fall {report['falls_in_grid']}",
+        f"along the fastest: {curve}",
+        f"probe.json, probe.csv and spine_probe.png in {args.out}"])
+
+
 def _stall_text(report, args) -> str:
     lines = [f"neighbouring blocks' steps: median {report['neighbour_step_median_m']:.3f} m, "
              f"p90 {report['neighbour_step_p90_m']:.3f} m"]
@@ -156,6 +180,19 @@ def register(add) -> None:
     p.add_argument("--episodes", type=positive_int, default=10)
     p.add_argument("--duration", type=positive_float, default=20.0, help="[s] per episode")
     p.add_argument("--out", default="out/stall")
+    p.add_argument("--json", action="store_true")
+    p = add("spine-probe", cmd_spine_probe, "the speeds constant spine motion gives a spine "
+            "task's gait: a grid of phase shifts, then amplitudes along the fastest cell",
+            text=_spine_probe_text)
+    p.add_argument("--task", default="spine-trot", help="a spine task (spine-trot, ...)")
+    p.add_argument("--spine", default="roll,yaw", help="the oscillators moved: roll, pitch, yaw")
+    p.add_argument("--amplitude-deg", type=positive_float, default=5.0)
+    p.add_argument("--phases", type=positive_int, default=8, help="phase shifts per oscillator")
+    p.add_argument("--episodes", type=positive_int, default=1, help="episodes per cell")
+    p.add_argument("--duration", type=positive_float, default=10.0, help="[s] per episode")
+    p.add_argument("--seed", type=int, default=1, help="the episodes' seed")
+    p.add_argument("--workers", type=positive_int, default=2)
+    p.add_argument("--out", default="out/spine_probe", help="resumable cells")
     p.add_argument("--json", action="store_true")
     p = add("step-check", cmd_step_check, "which plant step keeps the rough-ground evaluation "
             "episodes' outcomes: the same episodes at each step against 1 ms",

@@ -39,6 +39,7 @@ from tqbot_drake.atomic import write_text_atomic
 from tqbot_drake.errors import UserError
 from tqbot_drake.experiments.cells import run_study
 from tqbot_drake.rl.env import TqbotEnv
+from tqbot_drake.rl.es import STATE_FILE, train_es
 from tqbot_drake.rl.evaluate import (
     EPISODES_PER_TILE,
     EVAL_TERRAIN_SEED,
@@ -500,8 +501,8 @@ TRAIN_BUDGET_S = {"feedback": 900.0, "spine": 540.0}  # the shipped policies' wa
 
 
 def train_policies(names, root: Path, max_wall_s: float, workers: int = 2) -> list[dict]:
-    """Trains each named policy afresh from its shipped ``config.yaml`` (its config, seed and
-    env count) into ``root/<name>`` for ``max_wall_s`` each; a killed run resumes."""
+    """Trains each named policy afresh from its shipped ``config.yaml`` (its learner, config,
+    seed and env count) into ``root/<name>`` for ``max_wall_s`` each; a killed run resumes."""
 
     # Deferred: rsl_rl (the optional [rl] extras); pydrake (not on the robot's computer).
     from tqbot_drake.rl.training import CHECKPOINT, train
@@ -512,6 +513,13 @@ def train_policies(names, root: Path, max_wall_s: float, workers: int = 2) -> li
             raise UserError(f"{config} missing: a shipped policy's config is what it re-trains")
         saved = yaml.safe_load(config.read_text())
         folder = Path(root) / name
+        if saved.get("algorithm") == "es":  # the learner it was shipped with
+            resume = (folder / STATE_FILE).exists()
+            done.append(train_es(saved["task"], folder, workers=workers, iterations=10 ** 6,
+                                 config=None if resume else saved["config"],
+                                 seed=saved["seed"], resume=resume, max_wall_s=max_wall_s,
+                                 scenario_yaml=None if resume else saved.get("scenario")))
+            continue
         resume = (folder / CHECKPOINT).exists()
         done.append(train(saved["task"], folder, envs=saved["envs"], workers=workers,
                           iterations=10 ** 6, config=None if resume else saved["config"],
