@@ -16,10 +16,11 @@ action, ``episodes`` episodes of ``duration`` s from the evaluation's seeds):
 * ``still`` — no spine motion;
 * ``grid`` — the named spine oscillators (``roll``, ``pitch``, ``yaw``) at amplitude
   ``amplitude_deg``, each at ``phases`` shifts 2πk/phases, every combination;
-* ``curve`` — the fastest grid cell (mean forward speed) at amplitudes ``curve`` × A: how
-  speed follows the amplitude along it.
+* ``curve`` — the fastest grid cell with no fall (mean forward speed) at amplitudes
+  ``curve`` × A: how speed follows the amplitude along it.
 
-Reported per cell: mean forward speed in the start heading, falls, stability value; the CSV
+Reported per cell: mean forward speed in the start heading (its spread over the episodes),
+falls, stability value; the fastest and the slowest grid cell among those with no fall; the CSV
 and a heat map (two oscillators) or a line (one). Cells are resumable (``cells/*.json``).
 """
 
@@ -173,9 +174,13 @@ def _plot(report, rows, cells, out: Path) -> Path:
     else:
         shifts = [c["shifts"][0] / math.pi for r, c in grid]
         ax.plot(shifts, [r["mean_speed_mps"] for r, c in grid], "o-")
+        for x, (r, c) in zip(shifts, grid):
+            if r["falls"]:
+                ax.annotate(f"× {r['falls']}/{r['episodes']} fell", (x, r["mean_speed_mps"]),
+                            textcoords="offset points", xytext=(4, 4), fontsize=7)
+        ax.axhline(report["still"]["mean_speed_mps"], color="grey", ls=":", label="still")
+        ax.legend(fontsize=7)
         ax.set(xlabel=f"{oscillators[0]} phase shift [π]", ylabel="mean forward speed [m/s]")
-    ax.axhline(report["still"]["mean_speed_mps"], color="grey", ls=":") if len(
-        oscillators) == 1 else None
     ax.set_title(f"{report['task']}: {report['amplitude_deg']:g}° spine motion, "
                  f"{report['duration_s']:g} s (× fell)", fontsize=9)
     ax = axes[1]
