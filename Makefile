@@ -12,12 +12,14 @@ $(VENV)/bin/python:
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install --quiet --upgrade pip
 
+# --no-compile: pip byte-compiles every installed file otherwise (drake's and torch's Python
+# trees: ~18 s of a 46 s base install measured here); Python compiles what it imports.
 $(BASE): pyproject.toml | $(VENV)/bin/python
-	$(VENV)/bin/pip install --quiet -e .
+	$(VENV)/bin/pip install --quiet --no-compile -e .
 	touch $(BASE)
 
 $(ALL): pyproject.toml | $(VENV)/bin/python
-	$(VENV)/bin/pip install --quiet -e ".[rl,test,docs]"
+	$(VENV)/bin/pip install --quiet --no-compile -e ".[rl,test,docs]"
 	touch $(ALL) $(BASE)
 
 install: $(ALL)
