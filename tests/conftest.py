@@ -1,4 +1,7 @@
+import fcntl
 import os
+import tempfile
+from pathlib import Path
 
 import pytest
 
@@ -21,3 +24,14 @@ SMALL_TILE = "terrain: {blocks_per_side: 12, tile_size: 3.0}"
 def small_scenario():
     from tqbot_drake.scenario import load_scenario
     return load_scenario(data=SMALL_TILE)
+
+
+@pytest.fixture
+def ray_exclusive():
+    """One Ray-using test at a time on this machine, whichever shard runs it
+    (tests/run_shards.py runs the suite as several pytest processes at once): the two-node
+    cluster test ends with `ray stop`, which stops every Ray process of the machine, a local
+    Ray of another shard's test included. A file lock held for the test's duration."""
+    with open(Path(tempfile.gettempdir()) / "tqbot-tests-ray.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        yield

@@ -23,7 +23,7 @@ PORT = 6393
 
 
 @pytest.mark.skipif(NO_NETNS is not None, reason=f"no private network namespace: {NO_NETNS}")
-def test_es_and_a_sweep_run_on_a_two_node_cluster(tmp_path):
+def test_es_and_a_sweep_run_on_a_two_node_cluster(tmp_path, ray_exclusive):
     bin_dir = Path(sys.executable).parent
     config = tmp_path / "es.yaml"
     config.write_text("es: {population: 2, episodes_per_candidate: 1, episode_s: 0.3}\n")

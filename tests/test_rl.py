@@ -335,7 +335,7 @@ def test_killed_training_resumes(tmp_path):
     assert summary["last_iteration"] == history[-1]["iteration"] >= len(done) - 1
 
 
-def test_ray_backend_trains_two_iterations(tmp_path):
+def test_ray_backend_trains_two_iterations(tmp_path, ray_exclusive):
     ray = pytest.importorskip("ray")
     from tqbot_drake.rl.training import train
     try:

@@ -141,9 +141,10 @@ def test_walk_cli_json_keys(capsys):
 
 
 @pytest.mark.parametrize("backend", ["local", "ray"])
-def test_sweep_resumes_after_being_killed(tmp_path, backend):
+def test_sweep_resumes_after_being_killed(tmp_path, backend, request):
     if backend == "ray":
         pytest.importorskip("ray")
+        request.getfixturevalue("ray_exclusive")
     args = [sys.executable, "-m", "tqbot_drake.cli", "sweep-roll-yaw", "--amplitudes", "5",
             "--study-amplitudes", "--phases", "2", "--repeats", "0", "--workers", "1",
             "--duration", "0.4", "--out", str(tmp_path), "--json", "--backend", backend]
