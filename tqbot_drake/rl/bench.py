@@ -163,7 +163,8 @@ def run_rl_benchmarks(scenario, repeats: int = 3, duration: float = 2.0) -> dict
     results.update(bench_env(scenario, steps=steps, repeats=repeats))
     results.update(bench_env_steps(scenario, steps=steps, repeats=repeats))
     results.update(bench_vector(steps=steps, repeats=repeats))
-    results.update(bench_es_generation(scenario, episode_s=duration))
+    # 2 episodes of duration/2 per candidate: a candidate simulates `duration` in all.
+    results.update(bench_es_generation(scenario, episodes=2, episode_s=duration / 2))
     return results
 
 
