@@ -93,7 +93,8 @@ def test_every_candidate_of_a_generation_runs_the_same_episodes():
     assert len({e["tile_seed"] for e in a}) == 1  # one tile per generation
     low, high = spine.command_range
     quarters = [(e["command"] - low) / (high - low) * 4 for e in a]
-    assert [int(q) for q in quarters] == [0, 1, 2, 3]  # stratified over the range
+    assert [int(q) for q in quarters[1:3]] == [1, 2]  # stratified over the range,
+    assert quarters[0] == 0 and quarters[-1] == pytest.approx(4)  # its ends included
 
 
 def test_es_trains_resumes_and_exports_a_policy_the_leafsystem_loads(tmp_path, small_scenario):

@@ -239,7 +239,8 @@ def generation_results(thetas, episodes, common: dict, **run) -> dict:
 
 def generation_episodes(task, config, seed: int, generation: int) -> list[dict]:
     """The episodes every candidate of a generation runs: one tile for the generation, seeded
-    starts and headings, and (spine task) commands stratified over the range."""
+    starts and headings, and (spine task) commands stratified over the range, its two ends
+    included."""
     k = int(config["es"]["episodes_per_candidate"])
     rng = np.random.default_rng([int(seed), int(generation), 0xE5])
     tile = int(rng.integers(2 ** 62))
@@ -247,6 +248,8 @@ def generation_episodes(task, config, seed: int, generation: int) -> list[dict]:
     if task.command_range is not None:
         low, high = task.command_range
         commands = (low + (high - low) * (np.arange(k) + rng.uniform(0, 1, k)) / k).tolist()
+        if k >= 2:  # the range's ends, where a policy linear in the command is most extreme
+            commands[0], commands[-1] = float(low), float(high)  # (a trot run fell at 0.03)
     return [dict(seed=int(rng.integers(2 ** 31)), tile_seed=tile, command=c) for c in commands]
 
 
