@@ -378,7 +378,9 @@ def test_packets_round_trip_with_gear_ratio_conversions():
 def _emulators_and_config(initial=None):
     from tqbot_drake.hardware.a1_emulator import MotorEmulator
     config = HardwareConfig()
-    config.reply_timeout_s = 0.1  # the emulator is a Python thread, not a motor's 0.2 ms
+    # The emulator is a Python thread sharing the GIL with the bridge, not a motor's 0.2 ms:
+    # 0.1 s missed twice in a row with two test shards and a busy loop on this 2-core host.
+    config.reply_timeout_s = 1.0
     emulators = []
     for chain in config.chains:
         start = None if initial is None else [initial[a] for a in chain.actuators]
