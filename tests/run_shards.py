@@ -67,9 +67,8 @@ def main(argv: list[str]) -> int:
             command[command.index(str(DURATIONS))] = str(part)
             command.append("--store-durations")
         out = log.open("w")
-        env = dict(os.environ, TQBOT_TEST_SHARD=f"{k}/{shards}")
         running.append((k, log, out, subprocess.Popen(command, cwd=ROOT, stdout=out,
-                                                      stderr=subprocess.STDOUT, env=env)))
+                                                      stderr=subprocess.STDOUT)))
     print(f"run_shards: {shards} pytest processes at once; logs in {LOGS}/", flush=True)
     codes = {}
     pending = list(running)

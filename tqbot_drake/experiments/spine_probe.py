@@ -69,7 +69,8 @@ def probe_cells(task: str, oscillators, amplitude_deg: float, phases: int, episo
                 duration: float, seed: int) -> list[dict]:
     """The still and grid cells (`run_episodes` cells, ``name`` unique)."""
     config = load_config()
-    make_task(task, config)  # refuses an unknown task
+    if make_task(task, config).kind != "spine":  # make_task refuses an unknown task
+        raise UserError(f"--task must be a spine task (spine-walk, ...), got {task!r}")
     unknown = [o for o in oscillators if o not in SPINE]
     if unknown or not oscillators or len(set(oscillators)) != len(oscillators):
         raise UserError(f"--spine must name distinct spine oscillators of {list(SPINE)}, got "
