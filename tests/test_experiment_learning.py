@@ -64,6 +64,63 @@ def test_feedback_experiment_small_grid(tmp_path):
     assert {p: p.stat().st_mtime_ns for p in before} == before
 
 
+def test_feedback_experiment_with_stored_priors_runs_no_search(tmp_path):
+    """--constant-prior: the best-constant arm is the stored prior (no search cells);
+    --prior-arm: a prior that sets amplitudes and phases too is an arm of its own, under
+    feedback-all, on the same episodes."""
+    from tqbot_drake.experiments.learning import run_feedback_experiment, stored_search
+    from tqbot_drake.rl.tasks import load_prior
+    report = run_feedback_experiment(tmp_path, episodes=2, duration=0.5, workers=1,
+                                     policies=(), constant_prior="constant_offsets",
+                                     prior_arms=("trot_rough_all",), scenario_yaml=SMALL_TILE)
+    assert list(report["arms"]) == ["no_feedback", "constant_offset", "prior_trot_rough_all"]
+    assert not list((tmp_path / "cells").glob("search_*"))
+    stored = load_prior("constant_offsets")
+    assert report["constant_search"]["action"] == stored["action"]
+    assert report["constant_search"]["settings"]["prior"] == "constant_offsets"
+    arm = report["arms"]["prior_trot_rough_all"]
+    assert arm["learner"] == "prior" and len(arm["against_constant"]["forward_m"]["ci95"]) == 2
+    cells = [json.loads(p.read_text()) for p in (tmp_path / "cells").glob("*@*.json")]
+    prior_cell = next(c for c in cells if c["arm"] == "prior_trot_rough_all")
+    assert prior_cell["task"] == "feedback-all" and len(prior_cell["constant"]) == 45
+    headings = {c["arm"]: [e["heading"] for e in c["episodes"]] for c in cells}
+    assert len({tuple(h) for h in headings.values()}) == 1
+    from tqbot_drake.rl.tasks import ConfigError
+    with pytest.raises(ConfigError, match="does not act on"):
+        stored_search("trot_rough_all")  # the constant-offset arm cannot hold amplitudes
+
+
+def test_feedback_probe_small_grid_keeps_its_best_as_a_feedback_all_prior(tmp_path):
+    from tqbot_drake.errors import UserError
+    from tqbot_drake.experiments.feedback_probe import candidate_feedback, run_feedback_probe
+    from tqbot_drake.rl.tasks import load_config, load_prior, make_task
+    base = load_prior("constant_offsets")["feedback_rad"]
+    changed = candidate_feedback(base, {"hips": {"amplitude": -0.15}, "knees": {"phase": 0.5}})
+    assert [changed[15 + k] - base[15 + k] for k in range(7, 11)] == [-0.15] * 4
+    assert [changed[30 + k] for k in range(11, 15)] == [0.5] * 4
+    assert changed[:15] == base[:15]
+    with pytest.raises(UserError, match="unknown group 'tail'"):
+        candidate_feedback(base, {"tail": {"phase": 0.1}})
+    candidates = {"hip_amp-0.15": {"hips": {"amplitude": -0.15}},
+                  "knee_phase+pi/4": {"knees": {"phase": 0.785}}}
+    report = run_feedback_probe(tmp_path / "probe", candidates=candidates, episodes=2,
+                                duration=0.4, workers=1, scenario_yaml=SMALL_TILE,
+                                write=tmp_path / "best.json", command="test")
+    trials = {t["name"]: t for t in report["trials"]}
+    assert set(trials) == {"prior", *candidates}
+    assert trials["prior"]["forward_minus_prior_m"] == 0.0
+    assert report["best"] == max(trials.values(), key=lambda t: t["score"])["name"]
+    prior = load_prior(str(tmp_path / "best.json"))
+    assert prior["source"]["candidate"] == report["best"] and len(prior["trials"]) == 3
+    config = load_config(data=f"env: {{prior: {tmp_path / 'best.json'}}}")
+    task = make_task("feedback-all", config)
+    np.testing.assert_allclose(task.feedback_map(config) @ task.prior_action(config),
+                               prior["feedback_rad"], atol=1e-12)
+    with pytest.raises(UserError, match="beyond the action space"):  # 0.3 rad > the 0.15 scale
+        run_feedback_probe(tmp_path / "p2", candidates={"big": {"knees": {"amplitude": 0.3}}},
+                           episodes=1, duration=0.2, workers=1, scenario_yaml=SMALL_TILE)
+
+
 def test_spine_experiment_small_grid(tmp_path):
     from tqbot_drake.experiments.learning import run_spine_experiment
     root = _shipped(["spine_trot"], tmp_path)

@@ -43,6 +43,14 @@ def test_prior_is_resolved_into_the_config_and_mapped_to_each_tasks_actions():
     with pytest.raises(ConfigError, match="no prior file"):
         load_config(data="env: {prior: nothing_here}")
     assert make_task("feedback-offset").prior_action(load_config()).tolist() == [0.0] * 15
+    # A prior that sets amplitudes and phases is refused by a task acting on offsets only
+    # (not silently cut to its offsets), naming what it would lose; feedback-all takes it whole.
+    rough = load_config(data="env: {prior: trot_rough_all}")
+    with pytest.raises(ConfigError, match=r"does not act on \(amplitude\[7\]"):
+        make_task("feedback-offset", rough).prior_action(rough)
+    every = make_task("feedback-all", rough)
+    np.testing.assert_allclose(every.feedback_map(rough) @ every.prior_action(rough),
+                               rough["env"]["prior_feedback"], atol=1e-12)
 
 
 def test_the_prior_is_applied_inside_the_policy_system(small_scenario):

@@ -18,6 +18,12 @@ def cmd_experiment(args) -> dict:
         if args.kind != "feedback":
             raise UserError("--run adds runs to the feedback experiment only")
         kwargs["runs"] = {Path(p).name: p for p in args.run}
+    for option, key, value in (("--constant-prior", "constant_prior", args.constant_prior),
+                               ("--prior-arm", "prior_arms", args.prior_arm)):
+        if value:
+            if args.kind != "feedback":
+                raise UserError(f"{option} is an option of the feedback experiment only")
+            kwargs[key] = value
     report = run_experiment(args.kind, args.evaluate_only, args.out, args.workers,
                             args.max_wall, **kwargs)
     if args.kind == "spine":  # the per-episode rows stay in spine.json
@@ -65,6 +71,31 @@ def cmd_prior_search(args) -> dict:
                                            else ""))
         result["prior"] = str(write_prior(search, prior_path(args.write), command))
     return result
+
+
+def cmd_feedback_probe(args) -> dict:
+    # Deferred: pydrake (not on the robot's computer), and the [rl] extras.
+    from tqbot_drake.experiments.feedback_probe import run_feedback_probe
+    command = (f"tqbot feedback-probe --base {args.base} --episodes {args.episodes} "
+               f"--duration {args.duration:g}"
+               + (f" --scenario {args.scenario}" if args.scenario else ""))
+    report = run_feedback_probe(args.out, args.base, episodes=args.episodes,
+                                duration=args.duration, workers=args.workers,
+                                scenario_yaml=scenario_text(args), write=args.write,
+                                command=command)
+    return {k: v for k, v in report.items() if k != "best_feedback_rad"}
+
+
+def _feedback_probe_text(report, args) -> str:
+    lines = [f"{'candidate':>30} {'forward [m]':>11} {'falls':>6} {'score':>7}  "
+             f"forward − {report['base']} (± s.e.)"]
+    for t in report["trials"]:
+        lines.append(f"{t['name']:>30} {t['mean_forward_m']:+11.3f} {t['falls']:>3}/"
+                     f"{t['episodes']:<2} {t['score']:+7.3f}  {t['forward_minus_prior_m']:+.3f}"
+                     f" ± {t['forward_minus_prior_se_m']:.3f}")
+    lines.append(f"best: {report['best']}" + (f" (kept as {report['prior']})"
+                                               if report.get("prior") else ""))
+    return "\n".join(lines)
 
 
 def cmd_step_check(args) -> dict:
@@ -157,6 +188,12 @@ def register(add) -> None:
                    help="feedback: held-out episodes per arm (50); spine: episodes per speed (2)")
     p.add_argument("--run", action="append", default=None,
                    help="feedback: also evaluate this run folder as an arm (repeatable)")
+    p.add_argument("--constant-prior", default=None, metavar="PRIOR",
+                   help="feedback: the best-constant arm is this stored prior (e.g. "
+                   "constant_offsets, the search's kept result) instead of running the search")
+    p.add_argument("--prior-arm", action="append", default=None, metavar="PRIOR",
+                   help="feedback: also evaluate this stored prior as a constant arm "
+                   "(repeatable; e.g. trot_rough_all)")
     p.add_argument("--workers", type=positive_int, default=2)
     p.add_argument("--max-wall", type=positive_float, default=None,
                    help="[s] training budget per policy (shipped: feedback 900, spine 540)")
@@ -170,6 +207,17 @@ def register(add) -> None:
     p.add_argument("--workers", type=positive_int, default=2)
     p.add_argument("--out", default="out/prior_search", help="resumable cells")
     p.add_argument("--write", help="keep the result as this prior (a name in "
+                   "tqbot_drake/rl/priors, or a .json path)")
+    p.add_argument("--json", action="store_true")
+    p = add("feedback-probe", cmd_feedback_probe, "constant amplitude and phase changes of "
+            "the legs on top of a stored prior, on the same rough episodes: the candidates "
+            "for a feedback-all prior", text=_feedback_probe_text)
+    p.add_argument("--base", default="constant_offsets", help="the stored prior they change")
+    p.add_argument("--episodes", type=positive_int, default=8, help="episodes per candidate")
+    p.add_argument("--duration", type=positive_float, default=20.0, help="[s] per episode")
+    p.add_argument("--workers", type=positive_int, default=2)
+    p.add_argument("--out", default="out/feedback_probe", help="resumable cells")
+    p.add_argument("--write", help="keep the best candidate as this prior (a name in "
                    "tqbot_drake/rl/priors, or a .json path)")
     p.add_argument("--json", action="store_true")
     p = add("stall-analysis", cmd_stall_analysis, "why the trot stalls on the blocks: swing "

@@ -49,7 +49,7 @@ from tqbot_drake.rl.evaluate import (
     plot_evaluation,
 )
 from tqbot_drake.rl.policy import TorchActor, load_policy_file, policy_file
-from tqbot_drake.rl.tasks import load_config, make_task
+from tqbot_drake.rl.tasks import load_config, load_prior, make_task
 from tqbot_drake.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent.parent
@@ -237,6 +237,27 @@ def constant_offset_search(out: Path, episodes: int = 8, duration: float = 20.0,
                               fall_penalty_m=fall_penalty_m, scenario=scenario_yaml))
 
 
+def _prior_constant(name: str, task: str) -> tuple[str, list]:
+    """(task, constant action) of a stored prior for the task (refused, naming the prior,
+    when the task cannot act on what it sets)."""
+    config = load_config(data=f"env: {{prior: {json.dumps(name)}}}")
+    return task, [float(v) for v in make_task(task, config).prior_action(config)]
+
+
+def stored_search(name: str) -> dict:
+    """A stored prior as `constant_offset_search`'s result (the best-constant arm of
+    experiment 3 without running the search again: the search is deterministic, and the prior
+    file keeps its action, score and trials)."""
+    prior = load_prior(name)
+    _, action = _prior_constant(name, "feedback-offset")
+    feedback = [float(v) for v in prior["feedback_rad"]]
+    return dict(action=action, offsets_rad=feedback[:15], feedback_rad=feedback,
+                score=prior.get("score"), mean_forward_m=prior.get("mean_forward_m"),
+                mean_distance_m=prior.get("mean_distance_m"), falls=prior.get("falls"),
+                trials=prior.get("trials", []),
+                settings=dict(prior=name, source=prior.get("source")))
+
+
 def write_prior(search: dict, path: Path, command: str) -> Path:
     """Keeps a search's result as a prior file (`tqbot_drake.rl.tasks.load_prior`): the 45
     feedback values [rad], and where they came from (the command, its settings, every trial,
@@ -282,24 +303,33 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 50,
                             policies=FEEDBACK_POLICIES, root: Path = POLICIES,
                             search_duration: float = 20.0,
                             search_groups=tuple(OFFSET_GROUPS), runs: dict | None = None,
-                            chunk: int = 10, scenario_yaml: str | None = None) -> dict:
+                            chunk: int = 10, scenario_yaml: str | None = None,
+                            constant_prior: str | None = None, prior_arms=()) -> dict:
     """Experiment 3 on the shipped policies (see the module docstring): every arm — no
     feedback, the best constant offsets, each shipped policy and each of ``runs`` (name →
     run folder: the runs tried) — on the same ``episodes`` held-out episodes; paired
     differences against the constant and against no feedback with 95 % bootstrap intervals.
     Writes ``feedback.json``, ``feedback_distance.png`` and ``feedback_offsets.png``.
-    ``scenario_yaml`` layers over the default scenario in every cell (tests: a small tile)."""
+    ``scenario_yaml`` layers over the default scenario in every cell (tests: a small tile).
+    ``constant_prior``: the best-constant arm is this stored prior (the kept result of an
+    earlier `constant_offset_search`, e.g. ``constant_offsets``) instead of a search run now;
+    ``prior_arms``: more constant arms, one per stored prior (``prior_NAME``, under the
+    feedback-all task: a prior may set amplitudes and phases too)."""
     # Deferred: pydrake (not on the robot's computer).
     out = Path(out)
     folders = {name: _policy_folder(name, root) for name in policies}  # refused before work
     folders.update({name: Path(folder) for name, folder in (runs or {}).items()})
-    search = constant_offset_search(out, search_episodes, search_duration, workers,
-                                    search_groups, scenario_yaml)
+    priors = {f"prior_{name}": _prior_constant(name, "feedback-all") for name in prior_arms}
+    search = (stored_search(constant_prior) if constant_prior else
+              constant_offset_search(out, search_episodes, search_duration, workers,
+                                     search_groups, scenario_yaml))
     base = dict(task="feedback-offset", terrain_seed=EVAL_TERRAIN_SEED, seed=0,
                 duration=duration, scenario=scenario_yaml)
     cells = (_chunked(base, "no_feedback", episodes, chunk)
              + _chunked(dict(base, constant=search["action"]), "constant_offset", episodes,
                         chunk))
+    for name, (task, action) in priors.items():
+        cells += _chunked(dict(base, task=task, constant=action), name, episodes, chunk)
     tasks, feedback_maps, learners = {}, {}, {}
     for name, folder in folders.items():
         _, info = load_policy_file(folder)
@@ -309,7 +339,7 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 50,
         cells += _chunked(dict(base, task=tasks[name], policy=str(folder),
                                checkpoint=_checkpoint_id(folder)), name, episodes, chunk)
     results = _merge_chunks(_cells_run(cells, out, workers))
-    names = ["no_feedback", "constant_offset", *folders]
+    names = ["no_feedback", "constant_offset", *priors, *folders]
     arms = {name: _summary(results[name]["episodes"]) for name in names}
     for name in names[1:]:
         episodes_of = results[name]["episodes"]
@@ -318,7 +348,7 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 50,
         if name != "constant_offset":
             arms[name]["against_constant"] = compare_arms(
                 episodes_of, results["constant_offset"]["episodes"])
-        arms[name]["learner"] = learners.get(name)
+        arms[name]["learner"] = learners.get(name, "prior" if name in priors else None)
     offsets, feedback = {}, {}
     for name in folders:
         mean = np.mean([e["mean_action"] for e in results[name]["episodes"]], axis=0)
@@ -543,6 +573,5 @@ def run_experiment(kind: str, evaluate_only: bool = False, out=None, workers: in
 
 
 __all__ = ["run_experiment", "run_feedback_experiment", "run_spine_experiment",
-           "constant_offset_search", "train_policies", "run_episodes", "speed_slope",
-           "FEEDBACK_POLICIES",
-           "SPINE_POLICIES"]
+           "constant_offset_search", "stored_search", "train_policies", "run_episodes",
+           "speed_slope", "FEEDBACK_POLICIES", "SPINE_POLICIES"]

@@ -126,7 +126,11 @@ def evaluate(policy, episodes: int = 5, terrain: str | None = None, seed: int = 
         if base_config["env"].get("prior_feedback") is None:
             base_config["env"]["prior"] = "constant_offsets"
             base_config["env"]["prior_feedback"] = load_prior("constant_offsets")["feedback_rad"]
-        base_env, external = TqbotEnv(config=base_config, **kwargs), True
+        # A feedback prior runs under feedback-all, which acts on every family: the constant
+        # offsets are a constant for the amplitude policy too (the same episodes either way).
+        base_kwargs = dict(kwargs, task="feedback-all") if info["task"].startswith(
+            "feedback") else kwargs
+        base_env, external = TqbotEnv(config=base_config, **base_kwargs), True
         label = f"constant ({base_config['env']['prior']})"
     else:
         other = policy_file(baseline)

@@ -65,7 +65,15 @@ class Task:
         prior = config["env"].get("prior_feedback")
         if prior is None:
             return np.zeros(self.num_actions)
-        action = np.linalg.pinv(self.feedback_map(config)) @ np.asarray(prior, dtype=float)
+        prior = np.asarray(prior, dtype=float)
+        M = self.feedback_map(config)
+        action = np.linalg.pinv(M) @ prior
+        lost = np.flatnonzero(np.abs(M @ action - prior) > 1e-9)
+        if lost.size:
+            names = [f"{FAMILIES[k // NUM_OUTPUTS]}[{k % NUM_OUTPUTS}]" for k in lost]
+            raise ConfigError(f"env.prior {config['env'].get('prior')!r} sets feedback the "
+                              f"{self.name} task does not act on ({', '.join(names)}): use a "
+                              f"task whose actions include them (feedback-all)")
         if np.any(np.abs(action) > 1.0 + 1e-9):
             raise ConfigError(f"env.prior {config['env'].get('prior')!r} needs actions "
                               f"{action.round(3).tolist()} beyond the action space [-1, 1] at "

@@ -1,0 +1,156 @@
+"""What constant changes of the legs' amplitudes and phases do to the trot on rough ground
+(`tqbot feedback-probe`), on top of a stored prior: the probe behind the ``trot_rough_all``
+prior.
+
+The constant-offset search (`experiments.learning.constant_offset_search`) moves offsets
+(F^x) only; the stall analysis shows the swing foot catching on the block faces, which offsets
+cannot change in swing alone. This probe tries the other two families of SPEC eq. 4.17
+(θ = x + F^x + (r + F^r) cos(φ + F^v)) on groups of legs: each candidate is the base prior plus
+``{group: {family: value [rad]}}``, run as a constant action of the feedback-all task (which
+acts on all 45 entries) on the same rough episodes — tiles of ``PROBE_TERRAIN_SEED``, which no
+evaluation or search uses, ``EPISODES_PER_TILE`` episodes per tile.
+
+Reported per candidate: mean net forward displacement in the start heading, falls, the search
+score (`experiments.learning.search_score`: forward − 1 m per fall) and the paired difference
+of net forward from the base prior with its standard error. Cells are resumable
+(``cells/*.json``); ``write`` keeps the best-scoring candidate as a prior file with every trial.
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from tqbot_drake.atomic import write_text_atomic
+from tqbot_drake.errors import UserError
+from tqbot_drake.experiments.learning import _cells_run, search_score
+from tqbot_drake.rl.tasks import (
+    FAMILIES,
+    ConfigError,
+    load_config,
+    load_prior,
+    make_task,
+    prior_path,
+)
+
+PROBE_TERRAIN_SEED = 5_000_000
+PROBE_SEED = 7  # episode seeds 1000·7 + i, as the constant-offset search's
+EPISODES_PER_TILE = 2
+# Output oscillators (0-based, SPEC's 1..15 less one) of each group of legs.
+GROUPS = {"shoulders": range(3, 7), "hips": range(7, 11), "knees": range(11, 15)}
+FAMILY_KEYS = {"offset": 0, "amplitude": 1, "phase": 2}
+# The grid of 2026-12-17 (docs/learning.md): hip and knee amplitudes up and down, knee phases.
+DEFAULT_CANDIDATES = {
+    "knee_amp+0.075": {"knees": {"amplitude": 0.075}},
+    "knee_amp+0.15": {"knees": {"amplitude": 0.15}},
+    "hip_amp+0.075": {"hips": {"amplitude": 0.075}},
+    "hip_amp+0.15": {"hips": {"amplitude": 0.15}},
+    "hip_amp+0.15_knee_amp+0.15": {"hips": {"amplitude": 0.15}, "knees": {"amplitude": 0.15}},
+    "knee_phase+pi/4": {"knees": {"phase": 0.785}},
+    "knee_phase-pi/4": {"knees": {"phase": -0.785}},
+    "knee_phase+pi/8": {"knees": {"phase": 0.39}},
+    "hip_amp-0.075": {"hips": {"amplitude": -0.075}},
+    "hip_amp-0.15": {"hips": {"amplitude": -0.15}},
+    "hip_amp-0.075_knee_phase+pi/4": {"hips": {"amplitude": -0.075}, "knees": {"phase": 0.785}},
+    "hip_amp-0.15_knee_phase+pi/4": {"hips": {"amplitude": -0.15}, "knees": {"phase": 0.785}},
+}
+
+
+def candidate_feedback(base, change: dict) -> list[float]:
+    """The 45 feedback values [rad] of the base prior plus ``change`` = {group: {family:
+    value}} (added to every oscillator of the group); unknown names are refused."""
+    feedback = np.array(base, dtype=float)
+    for group, families in change.items():
+        if group not in GROUPS:
+            raise UserError(f"feedback-probe: unknown group {group!r} ({', '.join(GROUPS)})")
+        for family, value in families.items():
+            if family not in FAMILY_KEYS:
+                raise UserError(f"feedback-probe: unknown family {family!r} "
+                                f"({', '.join(FAMILIES)})")
+            for k in GROUPS[group]:
+                feedback[15 * FAMILY_KEYS[family] + k] += float(value)
+    return feedback.tolist()
+
+
+def run_feedback_probe(out="out/feedback_probe", base: str = "constant_offsets",
+                       candidates: dict | None = None, episodes: int = 8,
+                       duration: float = 20.0, workers: int = 2,
+                       scenario_yaml: str | None = None, write: str | Path | None = None,
+                       command: str = "") -> dict:
+    """Runs the base prior and every candidate on the same episodes; writes ``probe.json``
+    (and the prior file ``write``, if given); returns the report (module docstring)."""
+    out = Path(out)
+    candidates = DEFAULT_CANDIDATES if candidates is None else candidates
+    base_feedback = load_prior(base)["feedback_rad"]
+    feedback = {"prior": list(map(float, base_feedback))}
+    feedback.update({name: candidate_feedback(base_feedback, change)
+                     for name, change in candidates.items()})
+    cells = []
+    for name, values in feedback.items():
+        action = _action(values, name)
+        cells.append(dict(name=f"probe_{name}", arm=name, task="feedback-all",
+                          terrain_seed=PROBE_TERRAIN_SEED, seed=PROBE_SEED,
+                          episodes_per_tile=EPISODES_PER_TILE, num_episodes=episodes,
+                          duration=duration, scenario=scenario_yaml, constant=action))
+    results = _cells_run(cells, out, workers)
+    prior_forward = np.array([e["forward_m"] for e in results["probe_prior"]["episodes"]])
+    trials = []
+    for name in feedback:
+        eps = results[f"probe_{name}"]["episodes"]
+        forward = np.array([e["forward_m"] for e in eps])
+        d = forward - prior_forward
+        trials.append(dict(
+            name=name, change=candidates.get(name, {}), score=search_score(eps),
+            mean_forward_m=float(forward.mean()), falls=int(sum(e["fell"] for e in eps)),
+            episodes=len(eps), forward_minus_prior_m=float(d.mean()),
+            forward_minus_prior_se_m=float(d.std(ddof=1) / np.sqrt(len(d))) if len(d) > 1
+            else 0.0,
+            forward_m=forward.round(4).tolist(), fell=[bool(e["fell"]) for e in eps]))
+    best = max(trials, key=lambda t: t["score"])
+    report = dict(base=base, episodes=episodes, duration_s=duration, scenario=scenario_yaml,
+                  terrain_seed=PROBE_TERRAIN_SEED, seed=PROBE_SEED,
+                  episodes_per_tile=EPISODES_PER_TILE, trials=trials, best=best["name"],
+                  best_feedback_rad=feedback[best["name"]])
+    out.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out / "probe.json", json.dumps(report, indent=2) + "\n")
+    if write:
+        report["prior"] = str(write_probe_prior(report, write, command))
+    return report
+
+
+def _action(values, name: str) -> list[float]:
+    """The feedback-all action of 45 feedback values (refused beyond the action space)."""
+    config = load_config()
+    config["env"]["prior_feedback"] = list(values)
+    try:
+        return [float(v) for v in make_task("feedback-all", config).prior_action(config)]
+    except ConfigError as e:
+        raise UserError(f"feedback-probe candidate {name!r}: {e}") from e
+
+
+def write_probe_prior(report: dict, path, command: str) -> Path:
+    """Keeps the probe's best candidate as a prior file (`tqbot_drake.rl.tasks.load_prior`)."""
+    best = next(t for t in report["trials"] if t["name"] == report["best"])
+    base = next(t for t in report["trials"] if t["name"] == "prior")
+    prior = dict(
+        kind="feedback", gait="trot", feedback_rad=report["best_feedback_rad"],
+        score=best["score"], mean_forward_m=best["mean_forward_m"], falls=best["falls"],
+        source=dict(command=command, base=report["base"], candidate=best["name"],
+                    change=best["change"], episodes=report["episodes"],
+                    duration_s=report["duration_s"], terrain_seed=report["terrain_seed"],
+                    seed=report["seed"], episodes_per_tile=report["episodes_per_tile"],
+                    scenario=report["scenario"]),
+        trials=report["trials"],
+        note=f"the best of {len(report['trials'])} constant candidates of `tqbot feedback-probe` "
+             f"(the base prior {report['base']!r} and amplitude and phase changes on top of it, "
+             f"all on the same rough episodes), scored by net forward minus 1 m per fall; "
+             f"the base scored {base['score']:+.3f} ({base['falls']} falls), this "
+             f"{best['score']:+.3f} ({best['falls']} falls). A feedback-all prior: it sets "
+             f"amplitudes and phases, which the feedback-offset task does not act on")
+    path = prior_path(str(path))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(path, json.dumps(prior, indent=2) + "\n")
+    return path
+
+
+__all__ = ["run_feedback_probe", "candidate_feedback", "DEFAULT_CANDIDATES", "GROUPS"]
