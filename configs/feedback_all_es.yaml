@@ -1,5 +1,5 @@
 # The ES run of feedback-all: a linear policy on top of the trot_rough_all prior (the constant
-# offsets plus a short hip swing and earlier knees, docs/probes/feedback_family_probe.py).
+# offsets plus a short hip swing and earlier knees, found by `tqbot feedback-probe`).
 # tqbot train --task feedback-all --algorithm es --config configs/feedback_all_es.yaml \
 #     --scenario aligned --workers 2 --iterations 1000 --max-wall 7200
 env:

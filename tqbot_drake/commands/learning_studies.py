@@ -176,6 +176,17 @@ def _step_check_text(report, args) -> str:
     return "\n".join(lines)
 
 
+def _constant_search_options(p, out: str, kept: str) -> None:
+    """The options of the searches over constant feedback (prior-search, feedback-probe)."""
+    p.add_argument("--episodes", type=positive_int, default=8, help="episodes per candidate")
+    p.add_argument("--duration", type=positive_float, default=20.0, help="[s] per episode")
+    p.add_argument("--workers", type=positive_int, default=2)
+    p.add_argument("--out", default=out, help="resumable cells")
+    p.add_argument("--write", help=f"keep {kept} as this prior (a name in "
+                   "tqbot_drake/rl/priors, or a .json path)")
+    p.add_argument("--json", action="store_true")
+
+
 def register(add) -> None:
     """Adds this module's commands (``add(name, function, help, text=...)`` → subparser)."""
     p = add("experiment", cmd_experiment, "the learning studies: feedback (experiment 3, "
@@ -202,24 +213,12 @@ def register(add) -> None:
     p = add("prior-search", cmd_prior_search, "the best constant offsets for the feedback "
             "tasks: a grouped coordinate search scored by net forward displacement",
             text=lambda r, a: aligned(r, 16))
-    p.add_argument("--episodes", type=positive_int, default=8, help="episodes per candidate")
-    p.add_argument("--duration", type=positive_float, default=20.0, help="[s] per episode")
-    p.add_argument("--workers", type=positive_int, default=2)
-    p.add_argument("--out", default="out/prior_search", help="resumable cells")
-    p.add_argument("--write", help="keep the result as this prior (a name in "
-                   "tqbot_drake/rl/priors, or a .json path)")
-    p.add_argument("--json", action="store_true")
+    _constant_search_options(p, "out/prior_search", "the result")
     p = add("feedback-probe", cmd_feedback_probe, "constant amplitude and phase changes of "
             "the legs on top of a stored prior, on the same rough episodes: the candidates "
             "for a feedback-all prior", text=_feedback_probe_text)
     p.add_argument("--base", default="constant_offsets", help="the stored prior they change")
-    p.add_argument("--episodes", type=positive_int, default=8, help="episodes per candidate")
-    p.add_argument("--duration", type=positive_float, default=20.0, help="[s] per episode")
-    p.add_argument("--workers", type=positive_int, default=2)
-    p.add_argument("--out", default="out/feedback_probe", help="resumable cells")
-    p.add_argument("--write", help="keep the best candidate as this prior (a name in "
-                   "tqbot_drake/rl/priors, or a .json path)")
-    p.add_argument("--json", action="store_true")
+    _constant_search_options(p, "out/feedback_probe", "the best candidate")
     p = add("stall-analysis", cmd_stall_analysis, "why the trot stalls on the blocks: swing "
             "clearance against the steps between blocks, block-face contacts, slip",
             text=_stall_text)

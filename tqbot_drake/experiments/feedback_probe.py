@@ -23,15 +23,8 @@ import numpy as np
 
 from tqbot_drake.atomic import write_text_atomic
 from tqbot_drake.errors import UserError
-from tqbot_drake.experiments.learning import _cells_run, search_score
-from tqbot_drake.rl.tasks import (
-    FAMILIES,
-    ConfigError,
-    load_config,
-    load_prior,
-    make_task,
-    prior_path,
-)
+from tqbot_drake.experiments.learning import _cells_run, constant_action, search_score
+from tqbot_drake.rl.tasks import FAMILIES, load_prior, prior_path
 
 PROBE_TERRAIN_SEED = 5_000_000
 PROBE_SEED = 7  # episode seeds 1000·7 + i, as the constant-offset search's
@@ -81,17 +74,20 @@ def run_feedback_probe(out="out/feedback_probe", base: str = "constant_offsets",
     (and the prior file ``write``, if given); returns the report (module docstring)."""
     out = Path(out)
     candidates = DEFAULT_CANDIDATES if candidates is None else candidates
+    if "prior" in candidates:
+        raise UserError("feedback-probe: 'prior' names the base prior; call the candidate "
+                        "something else")
     base_feedback = load_prior(base)["feedback_rad"]
     feedback = {"prior": list(map(float, base_feedback))}
     feedback.update({name: candidate_feedback(base_feedback, change)
                      for name, change in candidates.items()})
-    cells = []
-    for name, values in feedback.items():
-        action = _action(values, name)
-        cells.append(dict(name=f"probe_{name}", arm=name, task="feedback-all",
-                          terrain_seed=PROBE_TERRAIN_SEED, seed=PROBE_SEED,
-                          episodes_per_tile=EPISODES_PER_TILE, num_episodes=episodes,
-                          duration=duration, scenario=scenario_yaml, constant=action))
+    cells = [dict(name=f"probe_{name}", arm=name, task="feedback-all",
+                  terrain_seed=PROBE_TERRAIN_SEED, seed=PROBE_SEED,
+                  episodes_per_tile=EPISODES_PER_TILE, num_episodes=episodes,
+                  duration=duration, scenario=scenario_yaml,
+                  constant=constant_action(values, "feedback-all",
+                                           f"feedback-probe candidate {name}"))
+             for name, values in feedback.items()]
     results = _cells_run(cells, out, workers)
     prior_forward = np.array([e["forward_m"] for e in results["probe_prior"]["episodes"]])
     trials = []
@@ -116,16 +112,6 @@ def run_feedback_probe(out="out/feedback_probe", base: str = "constant_offsets",
     if write:
         report["prior"] = str(write_probe_prior(report, write, command))
     return report
-
-
-def _action(values, name: str) -> list[float]:
-    """The feedback-all action of 45 feedback values (refused beyond the action space)."""
-    config = load_config()
-    config["env"]["prior_feedback"] = list(values)
-    try:
-        return [float(v) for v in make_task("feedback-all", config).prior_action(config)]
-    except ConfigError as e:
-        raise UserError(f"feedback-probe candidate {name!r}: {e}") from e
 
 
 def write_probe_prior(report: dict, path, command: str) -> Path:

@@ -237,11 +237,12 @@ def constant_offset_search(out: Path, episodes: int = 8, duration: float = 20.0,
                               fall_penalty_m=fall_penalty_m, scenario=scenario_yaml))
 
 
-def _prior_constant(name: str, task: str) -> tuple[str, list]:
-    """(task, constant action) of a stored prior for the task (refused, naming the prior,
-    when the task cannot act on what it sets)."""
-    config = load_config(data=f"env: {{prior: {json.dumps(name)}}}")
-    return task, [float(v) for v in make_task(task, config).prior_action(config)]
+def constant_action(feedback, task: str, label: str) -> list[float]:
+    """The task's constant action of 45 feedback values [rad] (`Task.prior_action`: refused,
+    naming ``label``, beyond the action space or where the task cannot act on them)."""
+    config = load_config()
+    config["env"]["prior"], config["env"]["prior_feedback"] = label, list(feedback)
+    return [float(v) for v in make_task(task, config).prior_action(config)]
 
 
 def stored_search(name: str) -> dict:
@@ -249,9 +250,9 @@ def stored_search(name: str) -> dict:
     experiment 3 without running the search again: the search is deterministic, and the prior
     file keeps its action, score and trials)."""
     prior = load_prior(name)
-    _, action = _prior_constant(name, "feedback-offset")
     feedback = [float(v) for v in prior["feedback_rad"]]
-    return dict(action=action, offsets_rad=feedback[:15], feedback_rad=feedback,
+    return dict(action=constant_action(feedback, "feedback-offset", name),
+                offsets_rad=feedback[:15], feedback_rad=feedback,
                 score=prior.get("score"), mean_forward_m=prior.get("mean_forward_m"),
                 mean_distance_m=prior.get("mean_distance_m"), falls=prior.get("falls"),
                 trials=prior.get("trials", []),
@@ -319,7 +320,8 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 50,
     out = Path(out)
     folders = {name: _policy_folder(name, root) for name in policies}  # refused before work
     folders.update({name: Path(folder) for name, folder in (runs or {}).items()})
-    priors = {f"prior_{name}": _prior_constant(name, "feedback-all") for name in prior_arms}
+    priors = {f"prior_{name}": constant_action(load_prior(name)["feedback_rad"],
+                                               "feedback-all", name) for name in prior_arms}
     search = (stored_search(constant_prior) if constant_prior else
               constant_offset_search(out, search_episodes, search_duration, workers,
                                      search_groups, scenario_yaml))
@@ -328,8 +330,9 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 50,
     cells = (_chunked(base, "no_feedback", episodes, chunk)
              + _chunked(dict(base, constant=search["action"]), "constant_offset", episodes,
                         chunk))
-    for name, (task, action) in priors.items():
-        cells += _chunked(dict(base, task=task, constant=action), name, episodes, chunk)
+    for name, action in priors.items():
+        cells += _chunked(dict(base, task="feedback-all", constant=action), name, episodes,
+                          chunk)
     tasks, feedback_maps, learners = {}, {}, {}
     for name, folder in folders.items():
         _, info = load_policy_file(folder)
@@ -573,5 +576,5 @@ def run_experiment(kind: str, evaluate_only: bool = False, out=None, workers: in
 
 
 __all__ = ["run_experiment", "run_feedback_experiment", "run_spine_experiment",
-           "constant_offset_search", "stored_search", "train_policies", "run_episodes",
-           "speed_slope", "FEEDBACK_POLICIES", "SPINE_POLICIES"]
+           "constant_offset_search", "stored_search", "constant_action", "train_policies",
+           "run_episodes", "speed_slope", "FEEDBACK_POLICIES", "SPINE_POLICIES"]

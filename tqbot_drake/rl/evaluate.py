@@ -15,7 +15,7 @@ import numpy as np
 from tqbot_drake.atomic import write_text_atomic
 from tqbot_drake.rl.env import TqbotEnv
 from tqbot_drake.rl.policy import TorchActor, load_policy_file, policy_file
-from tqbot_drake.rl.tasks import ConfigError, load_prior
+from tqbot_drake.rl.tasks import ConfigError, load_prior, make_task
 
 EVAL_TERRAIN_SEED = 10 ** 9  # training envs use 1000·seed + i: never this range
 # Consecutive evaluation episodes share a tile (at their own start places and headings): a
@@ -128,8 +128,8 @@ def evaluate(policy, episodes: int = 5, terrain: str | None = None, seed: int = 
             base_config["env"]["prior_feedback"] = load_prior("constant_offsets")["feedback_rad"]
         # A feedback prior runs under feedback-all, which acts on every family: the constant
         # offsets are a constant for the amplitude policy too (the same episodes either way).
-        base_kwargs = dict(kwargs, task="feedback-all") if info["task"].startswith(
-            "feedback") else kwargs
+        feedback_task = make_task(info["task"], config).kind == "feedback"
+        base_kwargs = dict(kwargs, task="feedback-all") if feedback_task else kwargs
         base_env, external = TqbotEnv(config=base_config, **base_kwargs), True
         label = f"constant ({base_config['env']['prior']})"
     else:
