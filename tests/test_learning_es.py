@@ -51,6 +51,18 @@ def test_prior_is_resolved_into_the_config_and_mapped_to_each_tasks_actions():
     every = make_task("feedback-all", rough)
     np.testing.assert_allclose(every.feedback_map(rough) @ every.prior_action(rough),
                                rough["env"]["prior_feedback"], atol=1e-12)
+    assert not np.any(every.held_feedback(rough))
+    # Held instead (env.prior_outside: hold): the offsets are the action, the amplitudes and
+    # phases are held, and together they are the whole prior.
+    held = load_config(data="env: {prior: trot_rough_all, prior_outside: hold}")
+    offset = make_task("feedback-offset", held)
+    action, rest = offset.prior_action(held), offset.held_feedback(held)
+    np.testing.assert_allclose(offset.feedback_map(held) @ action + rest,
+                               held["env"]["prior_feedback"], atol=1e-12)
+    assert not np.any(rest[:15]) and rest[15 + 7] == pytest.approx(-0.15)
+    assert not np.any(offset.held_feedback(rough))  # refuse: nothing is held
+    with pytest.raises(ConfigError, match="prior_outside must be refuse or hold"):
+        load_config(data="env: {prior: trot_rough_all, prior_outside: keep}")
 
 
 def test_the_prior_is_applied_inside_the_policy_system(small_scenario):
@@ -64,6 +76,26 @@ def test_the_prior_is_applied_inside_the_policy_system(small_scenario):
     np.testing.assert_allclose(info["action"], expected)
     _, _, _, _, info = env.step(np.full(15, 0.1))
     np.testing.assert_allclose(info["action"], np.clip(expected + 0.1, -1, 1))
+
+
+def test_a_held_prior_reaches_the_controller_with_the_learned_offsets(small_scenario):
+    """env.prior_outside: hold — the feedback port carries the whole prior at a zero learned
+    part, and a learned offset moves only the offsets."""
+    from tqbot_drake.rl.env import TqbotEnv
+    config = load_config(data="env: {prior: trot_rough_all, prior_outside: hold, "
+                              "episode_s: 0.2}")
+    env = TqbotEnv("feedback-offset", small_scenario, config, terrain_seed=3)
+    env.reset(seed=1)
+    system = env.policy_system
+    port = system.GetOutputPort("feedback")
+    context = system.GetMyContextFromRoot(env.simulator.get_context())
+    env.step(np.zeros(15))
+    np.testing.assert_allclose(port.Eval(context), config["env"]["prior_feedback"], atol=1e-12)
+    env.step(np.full(15, 0.1))
+    moved = port.Eval(context) - np.asarray(config["env"]["prior_feedback"])
+    scale = config["env"]["action_scale"]["offset"]
+    np.testing.assert_allclose(moved[15:], 0.0, atol=1e-12)
+    assert np.all(np.abs(moved[:15]) <= 0.1 * scale + 1e-12) and np.any(moved[:15])
 
 
 # -- the ES learner ---------------------------------------------------------------------------

@@ -24,6 +24,11 @@ env:
   # resolved (written into every run's config.yaml; leave it null).
   prior: none
   prior_feedback: null
+  # A prior's entries outside the task's actions (an amplitude and phase prior under
+  # feedback-offset): `refuse` them with their names, or `hold` them — feedback =
+  # M·clip(prior_action + learned, -1, 1) + held, the held part constant, so the learned
+  # residual acts on the task's family on top of the whole prior.
+  prior_outside: refuse
   # Terrain curriculum (Rudin et al. 2021), rough ground only: each env's block heights are
   # the tile's scaled by level / levels (level 0: flat); an episode without a fall that goes
   # at least promote_forward_m forward raises the env's level by one, a fall lowers it by one.

@@ -6,7 +6,8 @@ policy rate (50 Hz): the update reads the inputs, builds the actor observation f
 the previous action (its own state), gets the learned action — from the actor it carries, or,
 while training, from its ``action`` input port, which the environment fixes — adds the task's
 prior (a constant action, `Task.prior_action`; zero without one), clips the sum to the action
-space and stores it and its feedback as discrete state. ``feedback`` and ``action`` are state
+space and stores it and its feedback (plus the prior's held entries outside the task's actions,
+`Task.held_feedback`) as discrete state. ``feedback`` and ``action`` are state
 outputs: no direct feedthrough, so the deployed diagram and the training env apply an action
 at the same instant (one policy period after the observation it answers).
 
@@ -116,7 +117,9 @@ class PolicySystem(LeafSystem):
             (the learned part, fixed by a training env).
 
     The stored action is clip(prior + learned, -1, 1) (the documented action space of every
-    task); a non-finite learned action raises.
+    task); the feedback is M · action plus the prior's entries outside the task's actions
+    where the configuration holds them (``env.prior_outside: hold``, `Task.held_feedback`). A
+    non-finite learned action raises.
     """
 
     def __init__(self, task, config, q_reference, actor=None):
@@ -125,6 +128,8 @@ class PolicySystem(LeafSystem):
         self.config = config
         self._map = task.feedback_map(config)
         self.prior = task.prior_action(config)
+        # The prior's entries outside the task's actions (env.prior_outside: hold), constant.
+        self.held_feedback = task.held_feedback(config)
         self._q_reference = np.asarray(q_reference, dtype=float).copy()
         self._actor = actor
         n_a = task.num_actions
@@ -138,8 +143,7 @@ class PolicySystem(LeafSystem):
         self._action_in = self.DeclareVectorInputPort("action", n_a) if actor is None else None
         # The policy starts with the prior applied (a zero learned part).
         self._action_state = self.DeclareDiscreteState(np.clip(self.prior, -1.0, 1.0))
-        self._feedback_state = self.DeclareDiscreteState(self._map @ np.clip(self.prior,
-                                                                             -1.0, 1.0))
+        self._feedback_state = self.DeclareDiscreteState(self._feedback(self.prior))
         self.DeclarePeriodicDiscreteUpdateEvent(1.0 / float(config["env"]["policy_rate_hz"]),
                                                 0.0, self._update)
         self.DeclareStateOutputPort("feedback", self._feedback_state)
@@ -169,7 +173,11 @@ class PolicySystem(LeafSystem):
             learned = self._actor(self.observation(context))
         action = np.clip(self.prior + check_action(learned, self.task.num_actions), -1.0, 1.0)
         discrete_state.get_mutable_vector(self._action_state).SetFromVector(action)
-        discrete_state.get_mutable_vector(self._feedback_state).SetFromVector(self._map @ action)
+        discrete_state.get_mutable_vector(self._feedback_state).SetFromVector(
+            self._feedback(action))
+
+    def _feedback(self, action) -> np.ndarray:
+        return self._map @ np.clip(action, -1.0, 1.0) + self.held_feedback
 
 
 # -- the policy file ------------------------------------------------------------------------------

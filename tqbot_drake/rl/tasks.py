@@ -61,24 +61,41 @@ class Task:
 
     def prior_action(self, config) -> np.ndarray:
         """(n_a,) the prior in action units: its entries for this task's targets over their
-        scales (zeros without a prior). A prior beyond the action space [-1, 1] is refused."""
+        scales (zeros without a prior). A prior beyond the action space [-1, 1] is refused, and
+        so is one with entries outside the task's actions unless ``env.prior_outside`` is
+        ``hold`` (then they are `held_feedback`, applied as they are)."""
         prior = config["env"].get("prior_feedback")
         if prior is None:
             return np.zeros(self.num_actions)
-        prior = np.asarray(prior, dtype=float)
-        M = self.feedback_map(config)
-        action = np.linalg.pinv(M) @ prior
-        lost = np.flatnonzero(np.abs(M @ action - prior) > 1e-9)
-        if lost.size:
+        action, held = self._split_prior(config, np.asarray(prior, dtype=float))
+        lost = np.flatnonzero(held)
+        if lost.size and config["env"].get("prior_outside", "refuse") != "hold":
             names = [f"{FAMILIES[k // NUM_OUTPUTS]}[{k % NUM_OUTPUTS}]" for k in lost]
             raise ConfigError(f"env.prior {config['env'].get('prior')!r} sets feedback the "
                               f"{self.name} task does not act on ({', '.join(names)}): use a "
-                              f"task whose actions include them (feedback-all)")
+                              f"task whose actions include them (feedback-all), or hold them "
+                              f"constant under the learned part (env.prior_outside: hold)")
         if np.any(np.abs(action) > 1.0 + 1e-9):
             raise ConfigError(f"env.prior {config['env'].get('prior')!r} needs actions "
                               f"{action.round(3).tolist()} beyond the action space [-1, 1] at "
                               f"the configured scales")
         return action
+
+    def held_feedback(self, config) -> np.ndarray:
+        """(45,) [rad] the prior's entries outside the task's actions, held constant (only with
+        ``env.prior_outside: hold``; zeros otherwise and without a prior). The feedback is
+        ``feedback_map · action + held_feedback``."""
+        prior = config["env"].get("prior_feedback")
+        if prior is None or config["env"].get("prior_outside", "refuse") != "hold":
+            return np.zeros(FEEDBACK_SIZE)
+        return self._split_prior(config, np.asarray(prior, dtype=float))[1]
+
+    def _split_prior(self, config, prior):
+        M = self.feedback_map(config)
+        action = np.linalg.pinv(M) @ prior
+        held = prior - M @ action
+        held[np.abs(held) <= 1e-9] = 0.0
+        return action, held
 
     def feedback_map(self, config) -> np.ndarray:
         """M (45 × n_a): feedback = M · a, with the configuration's scale per family."""
@@ -148,7 +165,7 @@ def upgrade_config(config: dict) -> dict:
     keys added since at their defaults (prior none, no curriculum, the ES block)."""
     default = default_config()
     config = copy.deepcopy(config)
-    for key in ("prior", "prior_feedback", "curriculum"):
+    for key in ("prior", "prior_feedback", "prior_outside", "curriculum"):
         config["env"].setdefault(key, default["env"][key])
     config.setdefault("es", default["es"])
     return config
@@ -363,6 +380,9 @@ def check_config(config: dict) -> None:
                 raise ConfigError(f"env.rewards.{kind}.{term} = {weight!r} must be a number")
     if env.get("prior_feedback") is not None:
         _check_feedback_vector(env["prior_feedback"], "env.prior_feedback")
+    if env.get("prior_outside", "refuse") not in ("refuse", "hold"):
+        raise ConfigError(f"env.prior_outside must be refuse or hold, got "
+                          f"{env['prior_outside']!r}")
     curriculum = env.get("curriculum")
     if curriculum and curriculum["start_level"] > curriculum["levels"]:
         raise ConfigError(f"env.curriculum.start_level = {curriculum['start_level']} must not "
