@@ -235,6 +235,14 @@ def test_evaluate_against_the_constant_prior_on_the_same_episodes(tmp_path, smal
     for e in result["episodes"]:  # the same start, heading and tile in both arms
         assert (e["policy"]["tile"], e["policy"]["heading"]) == (e["baseline"]["tile"],
                                                                   e["baseline"]["heading"])
+    # Another stored prior as the constant arm, by name; a name without a file is refused.
+    other = evaluate(out, episodes=1, seed=3, scenario=small_scenario, duration=0.3,
+                     baseline="constant:trot_rough_all")
+    assert other["baseline_arm"] == "constant (trot_rough_all)"
+    assert other["episodes"][0]["policy"] == result["episodes"][0]["policy"]
+    with pytest.raises(ConfigError, match="no prior file"):
+        evaluate(out, episodes=1, seed=3, scenario=small_scenario, duration=0.3,
+                 baseline="constant:nothing_here")
 
 
 # -- the curriculum ---------------------------------------------------------------------------

@@ -100,6 +100,8 @@ def evaluate(policy, episodes: int = 5, terrain: str | None = None, seed: int = 
     ``baseline``: ``none`` — the same gait without feedback (zero action, no prior);
     ``constant`` — the constant action of the policy's prior (``env.prior``; for a policy
     trained without one, the stored prior ``constant_offsets``): the learned part removed;
+    ``constant:NAME`` — the stored prior NAME as the constant arm (a policy on one prior
+    against another: ``constant:constant_offsets``, the constant-offset search's result);
     or the path of another exported policy of the same task.
     """
 
@@ -121,11 +123,14 @@ def evaluate(policy, episodes: int = 5, terrain: str | None = None, seed: int = 
         base_config = copy.deepcopy(config)
         base_config["env"]["prior"], base_config["env"]["prior_feedback"] = "none", None
         base_env, external, label = TqbotEnv(config=base_config, **kwargs), True, "no feedback"
-    elif baseline == "constant":
+    elif baseline == "constant" or baseline.startswith("constant:"):
         base_config = copy.deepcopy(config)
-        if base_config["env"].get("prior_feedback") is None:
-            base_config["env"]["prior"] = "constant_offsets"
-            base_config["env"]["prior_feedback"] = load_prior("constant_offsets")["feedback_rad"]
+        name = baseline.partition(":")[2]
+        if not name and base_config["env"].get("prior_feedback") is None:
+            name = "constant_offsets"
+        if name:
+            base_config["env"]["prior"] = name
+            base_config["env"]["prior_feedback"] = load_prior(name)["feedback_rad"]
         # A feedback prior runs under feedback-all, which acts on every family: the constant
         # offsets are a constant for the amplitude policy too (the same episodes either way).
         feedback_task = make_task(info["task"], config).kind == "feedback"
@@ -181,7 +186,7 @@ def plot_evaluation(result, run_dir: Path, joints_policy, joints_baseline, out: 
     x = np.arange(len(terms))
     ax.bar(x - 0.2, [result["policy"]["mean_terms"][k] for k in terms], 0.4, label="policy")
     ax.bar(x + 0.2, [result["baseline"]["mean_terms"][k] for k in terms], 0.4,
-           label="no feedback")
+           label=result["baseline_arm"])
     ax.set_xticks(x, terms, rotation=30, ha="right")
     ax.set(ylabel="mean episode sum")
     ax.legend()
@@ -189,7 +194,7 @@ def plot_evaluation(result, run_dir: Path, joints_policy, joints_baseline, out: 
     fig.savefig(out / "reward_terms.png", dpi=100)
     plt.close(fig)
     fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
-    for label, trace in (("policy", joints_policy), ("no feedback", joints_baseline)):
+    for label, trace in (("policy", joints_policy), (result["baseline_arm"], joints_baseline)):
         if not trace:
             continue
         t = np.array([p[0] for p in trace])
