@@ -337,8 +337,10 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 50,
     for name, folder in folders.items():
         _, info = load_policy_file(folder)
         tasks[name], learners[name] = info["task"], info.get("learner", "ppo")
-        feedback_maps[name] = make_task(info["task"], info["config"]).feedback_map(
-            info["config"])  # action → F (45: F^x, F^r, F^v) at the policy's own scales
+        policy_task = make_task(info["task"], info["config"])
+        # action → F (45: F^x, F^r, F^v) at the policy's own scales, plus its held prior
+        feedback_maps[name] = (policy_task.feedback_map(info["config"]),
+                               policy_task.held_feedback(info["config"]))
         cells += _chunked(dict(base, task=tasks[name], policy=str(folder),
                                checkpoint=_checkpoint_id(folder)), name, episodes, chunk)
     results = _merge_chunks(_cells_run(cells, out, workers))
@@ -356,7 +358,7 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 50,
     for name in folders:
         mean = np.mean([e["mean_action"] for e in results[name]["episodes"]], axis=0)
         offsets[name] = mean.tolist()
-        feedback[name] = (feedback_maps[name] @ mean).tolist()
+        feedback[name] = (feedback_maps[name][0] @ mean + feedback_maps[name][1]).tolist()
         if name in policies:
             _write_policy_evaluation(folders[name], tasks[name], "rough",
                                      results[name]["episodes"],
