@@ -165,10 +165,16 @@ def test_step_check_and_stall_analysis_small_grids(tmp_path):
     same = compare_episodes([dict(fell=True, distance_m=1.0, forward_m=0.5)] * 3,
                             [dict(fell=True, distance_m=1.0, forward_m=0.5)] * 3)
     assert same["fall_flips"] == 0 and same["distance_rel_error_median"] == 0
-    stall = run_stall_analysis(tmp_path / "stall", {"none": None}, episodes=1, duration=1.0,
-                               scenario_yaml=SMALL_TILE)
-    arm = stall["arms"]["none"]
-    assert arm["swings"] >= 1 and 0 <= arm["swings_with_face_contact"] <= 1
+    # A prior that sets hip amplitudes and knee phases too runs as a feedback-all constant.
+    from tqbot_drake.experiments.learning import constant_action
+    from tqbot_drake.rl.tasks import load_prior
+    prior = constant_action(load_prior("trot_rough_all")["feedback_rad"], "feedback-all",
+                            "trot_rough_all")
+    stall = run_stall_analysis(tmp_path / "stall", {"none": None, "trot_rough_all": prior},
+                               episodes=1, duration=1.0, scenario_yaml=SMALL_TILE)
+    for name in ("none", "trot_rough_all"):
+        arm = stall["arms"][name]
+        assert arm["swings"] >= 1 and 0 <= arm["swings_with_face_contact"] <= arm["swings"]
     assert (tmp_path / "stall" / "stall.png").is_file()
     # Neighbouring steps of a hand-made tile: |0 - 0.02|, |0.02 - 0.05| and the column pairs.
     steps = neighbour_steps(np.array([[0.0, 0.02], [0.05, 0.05]]))

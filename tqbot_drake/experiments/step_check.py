@@ -36,12 +36,13 @@ def step_label(step: float) -> str:
 def step_cells(arms: dict, steps, episodes: int, duration: float, shift: float,
                seed: int = 0, base_scenario: str | None = None) -> list[dict]:
     """One evaluation cell per (arm, step), plus each arm at the first step shifted by
-    ``shift`` [m] in x. ``arms``: name → constant action (None: no feedback);
+    ``shift`` [m] in x. ``arms``: name → constant action of the feedback-all task (None: no
+    feedback; a prior's action through `constant_action`, so amplitude and phase priors run too);
     ``base_scenario``: YAML the plant step is layered onto (without ``rates``)."""
     base_yaml = (base_scenario.strip() + "\n") if base_scenario else ""
     cells = []
     for arm, constant in arms.items():
-        base = dict(task="feedback-offset", terrain_seed=EVAL_TERRAIN_SEED, seed=seed,
+        base = dict(task="feedback-all", terrain_seed=EVAL_TERRAIN_SEED, seed=seed,
                     num_episodes=episodes, duration=duration, arm=arm,
                     constant=None if constant is None else [float(x) for x in constant])
         for k, step in enumerate(steps):
