@@ -54,6 +54,10 @@ def test_feedback_experiment_small_grid(tmp_path):
     assert all(h == headings[0] for h in headings)
     for figure in ("feedback_distance.png", "feedback_offsets.png"):
         assert (tmp_path / figure).stat().st_size > 1000
+    # The policy's folder gets the experiment's evaluation, its baseline named.
+    evaluation = json.loads((root / "feedback_offset" / "evaluation.json").read_text())
+    assert evaluation["baseline_arm"] == "no feedback"
+    assert evaluation["comparison"]["forward_m"]["episodes"] == 2
     # A second run reuses every cell (resumable): nothing is re-simulated.
     before = {p: p.stat().st_mtime_ns for p in (tmp_path / "cells").glob("*.json")}
     again = run_feedback_experiment(tmp_path, episodes=2, duration=1.0, workers=1,

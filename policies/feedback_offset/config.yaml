@@ -27,7 +27,7 @@ config:
       offset: 0.15
       amplitude: 0.15
       phase: 0.785
-    prior: constant_offsets
+    prior: trot_rough_all
     prior_feedback:
     - 0.0
     - 0.15
@@ -51,6 +51,10 @@ config:
     - 0.0
     - 0.0
     - 0.0
+    - -0.15
+    - -0.15
+    - -0.15
+    - -0.15
     - 0.0
     - 0.0
     - 0.0
@@ -66,14 +70,11 @@ config:
     - 0.0
     - 0.0
     - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
+    - 0.785
+    - 0.785
+    - 0.785
+    - 0.785
+    prior_outside: hold
     curriculum:
       enabled: false
       levels: 5
@@ -88,8 +89,8 @@ config:
       - 0.06
       - 0.18
       trot:
-      - 0.02
-      - 0.28
+      - 0.03
+      - 0.11
       pace:
       - 0.11
       - 0.33
@@ -122,9 +123,9 @@ config:
         termination: -50.0
   es:
     population: 12
-    sigma0: 0.15
+    sigma0: 0.1
     diagonal: true
-    episodes_per_candidate: 4
+    episodes_per_candidate: 6
     episode_s: 10.0
     inputs:
       feedback:

@@ -151,10 +151,10 @@ def _policy_folder(name: str, root: Path = POLICIES) -> Path:
 
 
 def _write_policy_evaluation(folder: Path, task: str, terrain: str, policy_episodes,
-                             baseline_episodes) -> None:
+                             baseline_episodes, baseline_arm: str) -> None:
     """``evaluation.json`` (the keys of `tqbot evaluate --json`), ``learning_curve.png``,
     ``reward_terms.png`` and ``joint_trajectories.png`` (first episode) in the policy's folder,
-    from the experiment's episodes."""
+    from the experiment's episodes; ``baseline_arm`` names the baseline in both."""
     traces = [[(t, np.asarray(q)) for t, q in eps[0].get("joint_trace", [])]
               for eps in (policy_episodes, baseline_episodes)]
 
@@ -164,6 +164,8 @@ def _write_policy_evaluation(folder: Path, task: str, terrain: str, policy_episo
     result = dict(policy=aggregate(policy_episodes), baseline=aggregate(baseline_episodes),
                   episodes=[dict(policy=a, baseline=b)
                             for a, b in zip(policy_episodes, baseline_episodes)],
+                  baseline_arm=baseline_arm, comparison=compare_arms(policy_episodes,
+                                                                     baseline_episodes),
                   checkpoint=str(policy_file(folder)), task=task, terrain=terrain)
     write_text_atomic(Path(folder) / "evaluation.json", json.dumps(result, indent=2) + "\n")
     plot_evaluation(result, Path(folder), *traces, Path(folder))
@@ -362,7 +364,7 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 50,
         if name in policies:
             _write_policy_evaluation(folders[name], tasks[name], "rough",
                                      results[name]["episodes"],
-                                     results["no_feedback"]["episodes"])
+                                     results["no_feedback"]["episodes"], "no feedback")
     report = dict(episodes=episodes, duration_s=duration, arms=arms, constant_search=search,
                   mean_actions=offsets, mean_feedback_rad=feedback, tasks=tasks,
                   runs={name: str(folder) for name, folder in (runs or {}).items()})
@@ -476,7 +478,8 @@ def run_spine_experiment(out="out/experiment_spine", speeds: int = 5, episodes_p
         report["gaits"][name] = dict(summary=summary, per_speed=per_speed, rows=rows)
         _write_policy_evaluation(_policy_folder(name, root), plan[name]["task"], "flat",
                                  results[name]["episodes"],
-                                 results[f"{name}_no_spine_motion"]["episodes"])
+                                 results[f"{name}_no_spine_motion"]["episodes"],
+                                 "no spine motion")
     out.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / "spine.json", json.dumps(report, indent=2) + "\n")
     _plot_spine(report, out)

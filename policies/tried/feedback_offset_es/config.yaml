@@ -1,0 +1,181 @@
+task: feedback-offset
+seed: 0
+envs: 12
+scenario: "# The `aligned` preset (`--scenario aligned`): a plant step of 1/600 s,\
+  \ which divides the\n# 1/300 s control period, so the simulator stops only at the\
+  \ plant's steps. For training on\n# rough ground; every shipped result is evaluated\
+  \ at the default 1 ms (a step-transfer check).\n# Chosen from `tqbot step-check`\
+  \ (docs/step_check.json: the same 20 held-out rough episodes of\n# 20 s at each\
+  \ step, without feedback and with the old constant offsets, against 1 ms; this\n\
+  # 2-core machine, busy): rough-ground episodes are chaotic \u2014 started 1 mm away,\
+  \ 1 ms flips the\n# fall outcome of 2 and 1 of 20 episodes and moves distances by\
+  \ 25 % (p90) \u2014 and no coarser\n# step keeps them episode by episode (1/600\
+  \ s flips 4 and 4, 2 ms 3 and 6, 1/300 s 6 and 4);\n# in aggregate 1/600 s keeps\
+  \ the falls (15 and 6 against 15 and 4) and the mean forward\n# displacement within\
+  \ the episodes' spread, at 1.3-1.55x the speed of 1 ms. 1/300 s is faster\n# still\
+  \ but changes the falls more (13 and 2 against 15 and 4).\nrates: {plant_time_step:\
+  \ 0.0016666666666666668}\n"
+algorithm: es
+config:
+  env:
+    policy_rate_hz: 50.0
+    episode_s: 20.0
+    start_range: 3.0
+    heading_range: 3.14159
+    terrain_redraw_episodes: 16
+    action_scale:
+      offset: 0.15
+      amplitude: 0.15
+      phase: 0.785
+    prior: constant_offsets
+    prior_feedback:
+    - 0.0
+    - 0.15
+    - 0.0
+    - 0.075
+    - 0.075
+    - 0.075
+    - 0.075
+    - -0.15
+    - 0.0
+    - -0.15
+    - 0.0
+    - 0.15
+    - 0.0
+    - 0.15
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    curriculum:
+      enabled: false
+      levels: 5
+      start_level: 0
+      promote_forward_m: 0.2
+    spine_action_scale:
+      offset: 0.15
+      amplitude: 0.15
+      phase: 1.571
+    commands:
+      walk:
+      - 0.06
+      - 0.18
+      trot:
+      - 0.02
+      - 0.28
+      pace:
+      - 0.11
+      - 0.33
+      bound:
+      - 0.1
+      - 0.29
+    tracking_sigma_sq: 0.01
+    feet_air_time_target: 0.3
+    only_positive_rewards: true
+    rewards:
+      feedback:
+        forward_velocity: 1.0
+        yaw_rate: -0.5
+        roll_pitch_rate: -0.05
+        vertical_velocity: -0.005
+        joint_acceleration: -2.5e-07
+        feet_air_time: 0.5
+        action_rate: -0.005
+        body_collision: -1.0
+        termination: -50.0
+      spine:
+        velocity_tracking: 1.0
+        yaw_rate: -0.5
+        roll_pitch_rate: -0.05
+        vertical_velocity: -0.005
+        joint_acceleration: -2.5e-07
+        feet_air_time: 0.5
+        action_rate: -0.005
+        body_collision: -1.0
+        termination: -50.0
+  es:
+    population: 12
+    sigma0: 0.15
+    diagonal: true
+    episodes_per_candidate: 4
+    episode_s: 10.0
+    inputs:
+      feedback:
+      - attitude
+      - gait_phase
+      spine:
+      - command
+    fitness:
+      feedback: forward
+      spine: tracking
+    fall_penalty_m: 1.0
+  ppo:
+    num_steps_per_env: 24
+    save_interval: 10
+    obs_groups:
+      actor:
+      - policy
+      critic:
+      - policy
+      - privileged
+    actor:
+      class_name: MLPModel
+      hidden_dims:
+      - 512
+      - 256
+      - 128
+      activation: elu
+      obs_normalization: true
+      distribution_cfg:
+        class_name: GaussianDistribution
+        init_std: 0.5
+        std_type: scalar
+    critic:
+      class_name: MLPModel
+      hidden_dims:
+      - 512
+      - 256
+      - 128
+      activation: elu
+      obs_normalization: true
+    algorithm:
+      class_name: PPO
+      num_learning_epochs: 5
+      num_mini_batches: 4
+      clip_param: 0.2
+      gamma: 0.99
+      lam: 0.95
+      value_loss_coef: 1.0
+      entropy_coef: 0.001
+      learning_rate: 0.0003
+      max_grad_norm: 1.0
+      use_clipped_value_loss: true
+      schedule: fixed
+      desired_kl: 0.01
