@@ -170,10 +170,8 @@ def test_step_check_and_stall_analysis_small_grids(tmp_path):
                             [dict(fell=True, distance_m=1.0, forward_m=0.5)] * 3)
     assert same["fall_flips"] == 0 and same["distance_rel_error_median"] == 0
     # A prior that sets hip amplitudes and knee phases too runs as a feedback-all constant.
-    from tqbot_drake.experiments.learning import constant_action
-    from tqbot_drake.rl.tasks import load_prior
-    prior = constant_action(load_prior("trot_rough_all")["feedback_rad"], "feedback-all",
-                            "trot_rough_all")
+    from tqbot_drake.experiments.learning import prior_constant
+    prior = prior_constant("trot_rough_all")
     stall = run_stall_analysis(tmp_path / "stall", {"none": None, "trot_rough_all": prior},
                                episodes=1, duration=1.0, scenario_yaml=SMALL_TILE)
     for name in ("none", "trot_rough_all"):

@@ -100,23 +100,18 @@ def _feedback_probe_text(report, args) -> str:
 
 def cmd_step_check(args) -> dict:
     # Deferred: pydrake (not on the robot's computer), and the [rl] extras.
-    from tqbot_drake.experiments.learning import constant_action
+    from tqbot_drake.experiments.learning import prior_constant
     from tqbot_drake.experiments.step_check import run_step_check
-    from tqbot_drake.rl.tasks import load_prior
-    constant = constant_action(load_prior(args.prior)["feedback_rad"], "feedback-all", args.prior)
-    return run_step_check(args.out, {"no_feedback": None, args.prior: constant},
+    return run_step_check(args.out, {"no_feedback": None, args.prior: prior_constant(args.prior)},
                           [1.0 / n for n in args.steps], args.episodes, args.duration,
                           args.shift, args.workers, progress=not args.json)
 
 
 def cmd_stall_analysis(args) -> dict:
     # Deferred: pydrake (not on the robot's computer), and the [rl] extras.
-    from tqbot_drake.experiments.learning import constant_action
+    from tqbot_drake.experiments.learning import prior_constant
     from tqbot_drake.experiments.stall import run_stall_analysis
-    from tqbot_drake.rl.tasks import load_prior
-    arms = {"no_feedback": None}
-    for name in args.prior:
-        arms[name] = constant_action(load_prior(name)["feedback_rad"], "feedback-all", name)
+    arms = {"no_feedback": None, **{name: prior_constant(name) for name in args.prior}}
     return run_stall_analysis(args.out, arms, args.episodes, args.duration,
                               scenario_yaml=scenario_text(args))
 

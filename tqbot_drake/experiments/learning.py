@@ -46,6 +46,7 @@ from tqbot_drake.rl.evaluate import (
     aggregate,
     compare_arms,
     episode_reset,
+    evaluation_result,
     plot_evaluation,
 )
 from tqbot_drake.rl.policy import TorchActor, load_policy_file, policy_file
@@ -161,12 +162,8 @@ def _write_policy_evaluation(folder: Path, task: str, terrain: str, policy_episo
     def strip(episodes):
         return [{k: v for k, v in e.items() if k != "joint_trace"} for e in episodes]
     policy_episodes, baseline_episodes = strip(policy_episodes), strip(baseline_episodes)
-    result = dict(policy=aggregate(policy_episodes), baseline=aggregate(baseline_episodes),
-                  episodes=[dict(policy=a, baseline=b)
-                            for a, b in zip(policy_episodes, baseline_episodes)],
-                  baseline_arm=baseline_arm, comparison=compare_arms(policy_episodes,
-                                                                     baseline_episodes),
-                  checkpoint=str(policy_file(folder)), task=task, terrain=terrain)
+    result = evaluation_result(policy_episodes, baseline_episodes, baseline_arm,
+                               policy_file(folder), task, terrain)
     write_text_atomic(Path(folder) / "evaluation.json", json.dumps(result, indent=2) + "\n")
     plot_evaluation(result, Path(folder), *traces, Path(folder))
 
@@ -247,6 +244,12 @@ def constant_action(feedback, task: str, label: str) -> list[float]:
     return [float(v) for v in make_task(task, config).prior_action(config)]
 
 
+def prior_constant(name: str) -> list[float]:
+    """The stored prior ``name`` as a constant action of the feedback-all task (which acts on
+    every family, so any prior runs: offsets, amplitudes and phases)."""
+    return constant_action(load_prior(name)["feedback_rad"], "feedback-all", name)
+
+
 def stored_search(name: str) -> dict:
     """A stored prior as `constant_offset_search`'s result (the best-constant arm of
     experiment 3 without running the search again: the search is deterministic, and the prior
@@ -322,8 +325,7 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 50,
     out = Path(out)
     folders = {name: _policy_folder(name, root) for name in policies}  # refused before work
     folders.update({name: Path(folder) for name, folder in (runs or {}).items()})
-    priors = {f"prior_{name}": constant_action(load_prior(name)["feedback_rad"],
-                                               "feedback-all", name) for name in prior_arms}
+    priors = {f"prior_{name}": prior_constant(name) for name in prior_arms}
     search = (stored_search(constant_prior) if constant_prior else
               constant_offset_search(out, search_episodes, search_duration, workers,
                                      search_groups, scenario_yaml))
@@ -581,5 +583,6 @@ def run_experiment(kind: str, evaluate_only: bool = False, out=None, workers: in
 
 
 __all__ = ["run_experiment", "run_feedback_experiment", "run_spine_experiment",
-           "constant_offset_search", "stored_search", "constant_action", "train_policies",
+           "constant_offset_search", "stored_search", "constant_action", "prior_constant",
+           "train_policies",
            "run_episodes", "speed_slope", "FEEDBACK_POLICIES", "SPINE_POLICIES"]

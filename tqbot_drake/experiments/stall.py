@@ -98,7 +98,8 @@ def neighbour_steps(heights) -> np.ndarray:
 def run_stall_analysis(out, arms: dict, episodes: int = 10, duration: float = 20.0,
                        seed: int = 0, scenario_yaml: str | None = None) -> dict:
     """The measurements of the module docstring for each arm (name → constant action of the
-    feedback-all task, `constant_action`; None for none) over the same evaluation episodes; writes ``stall.json`` and ``stall.png``."""
+    feedback-all task, e.g. `prior_constant`; None for none) over the same evaluation episodes;
+    writes ``stall.json`` and ``stall.png``."""
     # Deferred: gymnasium (the optional [rl] extras); pydrake (not on the robot's computer).
     config = load_config()
     config["env"]["episode_s"] = float(duration)
@@ -107,7 +108,8 @@ def run_stall_analysis(out, arms: dict, episodes: int = 10, duration: float = 20
     report, samples = dict(episodes=episodes, duration_s=duration, arms={}), {}
     steps = []
     for name, constant in arms.items():
-        constant = np.zeros(env.action_space.shape) if constant is None else np.asarray(constant, float)
+        constant = (np.zeros(env.action_space.shape) if constant is None
+                    else np.asarray(constant, float))
         swings, rows_all, summaries = [], [], []
         for i in range(episodes):
             reset_seed, options = episode_reset(seed, i)

@@ -37,7 +37,7 @@ def step_cells(arms: dict, steps, episodes: int, duration: float, shift: float,
                seed: int = 0, base_scenario: str | None = None) -> list[dict]:
     """One evaluation cell per (arm, step), plus each arm at the first step shifted by
     ``shift`` [m] in x. ``arms``: name → constant action of the feedback-all task (None: no
-    feedback; a prior's action through `constant_action`, so amplitude and phase priors run too);
+    feedback; a stored prior through `prior_constant`, so amplitude and phase priors run too);
     ``base_scenario``: YAML the plant step is layered onto (without ``rates``)."""
     base_yaml = (base_scenario.strip() + "\n") if base_scenario else ""
     cells = []

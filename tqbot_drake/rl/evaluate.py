@@ -72,6 +72,18 @@ def compare_arms(arm, baseline) -> dict:
                 both_fell=int(sum(a["fell"] and b["fell"] for a, b in zip(arm, baseline))))
 
 
+def evaluation_result(policy_episodes, baseline_episodes, baseline_arm: str, checkpoint,
+                      task: str, terrain: str) -> dict:
+    """What `tqbot evaluate --json` prints and ``evaluation.json`` holds: each arm's
+    `aggregate`, the baseline's name, `compare_arms` and the paired episodes."""
+    return dict(policy=aggregate(policy_episodes), baseline=aggregate(baseline_episodes),
+                baseline_arm=baseline_arm,
+                comparison=compare_arms(policy_episodes, baseline_episodes),
+                episodes=[dict(policy=a, baseline=b)
+                          for a, b in zip(policy_episodes, baseline_episodes)],
+                checkpoint=str(checkpoint), task=task, terrain=terrain)
+
+
 def _run(env, episodes: int, seed: int, external: bool):
     results, joints = [], None
     for i in range(episodes):
@@ -148,12 +160,9 @@ def evaluate(policy, episodes: int = 5, terrain: str | None = None, seed: int = 
         base_env = TqbotEnv(actor=TorchActor(other), config=other_config, **kwargs)
         external, label = False, str(other)
     baseline_episodes, joints_baseline = _run(base_env, episodes, seed, external=external)
-    result = dict(policy=aggregate(with_policy), baseline=aggregate(baseline_episodes),
-                  baseline_arm=label, comparison=compare_arms(with_policy, baseline_episodes),
-                  episodes=[dict(policy=p, baseline=b)
-                            for p, b in zip(with_policy, baseline_episodes)],
-                  checkpoint=str(path), task=info["task"],
-                  terrain=terrain or ("rough" if info["task"].startswith("feedback") else "flat"))
+    result = evaluation_result(with_policy, baseline_episodes, label, path, info["task"],
+                               terrain or ("rough" if info["task"].startswith("feedback")
+                                           else "flat"))
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
@@ -212,4 +221,4 @@ def plot_evaluation(result, run_dir: Path, joints_policy, joints_baseline, out: 
 
 
 __all__ = ["evaluate", "aggregate", "plot_evaluation", "paired_difference", "compare_arms",
-           "episode_reset", "EVAL_TERRAIN_SEED", "EPISODES_PER_TILE"]
+           "evaluation_result", "episode_reset", "EVAL_TERRAIN_SEED", "EPISODES_PER_TILE"]
