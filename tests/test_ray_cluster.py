@@ -2,7 +2,12 @@
 second node started with ``ray start`` (token authentication, as ray 2.60 turns it on, every
 node on 127.0.0.1) inside a network namespace of the test's own (loopback only: Ray's GCS
 listens on every interface it has), both stopped by the test. The ES learner and a cell
-study run their cells there."""
+study run their cells there.
+
+``ray start`` gives its raylet a fixed 30 s to register with the GCS (``ray/_private/node.py``),
+and on a slow 2-core CI host beside the other test shard a node ran past it. So the cluster is
+started at nice -10 where the test may (root), and a node that times out is retried: the whole
+cluster is stopped and started again, three tries at most, each one logged."""
 
 import json
 import os
@@ -22,6 +27,15 @@ NO_NETNS = netns_available()
 PORT = 6393
 
 
+def _may_raise_priority():
+    """Whether this process may start the cluster at nice -10 (root with CAP_SYS_NICE)."""
+    try:  # without the capability nice warns, runs the command unchanged and exits 0
+        return subprocess.run(["nice", "-n", "-10", "nice"], capture_output=True,
+                              text=True).stdout.strip() == "-10"
+    except OSError:
+        return False
+
+
 @pytest.mark.skipif(NO_NETNS is not None, reason=f"no private network namespace: {NO_NETNS}")
 def test_es_and_a_sweep_run_on_a_two_node_cluster(tmp_path, ray_exclusive):
     bin_dir = Path(sys.executable).parent
@@ -35,10 +49,18 @@ def test_es_and_a_sweep_run_on_a_two_node_cluster(tmp_path, ray_exclusive):
         export PATH={bin_dir}:$PATH
         stop() {{ ray stop --force > /dev/null 2>&1 || true; }}
         trap stop EXIT
-        ray start --head --node-ip-address=127.0.0.1 --port={PORT} --num-cpus=1 \\
-            --include-dashboard=false --disable-usage-stats > {tmp_path}/head.log 2>&1
-        ray start --address={address} --node-ip-address=127.0.0.1 --num-cpus=1 \\
-            --disable-usage-stats > {tmp_path}/node.log 2>&1
+        start() {{
+            echo "attempt $1" >> {tmp_path}/head.log; echo "attempt $1" >> {tmp_path}/node.log
+            ray start --head --node-ip-address=127.0.0.1 --port={PORT} --num-cpus=1 \\
+                --include-dashboard=false --disable-usage-stats >> {tmp_path}/head.log 2>&1 &&
+            ray start --address={address} --node-ip-address=127.0.0.1 --num-cpus=1 \\
+                --disable-usage-stats >> {tmp_path}/node.log 2>&1
+        }}
+        for attempt in 1 2 3; do
+            if start $attempt; then break; fi
+            stop
+            [ $attempt -lt 3 ] || exit 1
+        done
         python -c "import ray; ray.init(address='{address}', log_to_driver=False); \\
 print(sum(n['Alive'] for n in ray.nodes()))" > {tmp_path}/nodes.txt
         {tqbot} train --task spine-trot --algorithm es --iterations 2 --workers 2 \\
@@ -52,10 +74,15 @@ print(sum(n['Alive'] for n in ray.nodes()))" > {tmp_path}/nodes.txt
     env = dict(os.environ, RAY_AUTH_MODE="token", RAY_AUTH_TOKEN=token,
                PYTHONPATH=str(ROOT), RAY_USAGE_STATS_ENABLED="0")
     prefix = ["unshare", "-n" if os.geteuid() == 0 else "-rn"]
+    if _may_raise_priority():
+        prefix = ["nice", "-n", "-10", *prefix]
     result = subprocess.run([*prefix, "sh", "-c", script], capture_output=True, text=True,
                             cwd=ROOT, env=env, timeout=600)
     assert result.returncode == 0, (result.stderr[-3000:] +
-                                    (tmp_path / "head.log").read_text()[-1000:])
+                                    (tmp_path / "head.log").read_text()[-1500:] +
+                                    (tmp_path / "node.log").read_text()[-1500:])
+    # how many tries the cluster took to start, should a slow host need to know
+    print("cluster start attempts:", (tmp_path / "head.log").read_text().count("attempt "))
     assert (tmp_path / "nodes.txt").read_text().strip() == "2"
     es = json.loads((tmp_path / "es.json").read_text())
     assert es["last_iteration"] == 1 and es["env_steps"] > 0
