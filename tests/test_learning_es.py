@@ -339,8 +339,9 @@ def test_ppo_actor_with_a_prior_starts_at_exactly_zero():
     is 0 for any observation (iteration 0 acts as the prior), whatever the normaliser does."""
     pytest.importorskip("rsl_rl")
     from tqbot_drake.rl.env import PRIVILEGED_SIZE
+    from tqbot_drake.rl.envgroup import build_model, make_models_cfg
     from tqbot_drake.rl.policy import actor_observation_size
-    from tqbot_drake.rl.training import build_model, make_models_cfg, zero_last_layer
+    from tqbot_drake.rl.training import zero_last_layer
     config = load_config(data="env: {prior: constant_offsets}")
     task = make_task("feedback-offset", config)
     sizes = {"policy": actor_observation_size(task), "privileged": PRIVILEGED_SIZE}

@@ -238,8 +238,8 @@ def test_policy_leafsystem_equals_forward_pass_and_the_env(trained, small_scenar
     from rsl_rl.models import MLPModel
     from tensordict import TensorDict
 
+    from tqbot_drake.rl.envgroup import make_models_cfg
     from tqbot_drake.rl.policy import TorchActor
-    from tqbot_drake.rl.training import make_models_cfg
     out = trained[0]
     checkpoint = torch.load(out / "model_latest.pt", weights_only=False)
     info = checkpoint["infos"]

@@ -10,6 +10,7 @@ import yaml
 
 from tqbot_drake.experiments.cells import worker_pool
 from tqbot_drake.rl.env import PRIVILEGED_SIZE, TqbotEnv
+from tqbot_drake.rl.envgroup import build_model, make_models_cfg
 from tqbot_drake.rl.es import FeatureSpec, generation_episodes, generation_results
 from tqbot_drake.rl.policy import TorchActor, actor_observation_size
 from tqbot_drake.rl.tasks import load_config, make_task
@@ -84,7 +85,7 @@ def bench_policy_tick(calls: int = 2000) -> dict:
     actions), as the `PolicySystem` runs it (`TorchActor`: one thread, no grad)."""
 
     # Deferred: gymnasium, rsl_rl (the optional [rl] extras); pydrake (not on the robot's computer).
-    from tqbot_drake.rl.training import build_model, export_actor, make_models_cfg
+    from tqbot_drake.rl.training import export_actor
     config = load_config()
     task = make_task("feedback-all", config)
     sizes = {"policy": actor_observation_size(task), "privileged": PRIVILEGED_SIZE}
