@@ -36,6 +36,15 @@ def _may_raise_priority():
         return False
 
 
+def _phases(log: Path) -> str:
+    """The script's phases and the seconds each took, from its time stamps."""
+    if not log.exists():
+        return "no phases logged"
+    stamps = [line.split(" ", 1) for line in log.read_text().splitlines()]
+    return ", ".join(f"{name} +{float(t) - float(stamps[i][0]):.1f} s"
+                     for i, (t, name) in enumerate(stamps[1:]))
+
+
 @pytest.mark.skipif(NO_NETNS is not None, reason=f"no private network namespace: {NO_NETNS}")
 def test_es_and_a_sweep_run_on_a_two_node_cluster(tmp_path, ray_exclusive):
     bin_dir = Path(sys.executable).parent
@@ -49,6 +58,8 @@ def test_es_and_a_sweep_run_on_a_two_node_cluster(tmp_path, ray_exclusive):
         export PATH={bin_dir}:$PATH
         stop() {{ ray stop --force > /dev/null 2>&1 || true; }}
         trap stop EXIT
+        mark() {{ echo "$(date +%s.%N | cut -c1-14) $1" >> {tmp_path}/phases.log; }}
+        mark begin
         start() {{
             echo "attempt $1" >> {tmp_path}/head.log; echo "attempt $1" >> {tmp_path}/node.log
             ray start --head --node-ip-address=127.0.0.1 --port={PORT} --num-cpus=1 \\
@@ -61,14 +72,18 @@ def test_es_and_a_sweep_run_on_a_two_node_cluster(tmp_path, ray_exclusive):
             stop
             [ $attempt -lt 3 ] || exit 1
         done
+        mark "cluster up"
         python -c "import ray; ray.init(address='{address}', log_to_driver=False); \\
 print(sum(n['Alive'] for n in ray.nodes()))" > {tmp_path}/nodes.txt
+        mark "driver counted the nodes"
         {tqbot} train --task spine-trot --algorithm es --iterations 2 --workers 2 \\
             --config {config} --backend ray --address {address} --out {tmp_path}/es --json \\
             > {tmp_path}/es.json
+        mark "ES trained"
         {tqbot} sweep-roll-yaw --amplitudes 5 --phases 2 --study-amplitudes --repeats 0 \\
             --duration 0.3 --backend ray --address {address} --out {tmp_path}/sweep --json \\
             > {tmp_path}/sweep.json
+        mark "sweep ran"
     """
     token = secrets.token_hex(32)  # every node and the driver share it: the cluster's token
     env = dict(os.environ, RAY_AUTH_MODE="token", RAY_AUTH_TOKEN=token,
@@ -78,7 +93,9 @@ print(sum(n['Alive'] for n in ray.nodes()))" > {tmp_path}/nodes.txt
         prefix = ["nice", "-n", "-10", *prefix]
     result = subprocess.run([*prefix, "sh", "-c", script], capture_output=True, text=True,
                             cwd=ROOT, env=env, timeout=600)
-    assert result.returncode == 0, (result.stderr[-3000:] +
+    phases = _phases(tmp_path / "phases.log")
+    print("cluster test phases:", phases)
+    assert result.returncode == 0, (phases + "\n" + result.stderr[-3000:] +
                                     (tmp_path / "head.log").read_text()[-1500:] +
                                     (tmp_path / "node.log").read_text()[-1500:])
     # how many tries the cluster took to start, should a slow host need to know
