@@ -28,10 +28,12 @@ def small_scenario():
 
 @pytest.fixture
 def ray_exclusive():
-    """One Ray-using test at a time on this machine, whichever shard runs it
-    (tests/run_shards.py runs the suite as several pytest processes at once): the two-node
-    cluster test ends with `ray stop`, which stops every Ray process of the machine, a local
-    Ray of another shard's test included. A file lock held for the test's duration."""
+    """One local-Ray test at a time on this machine, whichever shard runs it
+    (tests/run_shards.py runs the suite as several pytest processes at once): a Ray node
+    starting beside another one's start-up on a 2-core machine risks `ray start`'s fixed 30 s
+    registration wait (what failed CI once, for the two-node cluster test). A file lock held
+    for the test's duration. The two-node cluster test does not take it: it runs in a PID
+    namespace of its own, so its `ray stop` cannot reach another test's Ray."""
     with open(Path(tempfile.gettempdir()) / "tqbot-tests-ray.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         yield

@@ -1,7 +1,7 @@
 """The ``--address`` path against a real two-node Ray cluster on this machine: a head and a
 second node started with ``ray start`` (token authentication, as ray 2.60 turns it on, every
-node on 127.0.0.1) inside a network namespace of the test's own (loopback only: Ray's GCS
-listens on every interface it has), both stopped by the test. The ES learner and a cell
+node on 127.0.0.1) inside a network and PID namespace of the test's own (loopback only: Ray's
+GCS listens on every interface it has), both stopped by the test. The ES learner and a cell
 study run their cells there.
 
 ``ray start`` gives its raylet a fixed 30 s to register with the GCS (``ray/_private/node.py``),
@@ -46,7 +46,7 @@ def _phases(log: Path) -> str:
 
 
 @pytest.mark.skipif(NO_NETNS is not None, reason=f"no private network namespace: {NO_NETNS}")
-def test_es_and_a_sweep_run_on_a_two_node_cluster(tmp_path, ray_exclusive):
+def test_es_and_a_sweep_run_on_a_two_node_cluster(tmp_path):
     bin_dir = Path(sys.executable).parent
     config = tmp_path / "es.yaml"
     config.write_text("es: {population: 2, episodes_per_candidate: 1, episode_s: 0.3}\n")
@@ -88,7 +88,10 @@ print(sum(n['Alive'] for n in ray.nodes()))" > {tmp_path}/nodes.txt
     token = secrets.token_hex(32)  # every node and the driver share it: the cluster's token
     env = dict(os.environ, RAY_AUTH_MODE="token", RAY_AUTH_TOKEN=token,
                PYTHONPATH=str(ROOT), RAY_USAGE_STATS_ENABLED="0")
-    prefix = ["unshare", "-n" if os.geteuid() == 0 else "-rn"]
+    # Its own network namespace (loopback only) and its own PID namespace: `ray stop` sees
+    # only this cluster's processes (a local Ray of another shard's test runs on), and when
+    # the script ends, timed out or not, the kernel ends every process the cluster left.
+    prefix = ["unshare", "-n" if os.geteuid() == 0 else "-rn", "-p", "-f", "--mount-proc"]
     if _may_raise_priority():
         prefix = ["nice", "-n", "-10", *prefix]
     result = subprocess.run([*prefix, "sh", "-c", script], capture_output=True, text=True,
