@@ -7,7 +7,10 @@ study run their cells there.
 ``ray start`` gives its raylet a fixed 30 s to register with the GCS (``ray/_private/node.py``),
 and on a slow 2-core CI host beside the other test shard a node ran past it. So the cluster is
 started at nice -10 where the test may (root), and a node that times out is retried: the whole
-cluster is stopped and started again, three tries at most, each one logged."""
+cluster is stopped and started again, three tries at most, each one logged. Beside a busy loop
+on each core, measured here: at nice 0 the cluster came up in 37.8 s and the ES part took
+340 s; at nice -10, 181 s for the whole test. The robot's real-time tests that may run beside
+it in the other shard take SCHED_FIFO as root, above any nice level."""
 
 import json
 import os
