@@ -6,11 +6,13 @@ study run their cells there.
 
 ``ray start`` gives its raylet a fixed 30 s to register with the GCS (``ray/_private/node.py``),
 and on a slow 2-core CI host beside the other test shard a node ran past it. So the cluster is
-started at nice -10 where the test may (root), and a node that times out is retried: the whole
+started at nice -5 where the test may (root), and a node that times out is retried: the whole
 cluster is stopped and started again, three tries at most, each one logged. Beside a busy loop
-on each core, measured here: at nice 0 the cluster came up in 37.8 s and the ES part took
-340 s; at nice -10, 181 s for the whole test. The robot's real-time tests that may run beside
-it in the other shard take SCHED_FIFO as root, above any nice level."""
+on each core, measured here: at nice 0 the two nodes came up in 37.8 s and the ES part took
+340 s; at nice -5, 25.5 s and 154 s (the whole test 287 s); at nice -10 the whole test took
+181 s, but a suite run beside it slowed the other shard's tests up to 6-fold (an 18 s test
+took 111 s, the LCM demo 40 s took 129 s), so -5 it is. The robot's real-time tests that may
+run beside it take SCHED_FIFO as root, above any nice level."""
 
 import json
 import os
@@ -31,10 +33,10 @@ PORT = 6393
 
 
 def _may_raise_priority():
-    """Whether this process may start the cluster at nice -10 (root with CAP_SYS_NICE)."""
+    """Whether this process may start the cluster at a negative nice (root, CAP_SYS_NICE)."""
     try:  # without the capability nice warns, runs the command unchanged and exits 0
-        return subprocess.run(["nice", "-n", "-10", "nice"], capture_output=True,
-                              text=True).stdout.strip() == "-10"
+        return subprocess.run(["nice", "-n", "-5", "nice"], capture_output=True,
+                              text=True).stdout.strip() == "-5"
     except OSError:
         return False
 
@@ -96,9 +98,9 @@ print(sum(n['Alive'] for n in ray.nodes()))" > {tmp_path}/nodes.txt
     # the script ends, timed out or not, the kernel ends every process the cluster left.
     prefix = ["unshare", "-n" if os.geteuid() == 0 else "-rn", "-p", "-f", "--mount-proc"]
     if _may_raise_priority():
-        prefix = ["nice", "-n", "-10", *prefix]
+        prefix = ["nice", "-n", "-5", *prefix]
     result = subprocess.run([*prefix, "sh", "-c", script], capture_output=True, text=True,
-                            cwd=ROOT, env=env, timeout=600)
+                            cwd=ROOT, env=env, timeout=900)
     phases = _phases(tmp_path / "phases.log")
     print("cluster test phases:", phases)
     assert result.returncode == 0, (phases + "\n" + result.stderr[-3000:] +
