@@ -167,6 +167,29 @@ def test_control_says_when_no_robot_answers(capsys):
     assert "tqbot: error: no status on TQBOT_STATUS within 0.3 s" in err
 
 
+def test_real_time_scheduling_is_the_loops_alone(capsys):
+    """An in-process `tqbot control` that fails (no robot) leaves its caller's scheduling as it
+    was; inside the loop (where granted: root), the loop runs SCHED_FIFO and a process it
+    starts runs SCHED_OTHER. Before, a test's in-process controller left pytest at SCHED_FIFO
+    49 for good, and with it every process the rest of its shard started."""
+    from tqbot_drake.cli import main
+    from tqbot_drake.hardware.realtime import current_scheduling, realtime_scheduling
+    before = current_scheduling()
+    assert main(["control", "--lcm-url", "memq://", "--wait", "0.2"]) == 2
+    assert current_scheduling() == before
+    child = [sys.executable, "-c", "import os; print(os.sched_getscheduler(0))"]
+    with realtime_scheduling(10, "test") as granted:
+        inside = current_scheduling()
+        in_child = int(subprocess.run(child, capture_output=True, text=True).stdout)
+    assert current_scheduling() == before
+    if granted["granted"]:
+        assert inside == dict(policy="SCHED_FIFO", priority=10)
+        assert in_child == os.SCHED_OTHER
+    else:
+        assert inside == before and "refused" in granted["reason"]
+        assert "without real-time scheduling" in capsys.readouterr().err
+
+
 BLOCK_PYDRAKE = textwrap.dedent("""
     import builtins, sys
     _real = builtins.__import__

@@ -31,7 +31,7 @@ from tqbot_drake.errors import UserError
 from tqbot_drake.hardware.config import NUM_MOTORS, HardwareConfig, load_hardware_config
 from tqbot_drake.hardware.drivers import A1Driver
 from tqbot_drake.hardware.messages import MODE_NAMES, no_gc_pauses, tqbot_status_t
-from tqbot_drake.hardware.realtime import request_realtime
+from tqbot_drake.hardware.realtime import realtime_scheduling
 from tqbot_drake.hardware.safety import DAMPING, MotorCommand, Supervisor
 from tqbot_drake.hardware.sim_driver import SimDriver  # Drake only once built
 
@@ -279,13 +279,14 @@ def run_bridge(driver_name: str, scenario_file=None, lcm_url=None, duration=None
               file=sys.stderr)
     lc = lc if lc is not None else lcm.LCM(lcm_url or config.lcm_url)
     bridge = Bridge(config, driver, lc, log_path)
-    bridge.realtime = request_realtime(priority, "bridge")  # after the build: it may allocate
-    if skipped:
-        bridge.realtime["reason"] = skipped  # see SimDriver.realtime_by_default
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, bridge.stop)
     try:
-        with no_gc_pauses():
+        # After the build (it may allocate); for the run only (realtime_scheduling).
+        with realtime_scheduling(priority, "bridge") as realtime, no_gc_pauses():
+            bridge.realtime = realtime
+            if skipped:
+                realtime["reason"] = skipped  # see SimDriver.realtime_by_default
             summary = bridge.run(duration)
     finally:
         driver.close()

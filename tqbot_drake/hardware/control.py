@@ -28,7 +28,7 @@ from tqbot_drake.controller import add_controller, gait_schedule
 from tqbot_drake.errors import UserError
 from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
 from tqbot_drake.hardware.messages import MODE_NAMES, make_command, no_gc_pauses
-from tqbot_drake.hardware.realtime import request_realtime
+from tqbot_drake.hardware.realtime import realtime_scheduling
 from tqbot_drake.hardware.safety import STOPPED
 from tqbot_drake.hardware.station import COMMAND_PUBLISHER, STATUS_SUBSCRIBER, make_hardware_station
 from tqbot_drake.rl.policy import load_policy_system, policy_command
@@ -210,8 +210,9 @@ def run_control(scenario, gait="trot", policy=None, command=None, duration=None,
     loop = ControlLoop(scenario, gait, policy, command, lcm, allow_outside)
     priority = (scenario.hardware.realtime_priority if realtime_priority is None
                 else realtime_priority)
-    loop.realtime = request_realtime(max(priority - 1, 0) if priority else 0, "control")
-    with no_gc_pauses():
+    with realtime_scheduling(max(priority - 1, 0) if priority else 0, "control") as realtime, \
+            no_gc_pauses():
+        loop.realtime = realtime
         loop.wait(first_status_timeout, "is the bridge running?")
         loop.arm(rearm)
         loop.wait(status_timeout, "the bridge stopped answering")
