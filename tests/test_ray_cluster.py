@@ -51,7 +51,7 @@ def _phases(log: Path) -> str:
 
 
 @pytest.mark.skipif(NO_NETNS is not None, reason=f"no private network namespace: {NO_NETNS}")
-def test_es_and_a_sweep_run_on_a_two_node_cluster(tmp_path):
+def test_es_and_a_sweep_run_on_a_two_node_cluster(tmp_path, request):
     bin_dir = Path(sys.executable).parent
     config = tmp_path / "es.yaml"
     config.write_text("es: {population: 2, episodes_per_candidate: 1, episode_s: 0.3}\n")
@@ -97,6 +97,11 @@ print(sum(n['Alive'] for n in ray.nodes()))" > {tmp_path}/nodes.txt
     # only this cluster's processes (a local Ray of another shard's test runs on), and when
     # the script ends, timed out or not, the kernel ends every process the cluster left.
     prefix = ["unshare", "-n" if os.geteuid() == 0 else "-rn", "-p", "-f", "--mount-proc"]
+    if subprocess.run([*prefix, "true"], capture_output=True).returncode != 0:
+        # No PID namespace here (a container that may not mount /proc): the network one
+        # alone, and then its `ray stop` reaches every Ray of the machine: hold the lock.
+        prefix = prefix[:2]
+        request.getfixturevalue("ray_exclusive")
     if _may_raise_priority():
         prefix = ["nice", "-n", "-5", *prefix]
     result = subprocess.run([*prefix, "sh", "-c", script], capture_output=True, text=True,
