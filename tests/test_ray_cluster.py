@@ -10,9 +10,10 @@ started at nice -5 where the test may (root), and a node that times out is retri
 cluster is stopped and started again, three tries at most, each one logged. Beside a busy loop
 on each core, measured here: at nice 0 the two nodes came up in 37.8 s and the ES part took
 340 s; at nice -5, 25.5 s and 154 s (the whole test 287 s); at nice -10 the whole test took
-181 s, but a suite run beside it slowed the other shard's tests up to 6-fold (an 18 s test
-took 111 s, the LCM demo 40 s took 129 s), so -5 it is. The robot's real-time tests that may
-run beside it take SCHED_FIFO as root, above any nice level."""
+181 s. -5 rather than -10 is a judgement, not a measurement: by Linux's CFS weights a nice 0
+process of the other shard keeps about a quarter of a contended core against -5, a tenth
+against -10. The robot's real-time tests that may run beside it take SCHED_FIFO as root,
+above any nice level."""
 
 import json
 import os
