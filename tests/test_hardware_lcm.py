@@ -204,8 +204,8 @@ BLOCK_PYDRAKE = textwrap.dedent("""
 def test_bridge_runs_without_pydrake_on_emulated_a1_motors(tmp_path):
     """`tqbot bridge --driver a1` with pydrake unimportable: it runs, holds (no controller),
     logs, and reports; its log replays."""
-    from tqbot_drake.hardware.a1_emulator import MotorEmulator
-    from tqbot_drake.hardware.config import HardwareConfig
+    from tqbot_drake.wire.a1_emulator import MotorEmulator
+    from tqbot_drake.wire.config import HardwareConfig
     config = HardwareConfig()
     emulators = [MotorEmulator(c.ids, initial_q=[0.1] * len(c.ids)) for c in config.chains]
     chains = [dict(port=e.port, ids=c.ids, actuators=c.actuators)
@@ -250,7 +250,7 @@ def test_lcm_demo_two_processes_beside_cpu_hogs_on_both_cores(tmp_path):
     Properties only: how many commands a second this host manages is `tqbot lcm-demo --json`'s
     figure (README), not an assertion."""
     from tqbot_drake.cli import main
-    from tqbot_drake.hardware.config import HardwareConfig
+    from tqbot_drake.wire.config import HardwareConfig
     out = tmp_path / "demo"
     rc = main(["lcm-demo", "--duration", "2", "--load", "2", "--out", str(out), "--json"])
     assert rc == 0

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from tqbot_drake.errors import ScenarioError
-from tqbot_drake.hardware import a1_protocol as proto
-from tqbot_drake.hardware.config import HardwareConfig, load_hardware_config
-from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
-from tqbot_drake.hardware.messages import make_command
 from tqbot_drake.hardware.safety import DAMPING, ESTOP, HOLD, PASSIVE, RUN, Supervisor
+from tqbot_drake.wire import a1_protocol as proto
+from tqbot_drake.wire.config import HardwareConfig, load_hardware_config
+from tqbot_drake.wire.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
+from tqbot_drake.wire.messages import make_command
 
 N = 16
 
@@ -48,7 +48,7 @@ def _started(config=None, q=None):
 
 
 def test_lcm_types_are_generated_from_the_lcm_files():
-    from tqbot_drake.hardware.lcmgen import stale_files
+    from tqbot_drake.wire.lcmgen import stale_files
     assert stale_files() == []
 
 
@@ -376,7 +376,7 @@ def test_packets_round_trip_with_gear_ratio_conversions():
 
 
 def _emulators_and_config(initial=None):
-    from tqbot_drake.hardware.a1_emulator import MotorEmulator
+    from tqbot_drake.wire.a1_emulator import MotorEmulator
     config = HardwareConfig()
     # The emulator is a Python thread sharing the GIL with the bridge, not a motor's 0.2 ms:
     # 0.1 s missed twice in a row with two test shards and a busy loop on this 2-core host.

@@ -65,7 +65,7 @@ def _target(node, name: str, importer: str):
         if rel and "lcmtypes" not in full:
             found.add(rel)
         elif "lcmtypes" in full:
-            found.add("hardware.lcmtypes")
+            found.add("wire.lcmtypes")
     return found
 
 
@@ -97,10 +97,24 @@ def test_every_module_has_a_layer():
         layer_of(name)  # raises naming the module
 
 
+def test_every_folder_is_one_layer():
+    """A sub-package is one layer's folder: `LAYERS` names it by its wildcard alone (no
+    module of a folder listed on its own, the way a module of another layer's folder would have
+    to be), and every module found in it falls in that layer."""
+    named = [(layer, p) for layer, patterns in LAYERS for p in patterns
+             if "." in p and "*" not in p]
+    assert not named, f"modules named inside a folder, not by the folder's wildcard: {named}"
+    folders = {name.rpartition(".")[0] for name in MODULES if "." in name}
+    for folder in folders:
+        layers = {LAYERS[layer_of(m)][0] for m in MODULES
+                  if m == folder or m.startswith(folder + ".")}
+        assert len(layers) == 1, f"tqbot_drake/{folder.replace('.', '/')}/ mixes layers {layers}"
+
+
 def test_no_module_imports_a_layer_above_its_own():
     upward = [f"tqbot_drake.{a} ({LAYERS[layer_of(a)][0]}) imports tqbot_drake.{b} "
               f"({LAYERS[layer_of(b)][0]}) at line {line}"
-              for a, b, line, _, _ in IMPORTS if b is not None and b != "hardware.lcmtypes"
+              for a, b, line, _, _ in IMPORTS if b is not None and b != "wire.lcmtypes"
               and layer_of(b) > layer_of(a)]
     assert not upward, "\n".join(upward)
 
@@ -213,8 +227,9 @@ def test_function_local_imports_defer_a_heavy_dependency_and_say_why():
 DRAKE_FREE = ("cli", "commands", "commands.common", "commands.jobs", "commands.learning",
               "commands.learning_studies", "commands.studies", "commands.benches",
               "commands.robot", "hardware.bridge",
-              "hardware.drivers", "hardware.safety", "hardware.config", "hardware.messages",
-              "hardware.a1_protocol", "hardware.sim_driver", "errors", "atomic", "metrics")
+              "hardware.drivers", "hardware.safety", "wire", "wire.config", "wire.messages",
+              "wire.a1_protocol", "wire.a1_emulator", "wire.lcmgen", "hardware.sim_driver",
+              "errors", "atomic", "metrics", "cells")
 
 
 @pytest.mark.parametrize("module", DRAKE_FREE)

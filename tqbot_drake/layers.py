@@ -4,22 +4,26 @@ ones included) and holds the package to this; the README's layout section lists 
 layers in the same order.
 
 Patterns are module paths under ``tqbot_drake`` (``*`` matches the rest of a dotted name).
+Every sub-package is one layer's folder (``wire/``, ``rl/``, ``hardware/``, ``experiments/``,
+``commands/``): it is named by its wildcard alone, never module by module, so a module placed in
+another layer's folder fails the layer test instead of being listed as an exception. The flat
+top-level modules are the foundation, robot, controller and walking layers' (and the command
+line's), each named.
 """
 
 from fnmatch import fnmatchcase
 
 LAYERS = (
     # Drake-free pieces everything may use: errors, atomic files, the allocator switch, the
-    # walking metrics, the cell runner, and the robot's wire format (the LCM types and their
-    # packing, the A1 protocol and its emulator), which the on-robot bridge shares.
-    ("foundation", ("", "errors", "atomic", "allocator", "metrics", "experiments.cells",
-                    "hardware.config", "hardware.lcmtypes*", "hardware.lcmgen",
-                    "hardware.messages", "hardware.a1_protocol", "hardware.a1_emulator")),
+    # walking metrics, the cell runner, and `wire/`: the robot's wire format (the hardware
+    # configuration, the LCM types and their packing, the A1 protocol and its emulator), what
+    # the robot's computer and the desktop share.
+    ("foundation", ("", "errors", "atomic", "allocator", "metrics", "cells", "wire", "wire.*")),
     # The robot and its physics: the scenario tree, the model, kinematics, actuators, IMU,
     # cables, statics, terrain, and the station (simulated, or the robot behind LCM).
     ("robot", ("scenario", "model", "leg_kinematics", "actuators", "imu", "cables",
                "spine_statics", "terrain", "cable_visual", "station", "stand",
-               "hardware.station")),
+               "hardware_station")),
     # The controller: CPG, its internal feedback, the spine drive.
     ("controller", ("cpg", "controller", "spine_drive")),
     # Walking composes station and controller with an optional feedback system handed to it.

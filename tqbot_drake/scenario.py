@@ -26,7 +26,7 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from tqbot_drake.errors import ScenarioError
-from tqbot_drake.hardware.config import HardwareConfig, validate_hardware_config
+from tqbot_drake.wire.config import HardwareConfig, validate_hardware_config
 
 
 def _check(kind: str, default, **extra):
@@ -326,7 +326,7 @@ class Scenario:
     randomization: DomainRandomization = _sub(DomainRandomization)
     stand: Stand = _sub(Stand)
     # The real robot: LCM bus, the bridge's limits and safety, the motor buses
-    # (tqbot_drake.hardware.config; the Drake-free bridge reads this section on its own).
+    # (tqbot_drake.wire.config; the Drake-free bridge reads this section on its own).
     hardware: HardwareConfig = _sub(HardwareConfig)
 
 

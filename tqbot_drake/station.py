@@ -61,7 +61,7 @@ from tqbot_drake.actuators import (
 )
 from tqbot_drake.cable_visual import add_cable_visualizer
 from tqbot_drake.cables import add_spine_cables
-from tqbot_drake.hardware.station import make_hardware_station
+from tqbot_drake.hardware_station import make_hardware_station
 from tqbot_drake.imu import add_imu
 from tqbot_drake.leg_kinematics import LegLengths, foot_jacobian, standing_leg_angles
 from tqbot_drake.model import (
@@ -184,7 +184,7 @@ def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuild
                  gantry_height: float | None = None, visual: bool = True, *,
                  hardware: bool = False, lcm=None):
     """The simulated TQbot station, or with ``hardware=True`` the real robot behind the same
-    ports over LCM (`tqbot_drake.hardware.station.make_hardware_station`: no plant; ``lcm``
+    ports over LCM (`tqbot_drake.hardware_station.make_hardware_station`: no plant; ``lcm``
     is its bus, default the scenario's ``hardware.lcm_url``; the plant-only ports are absent).
 
     Args:

@@ -59,7 +59,7 @@ def aligned(summary: dict, key_width: int, value_format: str = "") -> str:
 
 
 def add_study_options(p, out: str, duration: float = 20.0) -> None:
-    """A cell study's run length, where its cells run (tqbot_drake.experiments.cells), its
+    """A cell study's run length, where its cells run (tqbot_drake.cells), its
     output directory and --json."""
     p.add_argument("--duration", type=positive_float, default=duration, help="[s] per run")
     p.add_argument("--workers", type=positive_int, default=2,

@@ -10,7 +10,7 @@ Two parts, each run on both spine models (``cables``: the tension-only wires on 
   amplitude, plus the baseline without spine motion: both distance heat maps side by side,
   their correlation over the grid, and where the best phases lie for each model.
 
-Cells are resumable and run on worker processes or Ray (`tqbot_drake.experiments.cells`).
+Cells are resumable and run on worker processes or Ray (`tqbot_drake.cells`).
 """
 
 import json
@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from tqbot_drake.atomic import write_text_atomic
-from tqbot_drake.experiments.cells import run_study
+from tqbot_drake.cells import run_study
 from tqbot_drake.experiments.roll_yaw_sweep import run_cell
 
 SPINES = ("cables", "joints")

@@ -4,7 +4,7 @@ One cell per (gait, plant step): the gait walked `duration` seconds from the sta
 the scenario with ``rates.plant_time_step`` set to that step (the control rate stays 300 Hz).
 A step the cables' explicit-stability check refuses (`CableStabilityError`) is recorded as
 refused, not raised. Cells are resumable and run on worker processes or Ray
-(`tqbot_drake.experiments.cells`).
+(`tqbot_drake.cells`).
 
 `converged_step` picks the largest step at which every gait matches the finest step within a
 tolerance: the same fall outcome, the travel distance within ``tolerance`` of the finest
@@ -18,7 +18,7 @@ import json
 from pathlib import Path
 
 from tqbot_drake.atomic import write_text_atomic
-from tqbot_drake.experiments.cells import run_study
+from tqbot_drake.cells import run_study
 
 STEPS_MS = (0.5, 1.0, 2.0, 4.0)
 DISTANCE_FLOOR_M = 0.05  # [m] below this a distance difference is noise (assumed)

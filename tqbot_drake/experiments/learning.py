@@ -36,8 +36,8 @@ import numpy as np
 import yaml
 
 from tqbot_drake.atomic import write_text_atomic
+from tqbot_drake.cells import run_study
 from tqbot_drake.errors import UserError
-from tqbot_drake.experiments.cells import run_study
 from tqbot_drake.rl.env import TqbotEnv
 from tqbot_drake.rl.es import STATE_FILE, train_es
 from tqbot_drake.rl.evaluate import (

@@ -11,7 +11,7 @@ Cells (each one 20 s walk of the trot, spine pitch still, roll and yaw at one am
 Every finished cell is written atomically to ``cells/<key>.json`` under the output directory
 (temporary file, then rename), so a killed sweep resumes without recomputing them, whichever
 backend ran it; the CSV and heat maps are rebuilt from the cell files. Cells run in worker
-processes or as Ray tasks (`tqbot_drake.experiments.cells`; each builds its own Diagram: Drake
+processes or as Ray tasks (`tqbot_drake.cells`; each builds its own Diagram: Drake
 objects do not pickle, so a worker receives only the cell's plain description).
 """
 
@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from tqbot_drake.atomic import write_text_atomic
-from tqbot_drake.experiments.cells import run_study
+from tqbot_drake.cells import run_study
 
 STUDY_AMPLITUDES_DEG = (0.0, 2.0, 3.0, 4.0, 6.0, 8.0)
 GRID_AMPLITUDES_DEG = (2.5, 5.0)
@@ -104,7 +104,7 @@ def run_sweep(out: Path, cells, duration: float = 20.0, workers: int = 2,
               scenario_file: str | None = None, progress: bool = True,
               backend: str = "local", address: str | None = None) -> dict:
     """Runs every cell not already finished under `out` (worker processes, or Ray: see
-    `tqbot_drake.experiments.cells`); returns a summary.
+    `tqbot_drake.cells`); returns a summary.
 
     Returns:
         dict with ``computed`` and ``reused`` cell counts, the ``csv`` path and ``figures``.

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from tqbot_drake.atomic import write_text_atomic
-from tqbot_drake.experiments.cells import run_study
+from tqbot_drake.cells import run_study
 from tqbot_drake.experiments.learning import run_episodes
 from tqbot_drake.rl.evaluate import EVAL_TERRAIN_SEED
 

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 
-from tqbot_drake.experiments.cells import run_cells
+from tqbot_drake.cells import run_cells
 from tqbot_drake.metrics import turning_radius
 from tqbot_drake.scenario import load_scenario
 from tqbot_drake.walking import run_walk
@@ -27,7 +27,7 @@ def run_turning_cell(cell, duration: float, scenario_yaml: str) -> dict:
 def run_turning(scenario, offsets, duration: float = 50.0, out: Path | None = None,
                 workers: int = 2, backend: str = "local", address: str | None = None) -> dict:
     """Walks the trot with each spine yaw offset (one cell each, on worker processes or Ray:
-    `tqbot_drake.experiments.cells`); returns radii and writes the track figure.
+    `tqbot_drake.cells`); returns radii and writes the track figure.
 
     The radius is the least-squares circle through the track after the first cycle (inf when
     straight); the heading change is the middle segment's yaw at the end minus at the start

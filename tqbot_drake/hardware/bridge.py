@@ -28,12 +28,12 @@ import numpy as np
 
 from tqbot_drake.atomic import write_text_atomic
 from tqbot_drake.errors import UserError
-from tqbot_drake.hardware.config import NUM_MOTORS, HardwareConfig, load_hardware_config
 from tqbot_drake.hardware.drivers import A1Driver
-from tqbot_drake.hardware.messages import MODE_NAMES, no_gc_pauses, tqbot_status_t
 from tqbot_drake.hardware.realtime import realtime_scheduling
 from tqbot_drake.hardware.safety import DAMPING, MotorCommand, Supervisor
 from tqbot_drake.hardware.sim_driver import SimDriver  # Drake only once built
+from tqbot_drake.wire.config import NUM_MOTORS, HardwareConfig, load_hardware_config
+from tqbot_drake.wire.messages import MODE_NAMES, no_gc_pauses, tqbot_status_t
 
 
 class Bridge:

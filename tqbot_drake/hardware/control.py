@@ -26,12 +26,12 @@ from pydrake.systems.framework import DiagramBuilder
 
 from tqbot_drake.controller import add_controller, gait_schedule
 from tqbot_drake.errors import UserError
-from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
-from tqbot_drake.hardware.messages import MODE_NAMES, make_command, no_gc_pauses
 from tqbot_drake.hardware.realtime import realtime_scheduling
 from tqbot_drake.hardware.safety import STOPPED
-from tqbot_drake.hardware.station import COMMAND_PUBLISHER, STATUS_SUBSCRIBER, make_hardware_station
+from tqbot_drake.hardware_station import COMMAND_PUBLISHER, STATUS_SUBSCRIBER, make_hardware_station
 from tqbot_drake.rl.policy import load_policy_system, policy_command
+from tqbot_drake.wire.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
+from tqbot_drake.wire.messages import MODE_NAMES, make_command, no_gc_pauses
 
 
 class NoRobotError(UserError):

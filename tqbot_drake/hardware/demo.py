@@ -48,8 +48,8 @@ import numpy as np
 from tqbot_drake import metrics
 from tqbot_drake.atomic import write_text_atomic
 from tqbot_drake.errors import UserError
-from tqbot_drake.hardware.config import load_hardware_config
-from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_status_t
+from tqbot_drake.wire.config import load_hardware_config
+from tqbot_drake.wire.lcmtypes.tqbot_lcm import tqbot_status_t
 
 DEMO_URL = "udpm://239.255.76.67:7671?ttl=0"
 NETNS_SETUP = ("ip link set lo up && ip link set lo multicast on && "

@@ -13,9 +13,9 @@ import time
 import numpy as np
 
 from tqbot_drake.errors import UserError
-from tqbot_drake.hardware import a1_protocol as proto
-from tqbot_drake.hardware.config import NUM_MOTORS, HardwareConfig
 from tqbot_drake.hardware.safety import PASSIVE, MotorCommand
+from tqbot_drake.wire import a1_protocol as proto
+from tqbot_drake.wire.config import NUM_MOTORS, HardwareConfig
 
 
 class DriverError(UserError):

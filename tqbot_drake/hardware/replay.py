@@ -19,10 +19,10 @@ import numpy as np
 
 from tqbot_drake.atomic import write_text_atomic
 from tqbot_drake.errors import UserError
-from tqbot_drake.hardware.config import NUM_MOTORS, load_hardware_config
-from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
-from tqbot_drake.hardware.messages import MODE_NAMES, REJECTION_KINDS
 from tqbot_drake.metrics import roll_pitch_yaw
+from tqbot_drake.wire.config import NUM_MOTORS, load_hardware_config
+from tqbot_drake.wire.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
+from tqbot_drake.wire.messages import MODE_NAMES, REJECTION_KINDS
 
 
 def read_log(path, status_channel="TQBOT_STATUS", command_channel="TQBOT_COMMAND") -> dict:

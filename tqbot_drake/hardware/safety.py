@@ -56,10 +56,10 @@ import time
 
 import numpy as np
 
-from tqbot_drake.hardware.config import LEG_MOTORS, NUM_MOTORS, HardwareConfig
-from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
-from tqbot_drake.hardware.messages import REJECTION_KINDS, command_blocks
 from tqbot_drake.metrics import roll_pitch_yaw
+from tqbot_drake.wire.config import LEG_MOTORS, NUM_MOTORS, HardwareConfig
+from tqbot_drake.wire.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
+from tqbot_drake.wire.messages import REJECTION_KINDS, command_blocks
 
 HOLD, RUN, DAMPING, PASSIVE, ESTOP = (tqbot_status_t.MODE_HOLD, tqbot_status_t.MODE_RUN,
                                       tqbot_status_t.MODE_DAMPING, tqbot_status_t.MODE_PASSIVE,

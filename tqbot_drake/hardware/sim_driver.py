@@ -22,9 +22,9 @@ import numpy as np
 
 from tqbot_drake import metrics
 from tqbot_drake.errors import UserError
-from tqbot_drake.hardware.config import NUM_MOTORS
 from tqbot_drake.hardware.drivers import RobotState
 from tqbot_drake.hardware.safety import RUN
+from tqbot_drake.wire.config import NUM_MOTORS
 
 LOG_EVERY = 6  # middle-segment position samples every 6 periods (50 Hz at 300 Hz)
 

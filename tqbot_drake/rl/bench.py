@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from tqbot_drake.experiments.cells import worker_pool
+from tqbot_drake.cells import worker_pool
 from tqbot_drake.rl.env import PRIVILEGED_SIZE, TqbotEnv
 from tqbot_drake.rl.envgroup import build_model, make_models_cfg
 from tqbot_drake.rl.es import FeatureSpec, generation_episodes, generation_results

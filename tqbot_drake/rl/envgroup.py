@@ -15,7 +15,7 @@ import traceback
 
 import numpy as np
 
-from tqbot_drake.experiments.cells import die_with_parent
+from tqbot_drake.cells import die_with_parent
 from tqbot_drake.rl.env import TqbotEnv
 from tqbot_drake.rl.tasks import ConfigError
 from tqbot_drake.scenario import load_scenario

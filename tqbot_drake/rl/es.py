@@ -40,7 +40,7 @@ import yaml
 from tqdm import tqdm
 
 from tqbot_drake.atomic import write_text_atomic
-from tqbot_drake.experiments.cells import ray_session, run_cells, worker_pool
+from tqbot_drake.cells import ray_session, run_cells, worker_pool
 from tqbot_drake.rl.env import TqbotEnv
 from tqbot_drake.rl.policy import (
     POLICY_FILE,

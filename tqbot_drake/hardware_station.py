@@ -25,9 +25,9 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem, TriggerType
 from pydrake.systems.lcm import LcmPublisherSystem, LcmSubscriberSystem
 
 from tqbot_drake.actuators import COMMAND_SIZE, MEASURED_JOINT_STATE_SIZE
-from tqbot_drake.hardware.config import NUM_MOTORS
-from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
-from tqbot_drake.hardware.messages import (
+from tqbot_drake.wire.config import NUM_MOTORS
+from tqbot_drake.wire.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
+from tqbot_drake.wire.messages import (
     make_command,
     new_controller_id,
     status_measured_joint_state,

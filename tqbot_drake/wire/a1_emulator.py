@@ -16,7 +16,7 @@ import tty
 
 import numpy as np
 
-from tqbot_drake.hardware import a1_protocol as proto
+from tqbot_drake.wire import a1_protocol as proto
 
 
 class MotorEmulator:

@@ -4,8 +4,8 @@ The generated package (``lcmtypes/tqbot_lcm``) is committed, so the Drake-free b
 build step on the robot; this module regenerates it, and ``--check`` (run by the tests)
 regenerates into a temporary folder and fails if anything differs from what is committed::
 
-    python -m tqbot_drake.hardware.lcmgen          # regenerate after editing a .lcm file
-    python -m tqbot_drake.hardware.lcmgen --check  # exit 1 when the committed code is stale
+    python -m tqbot_drake.wire.lcmgen          # regenerate after editing a .lcm file
+    python -m tqbot_drake.wire.lcmgen --check  # exit 1 when the committed code is stale
 """
 
 import argparse

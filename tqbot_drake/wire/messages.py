@@ -1,6 +1,6 @@
 """numpy ⇄ LCM message helpers for the command and status types (Drake-free).
 
-Arrays are in actuator order (`tqbot_drake.hardware.config`), output side.
+Arrays are in actuator order (`tqbot_drake.wire.config`), output side.
 """
 
 import contextlib
@@ -9,8 +9,8 @@ import secrets
 
 import numpy as np
 
-from tqbot_drake.hardware.config import NUM_MOTORS
-from tqbot_drake.hardware.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
+from tqbot_drake.wire.config import NUM_MOTORS
+from tqbot_drake.wire.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
 
 COMMAND_FIELDS = ("q", "dq", "kp", "kd", "tau_ff")  # the blocks of the 80-vector command
 MODE_NAMES = {tqbot_status_t.MODE_HOLD: "hold", tqbot_status_t.MODE_RUN: "run",
