@@ -2,6 +2,9 @@
 parts: nothing here needs pydrake but the model-limit check)."""
 
 import math
+import os
+import struct
+import time
 
 import numpy as np
 import pytest
@@ -375,6 +378,60 @@ def test_packets_round_trip_with_gear_ratio_conversions():
         proto.encode_command(1, proto.to_rotor(0, 0, 0, 0, 1e4, 9.1))
 
 
+def test_one_worked_command_packet_is_the_vendors_bytes():
+    """One command worked by hand against the vendor SDK's ``MasterComdV3`` (motor_msg.h) and
+    its encoder (``modify_data``): every scaled field is a whole number here, so the vendor's
+    truncation and 6.2832 give the same integers as our rounding and 2π."""
+    command = proto.RotorCommand(mode=proto.MODE_FOC, tau=1.5, dq=0.25, q=2.0, kp=0.125,
+                                 kd=0.5)
+    packet = proto.encode_command(1, command)
+    expected = bytes.fromhex(
+        "fe ee 01 00"   # head: start FE EE, motorID 1, reserved 0
+        "0a ff 00 00"   # mode 10 (FOC), ModifyBit 0xFF (modify nothing), ReadBit 0, reserved
+        "00 00 00 00"   # Modify.L = 0
+        "80 01"         # T = 1.5 × 256 = 384 = 0x0180
+        "20 00"         # W = 0.25 × 128 = 32
+        "5f 14 00 00"   # Pos = 2.0 / 2π × 16384 = 5215.19 → 5215 = 0x145F (vendor: 5215.18)
+        "00 01"         # K_P = 0.125 × 2048 = 256
+        "00 02"         # K_W = 0.5 × 1024 = 512
+        "00 00"         # LowHzMotorCmdIndex, LowHzMotorCmdByte
+        "00 00 00 00"   # Res[0]
+        "48 5b 03 c4")  # CRC: crc32_core over the first 7 words = 0xC4035B48
+    assert packet == expected, packet.hex(" ")
+    assert proto.modify_bit(packet) == proto.MODIFY_BIT_NONE == 0xFF
+    assert proto.crc32_words(expected[:28]) == 0xC4035B48
+    # Where the vendor truncates, we round to nearest: K_P 0.1 × 2048 = 204.8 → ours 205 (the
+    # vendor's cast: 204); the field differs by one unit at most.
+    rounded = proto.encode_command(1, proto.RotorCommand(10, 0, 0, 0, 0.1, 0))
+    assert int.from_bytes(rounded[20:22], "little", signed=True) == 205
+
+
+def test_emulator_refuses_a_command_that_would_modify_a_motor_parameter():
+    """A packet whose ModifyBit is not 0xFF is not applied: the reply carries the emulator's
+    error code and the emulator counts it, so an encoder regression fails here."""
+    from tqbot_drake.wire.a1_emulator import ERROR_MODIFY_BIT, MotorEmulator
+    with MotorEmulator([0], initial_q=[0.1]) as emulator:
+        fd = os.open(emulator.port, os.O_RDWR | os.O_NOCTTY)
+        try:
+            good = proto.encode_command(0, proto.to_rotor(0.3, 0, 20.0, 1.0, 0, 9.1))
+            body = bytearray(good[:30])
+            body[5] = 0x00  # ModifyBit 0: "modify parameter 0"
+            bad = bytes(body) + struct.pack("<I", proto.crc32_words(bytes(body[:28])))
+            replies = []
+            for packet in (bad, good):
+                os.write(fd, packet)
+                data = b""
+                deadline = time.monotonic() + 5.0
+                while len(data) < proto.REPLY_SIZE and time.monotonic() < deadline:
+                    data += os.read(fd, proto.REPLY_SIZE - len(data))
+                replies.append(proto.decode_reply(data))
+        finally:
+            os.close(fd)
+        assert replies[0].error == ERROR_MODIFY_BIT and replies[1].error == 0
+        assert emulator.modify_bit_commands == 1
+        assert len(emulator.received) == 1  # only the good command reached the "motor"
+
+
 def _emulators_and_config(initial=None):
     from tqbot_drake.wire.a1_emulator import MotorEmulator
     config = HardwareConfig()
@@ -412,6 +469,42 @@ def test_a1_driver_drives_emulated_motors_over_ptys():
     finally:
         for e in emulators:
             e.close()
+
+
+def test_a1_driver_reports_what_each_port_granted_and_warns_where_not_low_latency():
+    """On ptys: the 4.8 Mbit/s custom rate is granted (read back with TCGETS2), low latency is
+    refused (no TIOCSSERIAL on a pty) and that is reported, one warning per chain, not fatal."""
+    from tqbot_drake.hardware.drivers import A1Driver, configure_port, port_warnings
+    emulators, config = _emulators_and_config()
+    try:
+        driver = A1Driver(config)
+        summary = driver.summary()
+        assert len(summary["ports"]) == len(config.chains)
+        for report, chain in zip(summary["ports"], config.chains):
+            assert report["port"] == chain.port
+            assert report["rate_requested"] == report["rate_granted"] == 4_800_000
+            assert report["low_latency"] is False
+            assert "ioctl" in report["low_latency_error"]
+        warnings = driver.warnings()
+        assert len(warnings) == len(config.chains)
+        assert all("no low-latency mode" in w for w in warnings)
+        driver.read()  # and the motors still answer
+        driver.close()
+    finally:
+        for e in emulators:
+            e.close()
+
+    class Granting:  # a port whose driver allows the flag but runs at another rate
+        port, fd, baudrate = "/dev/ttyUSB9", None, 3_000_000
+
+        def set_low_latency_mode(self, on):
+            self.low = on
+    report = configure_port(Granting(), 4_800_000)
+    assert report["low_latency"] is True and report["low_latency_error"] is None
+    assert port_warnings([report]) == []
+    report["rate_granted"] = 3_000_000
+    assert port_warnings([report]) == ["motor chain /dev/ttyUSB9: rate 3000000 bit/s, not "
+                                       "4800000"]
 
 
 def test_a1_driver_says_which_motor_does_not_answer():

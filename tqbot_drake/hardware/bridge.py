@@ -277,6 +277,8 @@ def run_bridge(driver_name: str, scenario_file=None, lcm_url=None, duration=None
     if not driver.has_imu:
         print("tqbot bridge: warning: no IMU on this driver: the tilt e-stop is unavailable",
               file=sys.stderr)
+    for line in getattr(driver, "warnings", lambda: [])():
+        print(f"tqbot bridge: warning: {line}", file=sys.stderr)
     lc = lc if lc is not None else lcm.LCM(lcm_url or config.lcm_url)
     bridge = Bridge(config, driver, lc, log_path)
     for sig in (signal.SIGINT, signal.SIGTERM):

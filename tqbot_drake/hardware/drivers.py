@@ -7,7 +7,9 @@ in `tqbot_drake.hardware.sim_driver` (it runs the Drake station), and `tqbot_dra
 picks one (`make_driver`).
 """
 
+import array
 import dataclasses
+import fcntl
 import time
 
 import numpy as np
@@ -36,6 +38,61 @@ class RobotState:
     acceleration: np.ndarray | None = None
 
 
+# termios2 (asm-generic/ioctls.h): TCGETS2 reads the line's actual speeds (c_ispeed, c_ospeed
+# at int offsets 9 and 10 of struct termios2), which a custom (BOTHER) rate such as the A1's
+# 4.8 Mbit/s lives in; the classic termios speed field cannot hold it.
+_TCGETS2 = 0x802C542A
+_TERMIOS2_OSPEED = 10
+
+
+def configure_port(port, requested_rate: int) -> dict:
+    """Asks a motor chain's serial port for low-latency mode and reads back what it granted.
+
+    The vendor's own set-up sets the port's ``ASYNC_LOW_LATENCY`` flag: a USB–RS-485 adapter's
+    default latency timer (16 ms on FTDI chips) otherwise holds each reply far beyond the 3.3 ms
+    period. pyserial's ``set_low_latency_mode`` sets it where the driver allows; a port that
+    refuses it (a pty, an adapter without the ioctl) is reported, not fatal.
+
+    Returns {port, rate_requested, rate_granted (None where unreadable), low_latency (bool),
+    low_latency_error (None, or why not)}.
+    """
+    name = getattr(port, "port", None) or getattr(port, "name", "?")
+    report = dict(port=str(name), rate_requested=int(requested_rate), rate_granted=None,
+                  low_latency=False, low_latency_error=None)
+    setter = getattr(port, "set_low_latency_mode", None)
+    if setter is None:
+        report["low_latency_error"] = "the port has no low-latency mode (not a serial port)"
+    else:
+        try:
+            setter(True)
+            report["low_latency"] = True
+        except (ValueError, OSError, NotImplementedError) as e:
+            report["low_latency_error"] = str(e)
+    fd = getattr(port, "fd", None)
+    if isinstance(fd, int):
+        buf = array.array("i", [0] * 64)
+        try:
+            fcntl.ioctl(fd, _TCGETS2, buf)
+            report["rate_granted"] = int(buf[_TERMIOS2_OSPEED])
+        except OSError:
+            report["rate_granted"] = getattr(port, "baudrate", None)
+    return report
+
+
+def port_warnings(reports) -> list[str]:
+    """One line per motor chain whose port did not grant low latency or the requested rate."""
+    lines = []
+    for r in reports:
+        problems = []
+        if not r["low_latency"]:
+            problems.append(f"no low-latency mode ({r['low_latency_error']})")
+        if r["rate_granted"] is not None and r["rate_granted"] != r["rate_requested"]:
+            problems.append(f"rate {r['rate_granted']} bit/s, not {r['rate_requested']}")
+        if problems:
+            lines.append(f"motor chain {r['port']}: " + "; ".join(problems))
+    return lines
+
+
 class A1Driver:
     """The 16 A1 motors on their RS-485 chains (``hardware.chains``), one serial port each.
 
@@ -44,6 +101,10 @@ class A1Driver:
     stops). Calibration (``direction``, ``zero_offset``) maps joint angles to motor angles.
     The HFI-A9 IMU is not read here (its protocol is not in SPEC): ``has_imu`` is False and the
     tilt e-stop is then unavailable, which the bridge says at start-up.
+
+    Each port is opened at ``hardware.baud_rate`` and asked for low-latency mode
+    (`configure_port`); what it granted is in ``ports`` and the bridge's summary (``driver``),
+    and the bridge warns once per port that refused (`port_warnings`).
     """
 
     has_imu = False
@@ -62,11 +123,14 @@ class A1Driver:
             def serial_factory(port):
                 return serial.Serial(port, config.baud_rate, timeout=config.reply_timeout_s)
         self._ports = []
+        self.ports = []  # configure_port's report per chain
         for chain in config.chains:
             try:
-                self._ports.append(serial_factory(chain.port))
+                port = serial_factory(chain.port)
             except OSError as e:
                 raise DriverError(f"cannot open the motor chain {chain.port!r}: {e}") from e
+            self._ports.append(port)
+            self.ports.append(configure_port(port, config.baud_rate))
         self.direction = np.asarray(config.direction, dtype=float)
         self.offset = np.asarray(config.zero_offset, dtype=float)
         self.state = RobotState(*(np.zeros(NUM_MOTORS) for _ in range(5)))
@@ -126,9 +190,17 @@ class A1Driver:
             self.failed_replies += 1
         raise DriverError(f"motor {motor_id} on {name} did not answer (two tries)")
 
+    def warnings(self) -> list[str]:
+        """What the bridge prints at start-up about this driver (one line each)."""
+        return port_warnings(self.ports)
+
+    def summary(self) -> dict:
+        """For the bridge's summary: each chain's port as granted, and failed replies."""
+        return dict(ports=[dict(r) for r in self.ports], failed_replies=self.failed_replies)
+
     def close(self) -> None:
         for port in self._ports:
             port.close()
 
 
-__all__ = ["A1Driver", "RobotState", "DriverError"]
+__all__ = ["A1Driver", "RobotState", "DriverError", "configure_port", "port_warnings"]

@@ -6,6 +6,11 @@ to one of its motor ids with a reply, as the motor does, and integrates each mot
 inertia with viscous friction driven by the hybrid law it was commanded (rotor side, the
 motor's own fixed-point fields). It keeps every decoded command (`received`) so tests can
 check what reached the "motors", and counts packets it had to drop (`bad_packets`).
+
+A command whose ModifyBit is not `MODIFY_BIT_NONE` (0xFF) would, on a real motor, overwrite one
+of its stored parameters: the emulator does not apply it, counts it (`modify_bit_commands`) and
+answers with `ERROR_MODIFY_BIT` in the reply's error field, so the driver reports it and a
+regression in the encoder fails the tests.
 """
 
 import os
@@ -17,6 +22,10 @@ import tty
 import numpy as np
 
 from tqbot_drake.wire import a1_protocol as proto
+
+#: The reply's error code for a refused command whose ModifyBit was not 0xFF (the emulator's
+#: own; the motor's error codes 1–4 are over-temperature, over-current, over-voltage, encoder).
+ERROR_MODIFY_BIT = 0x80
 
 
 class MotorEmulator:
@@ -38,6 +47,7 @@ class MotorEmulator:
         self.temperature = temperature
         self.received = []  # (motor id, RotorCommand)
         self.bad_packets = 0
+        self.modify_bit_commands = 0  # commands refused for a ModifyBit other than 0xFF
         self._master, slave = os.openpty()
         tty.setraw(self._master)
         tty.setraw(slave)
@@ -89,12 +99,19 @@ class MotorEmulator:
                 except proto.ProtocolError:
                     self.bad_packets += 1
                     continue
-                self._answer(motor_id, command)
+                self._answer(motor_id, command, proto.modify_bit(packet))
 
-    def _answer(self, motor_id: int, command: proto.RotorCommand) -> None:
+    def _answer(self, motor_id: int, command: proto.RotorCommand, modify_bit: int) -> None:
         if motor_id not in self.ids:
             return  # another chain's motor, or the broadcast id: no reply
         k = self.ids.index(motor_id)
+        if modify_bit != proto.MODIFY_BIT_NONE:
+            self.modify_bit_commands += 1
+            n = self.gear_ratio
+            os.write(self._master, proto.encode_reply(
+                motor_id, command.mode, self.temperature, ERROR_MODIFY_BIT, self.tau[k] / n,
+                self.dq[k] * n, self.q[k] * n))
+            return
         self.received.append((motor_id, command))
         now = time.monotonic()
         dt = min(now - self._last[k], 0.01)
@@ -124,4 +141,4 @@ class MotorEmulator:
                  c.kd * n ** 2 / proto.KD_SCALE, c.tau * n, c.mode) for m, c in self.received]
 
 
-__all__ = ["MotorEmulator"]
+__all__ = ["MotorEmulator", "ERROR_MODIFY_BIT"]

@@ -12,8 +12,19 @@ kp_rotor = kp / N² / 26.07, kd_rotor = kd / N² · 100 (the vendor SDK's output
 then the fixed-point scales T·256, W·128, Pos·16384/2π, K_P·2048, K_W·1024.
 
 Command layout (after the 4-byte header): mode (0 idle/passive, 5 open loop, 10 closed-loop
-FOC), modify bit, read bit, reserved, modify (u32), T (i16), W (i16), Pos (i32), K_P (i16),
+FOC), ModifyBit, ReadBit, reserved, Modify (u32), T (i16), W (i16), Pos (i32), K_P (i16),
 K_W (i16), low-rate command index and byte (u8 each), reserved (u32); CRC over 7 words.
+ModifyBit is always `MODIFY_BIT_NONE` (0xFF, "modify nothing"): it selects one of the motor's
+stored parameters for the Modify word to overwrite, and the vendor's encoder writes 0xFF in
+every command; ReadBit and Modify are 0 as there.
+
+*Fixed point: rounding, not truncation.* The vendor's encoder converts with a C cast (toward
+zero) and divides Pos by 6.2832 instead of 2π; we round to nearest and use 2π. Both change a
+field by at most one unit (1/256 N·m, 1/128 rad/s, 2π/16384 rad on the rotor, i.e. 0.042 mrad at
+the output; 1/2048, 1/1024 of the gains): rounding halves the worst-case error and has no bias
+toward zero (a truncated small T or W is always weaker than commanded), and 6.2832 would put
+every position 2.6 ppm off (a 0.17-unit error at 10 rotor turns). Where the scaled value is a
+whole number, both give the same bytes (`tests/test_hardware_safety.py` has a worked packet).
 Reply layout: mode, read bit, temperature (i8, °C), error (u8), read (u32), T (i16), W (i16),
 LW (f32), W2 (i16), LW2 (f32), Acc (i16), OutAcc (i16), Pos (i32), Pos2 (i32), gyro[3],
 acc[3], Fgyro[3], Facc[3], Fmag[3] (i16 each), Ftemp (u8), Force16 (i16), Force8 (i8),
@@ -26,6 +37,9 @@ import struct
 
 HEADER = b"\xfe\xee"
 BROADCAST_ID = 0xBB
+#: The command's ModifyBit (byte 5) meaning "modify no stored parameter": the vendor SDK's
+#: default, written in every command; any other value selects a parameter for the Modify word.
+MODIFY_BIT_NONE = 0xFF
 MODE_IDLE, MODE_OPEN_LOOP, MODE_FOC = 0, 5, 10
 COMMAND_SIZE, REPLY_SIZE = 34, 78
 _HEAD = struct.Struct("<2sBB")
@@ -107,10 +121,15 @@ def from_rotor(reply: RotorReply, gear_ratio: float) -> tuple[float, float, floa
 def encode_command(motor_id: int, command: RotorCommand) -> bytes:
     """The 34-byte packet."""
     body = _HEAD.pack(HEADER, motor_id, 0) + _COMMAND.pack(
-        command.mode, 0, 0, 0, 0, _int(command.tau * 256, 16, "T"),
+        command.mode, MODIFY_BIT_NONE, 0, 0, 0, _int(command.tau * 256, 16, "T"),
         _int(command.dq * 128, 16, "W"), _int(command.q * POS_SCALE, 32, "Pos"),
         _int(command.kp * 2048, 16, "K_P"), _int(command.kd * 1024, 16, "K_W"), 0, 0, 0)
     return body + _CRC.pack(crc32_words(body[:28]))
+
+
+def modify_bit(packet: bytes) -> int:
+    """The ModifyBit (byte 5) of a command packet (`MODIFY_BIT_NONE` in every one we send)."""
+    return packet[_HEAD.size + 1]
 
 
 def decode_command(packet: bytes) -> tuple[int, RotorCommand]:
@@ -156,4 +175,5 @@ def _check(packet: bytes, size: int, crc_bytes: int) -> bytes:
 
 __all__ = ["crc32_words", "encode_command", "decode_command", "encode_reply", "decode_reply",
            "to_rotor", "from_rotor", "RotorCommand", "RotorReply", "ProtocolError",
-           "MODE_IDLE", "MODE_FOC", "COMMAND_SIZE", "REPLY_SIZE", "BROADCAST_ID"]
+           "MODE_IDLE", "MODE_FOC", "COMMAND_SIZE", "REPLY_SIZE", "BROADCAST_ID",
+           "MODIFY_BIT_NONE", "modify_bit"]
