@@ -37,3 +37,37 @@ def ray_exclusive():
     with open(Path(tempfile.gettempdir()) / "tqbot-tests-ray.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         yield
+
+
+@pytest.fixture(autouse=True)
+def _text_output_too(monkeypatch):
+    """Every command the suite runs with ``--json`` also renders its text output (what it
+    prints without ``--json``), so a text renderer that fails on its own result (a dict value
+    meeting a number format: `tqbot control` once ended a good run in a traceback) fails the
+    test that ran it."""
+    cli = __import__("sys").modules.get("tqbot_drake.cli")
+    if cli is None:
+        import tqbot_drake.cli as cli
+    printed = cli._print_result
+
+    def print_result(result, args):
+        printed(result, args)
+        if getattr(args, "json", False):
+            text = cli.render_text(result, args)
+            assert isinstance(text, str) and text.strip(), f"{args.command}: empty text output"
+    monkeypatch.setattr(cli, "_print_result", print_result)
+
+
+@pytest.fixture(scope="session")
+def command_text():
+    """``command_text(name, result, *argv)``: ``result`` rendered as ``tqbot name *argv``
+    prints it without ``--json`` — for the tests that run a command's function directly."""
+    from tqbot_drake.cli import build_parser, render_text
+    parser = build_parser()
+
+    def render(name, result, *argv):
+        args = parser.parse_args([name, *argv])
+        text = render_text(result, args)
+        assert isinstance(text, str) and text.strip(), f"{name}: empty text output"
+        return text
+    return render

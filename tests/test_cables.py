@@ -135,9 +135,11 @@ _SHORT = BenchProfile(amplitude=np.radians(12.0), ramp_rate=0.6, hold=0.5, settl
 
 
 @pytest.mark.parametrize("configuration", [1, 2])
-def test_bench_roll_direction_and_symmetric_pitch_and_yaw(configuration):
+def test_bench_roll_direction_and_symmetric_pitch_and_yaw(configuration, command_text):
+    from tqbot_drake.experiments.spine_bench import bench_report
     scenario = load_scenario(data=f"robot: {{spine: {{configuration: {configuration}}}}}")
     result = run_spine_bench(scenario, profile=_SHORT)
+    assert "real-time factor" in command_text("spine-bench", bench_report([result]))
     for axis, report in result["axes"].items():
         assert report["slack_events"] == 0
         for hold in report["holds"]:

@@ -238,6 +238,16 @@ def test_compiled_kernels_agree_with_the_pure_functions():
     np.testing.assert_array_equal(weight, cpg.stance_weight(phases, rates, mu))
 
 
+def test_cpg_topologies_text_output(command_text, tmp_path):
+    """`tqbot cpg-topologies --locking-analysis` without --json, on a two-topology study."""
+    from tqbot_drake.experiments.cpg_topologies import locking_analysis, run_topology_study
+    report = dict(sequence=run_topology_study(topologies=("divergent_2",), end_time=4.0,
+                                              sequence=(("trot", 0.0),)),
+                  locking_analysis=locking_analysis(topologies=("divergent_2",)))
+    text = command_text("cpg-topologies", report, "--locking-analysis", "--out", str(tmp_path))
+    assert "divergent_2" in text and "lock" in text
+
+
 def test_why_more_coupling_locks_slower():
     """The patterns are equilibria when stance and swing frequencies are equal (h stays 1 from
     the pattern) and not with the walk's unequal ones; the locking rate is the grounded

@@ -94,7 +94,7 @@ def test_feedback_experiment_with_stored_priors_runs_no_search(tmp_path):
         stored_search("trot_rough_all")  # the constant-offset arm cannot hold amplitudes
 
 
-def test_feedback_probe_small_grid_keeps_its_best_as_a_feedback_all_prior(tmp_path):
+def test_feedback_probe_small_grid_keeps_its_best_as_a_feedback_all_prior(tmp_path, command_text):
     from tqbot_drake.errors import UserError
     from tqbot_drake.experiments.feedback_probe import candidate_feedback, run_feedback_probe
     from tqbot_drake.rl.tasks import load_config, load_prior, make_task
@@ -110,6 +110,7 @@ def test_feedback_probe_small_grid_keeps_its_best_as_a_feedback_all_prior(tmp_pa
     report = run_feedback_probe(tmp_path / "probe", candidates=candidates, episodes=2,
                                 duration=0.4, workers=1, scenario_yaml=SMALL_TILE,
                                 write=tmp_path / "best.json", command="test")
+    assert "prior" in command_text("feedback-probe", report)
     trials = {t["name"]: t for t in report["trials"]}
     assert set(trials) == {"prior", *candidates}
     assert trials["prior"]["forward_minus_prior_m"] == 0.0
@@ -157,12 +158,13 @@ def test_experiment_names_a_missing_policy(tmp_path, capsys):
                                 policies=("feedback_nothing",), search_groups=())
 
 
-def test_step_check_and_stall_analysis_small_grids(tmp_path):
+def test_step_check_and_stall_analysis_small_grids(tmp_path, command_text):
     from tqbot_drake.experiments.stall import neighbour_steps, run_stall_analysis
     from tqbot_drake.experiments.step_check import compare_episodes, run_step_check
     report = run_step_check(tmp_path / "step", {"none": None}, steps=(1 / 1000, 1 / 300),
                             episodes=2, duration=0.3, workers=1, progress=False,
                             base_scenario=SMALL_TILE)
+    command_text("step-check", report)
     rows = report["arms"]["none"]
     assert [r["label"] for r in rows["steps"]] == ["1/1000 s", "1/300 s"]
     assert rows["shifted"]["episodes"] == 2 and 0 <= rows["shifted"]["fall_flips"] <= 2
@@ -174,6 +176,7 @@ def test_step_check_and_stall_analysis_small_grids(tmp_path):
     prior = prior_constant("trot_rough_all")
     stall = run_stall_analysis(tmp_path / "stall", {"none": None, "trot_rough_all": prior},
                                episodes=1, duration=1.0, scenario_yaml=SMALL_TILE)
+    assert "trot_rough_all" in command_text("stall-analysis", stall)
     for name in ("none", "trot_rough_all"):
         arm = stall["arms"][name]
         assert arm["swings"] >= 1 and 0 <= arm["swings_with_face_contact"] <= arm["swings"]
@@ -206,10 +209,11 @@ def test_spine_action_reaches_every_phase_shift_at_the_default_scale():
         spine_action(config, {"roll": (0.05, math.pi / 2)})
 
 
-def test_spine_probe_small_grid(tmp_path):
+def test_spine_probe_small_grid(tmp_path, command_text):
     from tqbot_drake.experiments.spine_probe import run_spine_probe
     report = run_spine_probe(tmp_path, "spine-trot", ("roll", "yaw"), 5.0, phases=2,
                              episodes=1, duration=0.5, curve=(0.5,), workers=1)
+    command_text("spine-probe", report)
     assert report["grid_cells"] == 4 and len(report["curve"]) == 1
     speeds = [r["mean_speed_mps"] for r in report["rows"] if r["kind"] == "grid"]
     assert report["fastest"]["mean_speed_mps"] == max(speeds)

@@ -159,6 +159,107 @@ def test_two_controllers_against_one_bridge_only_the_first_drives(scenario):
     assert counters["rejected_order"] == 0 and bridge.supervisor.mode == 1  # RUN
 
 
+def test_controller_reads_what_arrived_before_judging_the_bridge_silent(scenario, monkeypatch):
+    """A controller stopped inside its wait (here: its clock jumps 2 s at every reading, as
+    after a SIGSTOP) finds the status that arrived meanwhile and answers it; before, it judged
+    the bridge silent without reading the bus ("no status within 0.5 s") though the bridge had
+    published every status."""
+    import time as time_module
+
+    from tqbot_drake.hardware import control as control_module
+    bridge, control, _ = _lockstep(scenario, 0.1)
+    control.answer()
+    lcm = control.lcm
+    lcm.HandleSubscriptions(0)
+    bridge.step()  # the bridge's next status, queued on the bus
+    clock = [time_module.monotonic()]
+
+    def stalled():
+        clock[0] += 2.0
+        return clock[0]
+    monkeypatch.setattr(control_module.time, "monotonic", stalled)
+    control.wait(0.5, "the bridge stopped answering")
+    monkeypatch.undo()
+    control.answer()
+    assert control.answered == 32
+
+
+def test_controller_reports_a_bridge_its_own_stall_stopped(scenario, command_text):
+    """The controller stops answering for 1.3 s while the bridge runs on: the bridge's watchdog
+    damps, then goes passive. On resuming, the controller reads that from the statuses and
+    ends the run saying so (mode, watchdog trip, --rearm) instead of answering a bridge that
+    refuses every command or blaming it for silence."""
+    from tqbot_drake.commands.common import Outcome
+    from tqbot_drake.commands.robot import cmd_control  # noqa: F401 (the command's module)
+    bridge, control, _ = _lockstep(scenario, 0.2)
+    assert control.check_bridge() is None
+    control.answer()
+    for _ in range(390):  # 1.3 s of bridge periods without an answer
+        control.lcm.HandleSubscriptions(0)
+        bridge.step()
+    control.wait(0.5, "the bridge stopped answering")
+    said = control.check_bridge()
+    assert said is not None and "passive mode" in said and "watchdog tripped 1 time" in said
+    assert "tqbot control --rearm" in said
+    summary = control.summary()
+    assert summary["bridge_mode"] == "passive" and summary["bridge_stopped"] == said
+    text = command_text("control", summary)
+    assert text.splitlines()[-1] == f"tqbot control: {said}"
+    assert isinstance(Outcome(summary, 1).code, int)
+
+
+@pytest.mark.skipif(NO_NETNS is not None, reason=f"no private network namespace: {NO_NETNS}")
+def test_control_after_a_two_second_stall_reports_the_bridge_not_silence(tmp_path):
+    """`tqbot bridge --driver sim` and `tqbot control` (text output) as two processes over
+    udpm://; the controller is stopped (SIGSTOP) for 2 s mid-walk, then continued. The bridge
+    damps and goes passive; the controller ends with exit 1 and one line saying so — no
+    traceback, no "stopped answering". Before: a traceback printing the result (a dict value
+    under a number format), or a silence the controller itself had caused."""
+    url = "udpm://239.255.76.67:7673?ttl=0"
+    script = textwrap.dedent(f"""
+        import lcm, signal, subprocess, sys, time
+        from tqbot_drake.wire.lcmtypes.tqbot_lcm import tqbot_status_t
+        tqbot = [sys.executable, "-m", "tqbot_drake.cli"]
+        bridge = subprocess.Popen(tqbot + ["bridge", "--driver", "sim", "--duration", "30",
+                                  "--lcm-url", "{url}", "--log", "{tmp_path}/b.lcmlog"],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        control = subprocess.Popen(tqbot + ["control", "--lcm-url", "{url}", "--wait", "60"],
+                                   stdout=open("{tmp_path}/control.out", "w"),
+                                   stderr=subprocess.STDOUT)
+        lc, seen = lcm.LCM("{url}"), {{}}
+        def status(channel, data):
+            msg = tqbot_status_t.decode(data)
+            seen.setdefault("run", msg.utime if msg.mode == msg.MODE_RUN else None)
+            if seen["run"] is None and msg.mode == msg.MODE_RUN:
+                seen["run"] = msg.utime
+            seen["utime"] = msg.utime
+        lc.subscribe("TQBOT_STATUS", status)
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and control.poll() is None:
+            lc.handle_timeout(50)
+            if seen.get("run") is not None and seen["utime"] - seen["run"] > 1.5e6:
+                break
+        control.send_signal(signal.SIGSTOP)
+        time.sleep(2.0)
+        control.send_signal(signal.SIGCONT)
+        rc = control.wait(timeout=60)
+        bridge.send_signal(signal.SIGTERM)
+        bridge.wait(timeout=30)
+        print(rc)
+    """)
+    result = subprocess.run([*netns_prefix(), sys.executable, "-c", script], cwd=ROOT,
+                            capture_output=True, text=True, timeout=300,
+                            env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert result.returncode == 0, result.stderr
+    rc = int(result.stdout.strip().splitlines()[-1])
+    out = (tmp_path / "control.out").read_text()
+    assert "Traceback" not in out and "stopped answering" not in out, out
+    assert rc == 1, out
+    last = out.strip().splitlines()[-1]
+    assert last.startswith("tqbot control: the bridge is in ") and "--rearm" in last, out
+    assert "watchdog tripped" in last, out
+
+
 def test_control_says_when_no_robot_answers(capsys):
     from tqbot_drake.cli import main
     rc = main(["control", "--lcm-url", "memq://", "--wait", "0.3"])
@@ -243,7 +344,7 @@ def test_bridge_runs_without_pydrake_on_emulated_a1_motors(tmp_path):
 
 
 @pytest.mark.skipif(NO_NETNS is not None, reason=f"no private network namespace: {NO_NETNS}")
-def test_lcm_demo_two_processes_beside_cpu_hogs_on_both_cores(tmp_path):
+def test_lcm_demo_two_processes_beside_cpu_hogs_on_both_cores(tmp_path, command_text):
     """`tqbot lcm-demo --load 2`: bridge and controller as two processes over udpm:// in a
     private namespace, beside a busy loop on each core, walk the trot as one process does
     with no watchdog trip; the watchdog damps the killed controller within its hold window.
@@ -279,6 +380,7 @@ def test_lcm_demo_two_processes_beside_cpu_hogs_on_both_cores(tmp_path):
     # The bridge's log replays into plots.
     from tqbot_drake.hardware.replay import replay_log
     summary = replay_log(report["log"], tmp_path / "plots")
+    command_text("replay-log", summary, report["log"])
     assert {"run", "damping"} <= set(summary["modes_seen"])
     assert all(Path(p).is_file() for p in summary["plots"])
 
@@ -308,10 +410,27 @@ def test_lcm_logger_records_and_logplayer_replays_into_replay_log(tmp_path):
     subprocess.run([*netns_prefix(), "sh", "-c", script], check=True, timeout=120, cwd=ROOT,
                    env=dict(os.environ, PYTHONPATH=str(ROOT)))
     from tqbot_drake.hardware.replay import read_log, replay_log
-    recorded, replayed = read_log(first), read_log(second)
-    n = len(recorded["status"]["t"])
-    assert n >= 250  # 1 s at 300 Hz
+    # What the bridge sent is its own log; how many statuses a second a busy host manages is
+    # not this test's subject (it once counted ≥ 250 in the 1 s run and saw 232 beside a busy
+    # loop and another busy process).
+    sent, recorded, replayed = (read_log(p) for p in (tmp_path / "bridge.lcmlog", first,
+                                                      second))
+    n_sent, n = len(sent["status"]["t"]), len(recorded["status"]["t"])
+    assert n_sent > 0
+    # The logger recorded what the bridge sent: the same statuses (sequence, utime, q), in
+    # order; UDP on loopback may drop a few under load, never reorder or alter them.
+    assert n >= 0.95 * n_sent
+    assert (np.diff(recorded["status"]["sequence"]) > 0).all()
+    index = np.searchsorted(sent["status"]["sequence"], recorded["status"]["sequence"])
+    np.testing.assert_array_equal(sent["status"]["sequence"][index],
+                                  recorded["status"]["sequence"])
+    np.testing.assert_array_equal(sent["status"]["t"][index], recorded["status"]["t"])
+    np.testing.assert_array_equal(sent["status"]["q"][index], recorded["status"]["q"])
+    # ... and the log plays back into the same records.
     assert len(replayed["status"]["t"]) >= 0.95 * n
-    np.testing.assert_allclose(replayed["status"]["q"][:50], recorded["status"]["q"][:50])
+    index = np.searchsorted(recorded["status"]["sequence"], replayed["status"]["sequence"])
+    np.testing.assert_array_equal(recorded["status"]["sequence"][index],
+                                  replayed["status"]["sequence"])
+    np.testing.assert_array_equal(recorded["status"]["q"][index], replayed["status"]["q"])
     summary = replay_log(second, tmp_path / "plots")
     assert summary["final_mode"] == "hold"  # no controller ran: the bridge held the pose

@@ -220,7 +220,8 @@ def test_paired_difference_interval_covers_and_separates():
         paired_difference(better[:3], base, "forward_m")
 
 
-def test_evaluate_against_the_constant_prior_on_the_same_episodes(tmp_path, small_scenario):
+def test_evaluate_against_the_constant_prior_on_the_same_episodes(tmp_path, small_scenario,
+                                                                 command_text):
     from tqbot_drake.rl.es import train_es
     from tqbot_drake.rl.evaluate import evaluate
     out = tmp_path / "es"
@@ -229,6 +230,7 @@ def test_evaluate_against_the_constant_prior_on_the_same_episodes(tmp_path, smal
     result = evaluate(out, episodes=2, seed=3, scenario=small_scenario, duration=0.3,
                       baseline="constant")
     assert result["baseline_arm"].startswith("constant")
+    assert "paired net forward" in command_text("evaluate", result, "--policy", str(out))
     c = result["comparison"]
     assert set(c) >= {"forward_m", "distance_m", "falls", "baseline_falls"}
     assert len(c["forward_m"]["ci95"]) == 2

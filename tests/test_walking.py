@@ -171,9 +171,10 @@ def test_sweep_resumes_after_being_killed(tmp_path, backend, request):
     assert len(rows) == 5 and rows[0].startswith("key,")
 
 
-def test_turning_reports_a_radius_per_offset(tmp_path):
+def test_turning_reports_a_radius_per_offset(tmp_path, command_text):
     from tqbot_drake.experiments.turning import run_turning
     result = run_turning(load_scenario(), [-0.3, 0.3], duration=2.0, out=tmp_path)
+    assert "radius" in command_text("turning", result)
     assert [r["yaw_offset_rad"] for r in result["runs"]] == [-0.3, 0.3]
     left, right = result["runs"]
     # Negative offsets turn left (counter-clockwise): measured +0.01 vs −0.10 rad in 2 s.

@@ -66,13 +66,17 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def render_text(result, args) -> str:
+    """A command's result as it prints without ``--json``: its ``text`` function, else aligned
+    ``key: value`` lines."""
+    return args.text(result, args) if args.text is not None else aligned(result, 18)
+
+
 def _print_result(result, args) -> None:
     if getattr(args, "json", False):
         print(json.dumps(result))
-    elif args.text is not None:
-        print(args.text(result, args))
     else:
-        print(aligned(result, 18))
+        print(render_text(result, args))
 
 
 def main(argv=None) -> int:

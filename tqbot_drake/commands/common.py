@@ -6,6 +6,7 @@ needs Drake is imported inside the command that uses it.
 
 import argparse
 import math
+import numbers
 from pathlib import Path
 
 from tqbot_drake.errors import UserError
@@ -52,10 +53,34 @@ def scenario_path(args):
     return preset if not path.exists() and preset.is_file() else path
 
 
+def format_value(value, value_format: str = "", max_items: int = 8) -> str:
+    """A result value as text: numbers with ``value_format``, a dict as ``key=value, …`` (nested
+    in braces), a list of more than ``max_items`` as its length, first and last items; booleans,
+    None and strings as they are (a format spec meant for numbers never meets them)."""
+    if isinstance(value, bool) or value is None or isinstance(value, str):
+        return str(value)
+    if isinstance(value, numbers.Real):
+        return format(value, value_format)
+    if isinstance(value, dict):
+        inner = ", ".join(f"{k}={_nested(v, value_format, max_items)}" for k, v in value.items())
+        return inner or "{}"
+    if isinstance(value, (list, tuple)):
+        items = [format_value(v, value_format, max_items) for v in value]
+        if len(items) > max_items:
+            return f"[{len(items)} items: {items[0]}, …, {items[-1]}]"
+        return "[" + ", ".join(items) + "]"
+    return str(value)
+
+
+def _nested(value, value_format, max_items):
+    text = format_value(value, value_format, max_items)
+    return f"{{{text}}}" if isinstance(value, dict) else text
+
+
 def aligned(summary: dict, key_width: int, value_format: str = "") -> str:
-    """One aligned ``key: value`` line per entry."""
-    return "\n".join(f"{key:>{key_width}}: {format(value, value_format)}"
-                     for key, value in summary.items())
+    """One aligned ``key: value`` line per entry (values through `format_value`)."""
+    return "\n".join(f"{key:>{key_width}}: {format_value(value, value_format)}"
+                      for key, value in summary.items())
 
 
 def add_study_options(p, out: str, duration: float = 20.0) -> None:
@@ -93,5 +118,5 @@ class Outcome:
 
 
 __all__ = ["number", "positive_float", "positive_int", "nonnegative_int", "finite_float",
-           "scenario", "scenario_path", "aligned", "add_study_options", "library_gaits",
-           "Outcome"]
+           "scenario", "scenario_path", "aligned", "format_value", "add_study_options",
+           "library_gaits", "Outcome"]

@@ -32,16 +32,25 @@ def cmd_bridge(args):
     return Outcome(summary, 1) if summary["error"] else summary
 
 
-def cmd_control(args) -> dict:
+def cmd_control(args):
     # Deferred: pydrake (not on the robot's computer).
     from tqbot_drake.hardware.control import run_control
     s = scenario(args)
     if args.lcm_url:
         s.hardware.lcm_url = args.lcm_url
-    return run_control(s, args.gait, args.policy, args.speed_command, args.duration,
-                       first_status_timeout=args.wait, rearm=args.rearm,
-                       allow_outside=args.allow_untrained_command,
-                       realtime_priority=args.rt_priority)
+    summary = run_control(s, args.gait, args.policy, args.speed_command, args.duration,
+                          first_status_timeout=args.wait, rearm=args.rearm,
+                          allow_outside=args.allow_untrained_command,
+                          realtime_priority=args.rt_priority)
+    return Outcome(summary, 1) if summary["bridge_stopped"] else summary
+
+
+def _control_text(result, args) -> str:
+    """The summary's lines; a bridge that stopped taking commands is said last, on one line."""
+    stopped = result.get("bridge_stopped")
+    shown = {k: v for k, v in result.items() if k != "bridge_stopped"}
+    text = aligned(shown, 18, ".6g")
+    return text + (f"\ntqbot control: {stopped}" if stopped else "")
 
 
 def cmd_replay_log(args) -> dict:
@@ -74,7 +83,7 @@ def register(add) -> None:
     _realtime_option(p)
     p.add_argument("--json", action="store_true")
     p = add("control", cmd_control, "the walking controller against the robot over LCM, "
-            "one command per status", text=lambda r, a: aligned(r, 18, ".6g"))
+            "one command per status", text=_control_text)
     p.add_argument("--gait", default="trot")
     p.add_argument("--policy", help="a trained policy in the loop (its gait)")
     p.add_argument("--command", type=float, default=None, dest="speed_command",

@@ -10,11 +10,18 @@ The loop is message-driven — the robot is the clock (Drake's iiwa_controller p
    which stays held on its stand until the first command arrives);
 2. for each new status: advance the controller's Simulator to the status time (its 300 Hz
    CPG and spine drive tick up to it), then force-publish one command answering that status;
-3. a gap of more than ``status_timeout`` s between statuses ends the run with an error naming
-   the channel: the bridge (or robot) stopped answering.
+3. more than ``status_timeout`` s of waiting without a status ends the run with an error naming
+   the channel: the bridge (or robot) stopped answering. Only time this process spent waiting
+   counts, and what already arrived is read before judging: a controller that was itself
+   stopped (SIGSTOP, a swap storm, a debugger) for longer than the timeout finds the bridge's
+   statuses queued when it resumes, and must not blame the bridge for its own silence;
+4. a bridge that reports damping, passive or e-stop after the controller drove it (its
+   watchdog tripped, or its tilt e-stop) ends the run: the summary's ``bridge_stopped`` says
+   what the bridge reports (its mode, watchdog trips, the controller's longest gap between
+   answers) and that ``--rearm`` goes on; the bridge refuses every command until then.
 
-A bridge found stopped (damping, passive, e-stop) gets no command unless ``rearm`` is set,
-which first sends one MODE_REARM message (the explicit re-arm the bridge requires).
+A bridge found stopped at the start gets no command unless ``rearm`` is set, which first
+sends one MODE_REARM message (the explicit re-arm the bridge requires).
 """
 
 import time
@@ -87,14 +94,31 @@ def _drain(lcm) -> None:
         pass
 
 
+#: [s] the longest single wait for messages inside `_wait_for_status`: a wait that takes longer
+#: than it asked for (this process was stopped or starved meanwhile) counts only this much.
+_WAIT_SLICE_S = 0.02
+
+
 def _wait_for_status(lcm, latest: _LatestStatus, count: int, timeout: float, what: str,
                      channel: str) -> int:
-    deadline = time.monotonic() + timeout
+    """Handles the bus until status number ``count + 1`` has arrived; returns the count.
+
+    Silence is the time spent waiting, not the wall time: each wait asks for at most
+    `_WAIT_SLICE_S` and counts no more than it asked for, so a controller stopped for seconds
+    inside a wait does not charge the bridge with its own stall; and before judging, whatever
+    already arrived is handled."""
+    _drain(lcm)
+    waited = 0.0
     while latest.count <= count:
-        remaining = deadline - time.monotonic()
-        if remaining <= 0:
+        if waited >= timeout:
+            _drain(lcm)  # one last look at what is queued
+            if latest.count > count:
+                break
             raise NoRobotError(f"no status on {channel} within {timeout:g} s ({what})")
-        lcm.HandleSubscriptions(max(1, int(remaining * 1000)))
+        ask = min(_WAIT_SLICE_S, timeout - waited)
+        started = time.monotonic()
+        lcm.HandleSubscriptions(max(1, int(ask * 1000)))
+        waited += min(time.monotonic() - started, ask)
     _drain(lcm)  # statuses queued behind it: answer the newest
     return latest.count
 
@@ -126,6 +150,9 @@ class ControlLoop:
         self.answered = 0
         self._answered_count = self._armed_count = 0
         self.compute = []
+        self._last_answer = None  # monotonic time of the last answer
+        self.max_answer_gap_s = 0.0  # the longest wall time between two answers
+        self.bridge_stopped = None  # what the bridge reported when it stopped taking commands
         self.realtime = None  # what `run_control` got of real-time scheduling
 
     def _warm_up(self, duration: float = 0.1) -> None:
@@ -184,26 +211,65 @@ class ControlLoop:
         self.simulator.AdvanceTo(max(t, self.context.get_time()))
         self.publisher.ForcedPublish(self._pub_context)
         self.compute.append(time.perf_counter() - started)
+        now = time.monotonic()
+        if self._last_answer is not None:
+            self.max_answer_gap_s = max(self.max_answer_gap_s, now - self._last_answer)
+        self._last_answer = now
         self.answered += 1
         self._answered_count = self.latest.count
         return t
 
+    def check_bridge(self) -> str | None:
+        """After answering: None while the bridge takes commands; once its latest status
+        reports damping, passive or e-stop, what it says (kept in ``bridge_stopped``)."""
+        msg = self.latest.msg
+        if msg is None or msg.mode not in STOPPED or not self.answered:
+            return None
+        gap = self.max_answer_gap_s
+        window = self.hw.hold_window_s
+        cause = (f"its watchdog tripped {msg.watchdog_trips} time(s)"
+                 if msg.watchdog_trips else "stopped")
+        if gap > window:
+            cause += (f"; this controller went {gap:.2f} s without answering, beyond the "
+                      f"{window * 1e3:.0f} ms hold window")
+        self.bridge_stopped = (f"the bridge is in {MODE_NAMES[msg.mode]} mode ({cause}) and "
+                               f"refuses commands: tqbot control --rearm to go on")
+        return self.bridge_stopped
+
+    def run(self, duration: float | None, status_timeout: float) -> None:
+        """Answers statuses until ``duration`` [s] of robot time, or until the bridge stops
+        taking commands (`check_bridge`); raises `NoRobotError` after ``status_timeout`` s of
+        waiting without a status."""
+        while True:
+            t = self.answer()
+            if duration is not None and t >= duration:
+                return
+            self.wait(status_timeout, "the bridge stopped answering")
+            if self.check_bridge() is not None:
+                return
+
     def summary(self) -> dict:
         compute_ms = np.array(self.compute) * 1e3 if self.compute else np.zeros(1)
+        msg = self.latest.msg
         return dict(statuses_answered=self.answered, controller_id=self.controller_id,
                     realtime=self.realtime,
                     controller_time_s=float(self.context.get_time()),
                     compute_ms_p50=float(np.percentile(compute_ms, 50)),
                     compute_ms_p99=float(np.percentile(compute_ms, 99)),
                     compute_ms_max=float(compute_ms.max()),
-                    skipped_statuses=int(self.latest.count - self.answered))
+                    max_answer_gap_ms=self.max_answer_gap_s * 1e3,
+                    skipped_statuses=int(self.latest.count - self.answered),
+                    bridge_mode=None if msg is None else MODE_NAMES[msg.mode],
+                    bridge_stopped=self.bridge_stopped)
 
 
 def run_control(scenario, gait="trot", policy=None, command=None, duration=None, lcm=None,
                 first_status_timeout: float = 10.0, status_timeout: float = 0.5,
                 rearm: bool = False, allow_outside: bool = False,
                 realtime_priority: int | None = None) -> dict:
-    """Runs the loop of the module docstring; returns `ControlLoop.summary`. Asks for
+    """Runs the loop of the module docstring; returns `ControlLoop.summary` (its
+    ``bridge_stopped`` is not None when the run ended on a bridge that stopped taking
+    commands; `tqbot control` then exits 1). Asks for
     real-time scheduling one priority below the bridge's (``realtime_priority``, default the
     scenario's ``hardware.realtime_priority``; the summary's ``realtime`` says what was
     granted)."""
@@ -216,11 +282,7 @@ def run_control(scenario, gait="trot", policy=None, command=None, duration=None,
         loop.wait(first_status_timeout, "is the bridge running?")
         loop.arm(rearm)
         loop.wait(status_timeout, "the bridge stopped answering")
-        while True:
-            t = loop.answer()
-            if duration is not None and t >= duration:
-                break
-            loop.wait(status_timeout, "the bridge stopped answering")
+        loop.run(duration, status_timeout)
     return loop.summary()
 
 
