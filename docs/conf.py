@@ -13,12 +13,20 @@ sys.path.insert(0, str(ROOT))
 
 project = "tqbot-drake"
 author = "the tqbot-drake developers"
+# The installed package's version (pyproject.toml), on every page: the sidebar's title and
+# the footer, which also names the licence (LICENSE, BSD-3-Clause as Drake's own).
+try:
+    from importlib.metadata import PackageNotFoundError, version as _version
+    release = version = _version("tqbot-drake")
+except PackageNotFoundError:  # a checkout that was never installed
+    release = version = "unreleased"
+copyright = f"2026, {author} · tqbot-drake {release} · BSD-3-Clause licence"
 extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.napoleon",
               "sphinx.ext.mathjax"]
 source_suffix = {".md": "markdown"}
 exclude_patterns = ["_build"]
 html_theme = "furo"
-html_title = "tqbot-drake"
+html_title = f"tqbot-drake {release}"
 myst_enable_extensions = ["dollarmath", "colon_fence"]
 myst_heading_anchors = 3
 autodoc_member_order = "bysource"

@@ -27,6 +27,13 @@ def test_docs_build_with_warnings_as_errors(tmp_path):
     # The API reference is generated from the docstrings: a LeafSystem and its ports show.
     api = (html / "api.html").read_text()
     assert "PolicySystem" in api and "CableForces" in api and "measured_joint_state" in api
+    # Every page names the project, its version and licence (the footer once read
+    # "Copyright ©" with nothing after it).
+    from importlib.metadata import version
+    for page in html.glob("*.html"):
+        text = page.read_text()
+        assert f"tqbot-drake {version('tqbot-drake')}" in text, page.name
+        assert "BSD-3-Clause" in text and "tqbot-drake developers" in text, page.name
 
 
 def test_readme_is_a_front_page_linking_every_docs_page():

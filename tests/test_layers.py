@@ -253,3 +253,23 @@ def test_deployment_needs_no_training_code(module):
     assert not closure[name] & {"rsl_rl", "tensordict", "ray", "cma"}
     internal = {b for a, b, _, _, _ in IMPORTS if a == name and b}
     assert not internal & {"rl.training", "rl.env", "rl.es", "rl.evaluate"}
+
+
+def test_bench_imports_without_the_learning_extras():
+    """`tqbot bench` on a base install (no torch, gymnasium, rsl-rl, cma): its module loads,
+    and the learning figures are reported as not installed (CI runs the command itself in a
+    clean venv without the extras)."""
+    import subprocess
+    import sys
+    code = ("import sys\n"
+            "for m in ('torch', 'gymnasium', 'rsl_rl', 'cma', 'tensordict', 'ray'):\n"
+            "    sys.modules[m] = None\n"
+            "import importlib.util\n"
+            "real = importlib.util.find_spec\n"
+            "importlib.util.find_spec = lambda name, *a: None if name in ('torch', "
+            "'gymnasium', 'rsl_rl', 'cma') else real(name, *a)\n"
+            "import tqbot_drake.bench as b\n"
+            "print(b.learning_installed())\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=ROOT, check=True).stdout.strip()
+    assert out == "False"

@@ -91,8 +91,10 @@ def test_bench_json_carries_every_key(capsys, tmp_path):
                 "cpg_alone_23s_wall_s", "controller_tick_us", "run_walk_overhead_ratio",
                 "policy_tick_us",
                 "rl_env_steps_per_s", "rl_env_overhead_ratio", "rl_vector_scaling",
-                "es_generation_scaling"):
+                "es_generation_scaling", "es_generation_scaling_spread"):
         assert key in results
+    low, high = results["es_generation_scaling_spread"]
+    assert low <= high
     assert set(results["rl_env_steps_per_s_at"]) == {"1/1000 s", "1/600 s", "1/500 s",
                                                      "1/300 s"}
 

@@ -19,7 +19,6 @@ from tqbot_drake.allocator import active
 from tqbot_drake.controller import make_controller
 from tqbot_drake.cpg import add_cpg, load_gait
 from tqbot_drake.experiments.cpg_topologies import END_TIME, SEQUENCE
-from tqbot_drake.rl.bench import run_rl_benchmarks
 from tqbot_drake.stand import build_standing_diagram
 from tqbot_drake.station import (
     add_plant,
@@ -260,6 +259,15 @@ def bench_controller(scenario, duration: float = 10.0, repeats: int = 3) -> dict
     return dict(controller_tick_us=float(np.median(walls)) / (duration * rate) * 1e6)
 
 
+#: Top-level modules the learning benchmarks import (the `[rl]` extras).
+LEARNING_MODULES = ("torch", "gymnasium", "rsl_rl", "cma", "yaml")
+
+
+def learning_installed() -> bool:
+    """Whether the learning extras (``tqbot-drake[rl]``) are importable here."""
+    return all(importlib.util.find_spec(m) is not None for m in LEARNING_MODULES)
+
+
 def run_benchmarks(scenario, duration: float = 2.0, repeats: int = 3,
                    walk_duration: float = 20.0, learning: bool = True) -> dict:
     """Every benchmark, as the JSON object of `tqbot bench --json` (without ``learning``, not
@@ -278,13 +286,15 @@ def run_benchmarks(scenario, duration: float = 2.0, repeats: int = 3,
     results.update(bench_controller(scenario, repeats=repeats))
     if not learning:
         results["rl"] = "not run (--no-learning)"
-    elif importlib.util.find_spec("torch") is None:  # the learning extras (tqbot-drake[rl])
-        results["rl"] = "not installed"
+    elif not learning_installed():
+        results["rl"] = "not installed (run as --no-learning)"
     else:
+        # Deferred: torch and the [rl] extras (a base install benches without them).
+        from tqbot_drake.rl.bench import run_rl_benchmarks
         results.update(run_rl_benchmarks(scenario, repeats, duration))
     results["allocator"] = active()  # every figure above ran on it (tqbot_drake.allocator)
     return results
 
 
-__all__ = ["run_benchmarks", "bench_station", "bench_cables", "bench_cpg", "bench_controller",
+__all__ = ["run_benchmarks", "learning_installed", "bench_station", "bench_cables", "bench_cpg", "bench_controller",
            "bench_run_walk", "build_bare_plant"]

@@ -104,7 +104,10 @@ def cmd_model(args) -> int:
 
 def cmd_bench(args) -> dict:
     # Deferred: pydrake (not on the robot's computer).
-    from tqbot_drake.bench import run_benchmarks
+    from tqbot_drake.bench import learning_installed, run_benchmarks
+    if not args.no_learning and not learning_installed():  # "rl" then says "not installed"
+        print('tqbot bench: the learning extras are not installed: running as --no-learning '
+              '(pip install "tqbot-drake[rl]" for the learning figures)', file=sys.stderr)
     return run_benchmarks(scenario(args), duration=args.duration, repeats=args.repeats,
                           walk_duration=args.walk_duration, learning=not args.no_learning)
 

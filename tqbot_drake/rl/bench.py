@@ -126,11 +126,17 @@ def bench_env_steps(scenario, steps: int = 100, repeats: int = 3,
 
 
 def bench_es_generation(scenario, population: int = 8, episodes: int = 2,
-                        episode_s: float = 1.0) -> dict:
+                        episode_s: float = 1.0, repeats: int = 3) -> dict:
     """``es_generation_scaling``: one ES generation of feedback-offset (``population``
     candidates and the mean, ``episodes`` episodes of ``episode_s`` each: the learner's cells,
-    one per candidate and episode, `generation_results`) on 2 worker processes over 1. Each
-    pool first runs the generation once (the workers build their envs), then it is timed."""
+    one per candidate and episode, `generation_results`) on 2 worker processes over 1.
+
+    Both pools are up for the whole benchmark and each runs the generation once untimed (its
+    workers build their envs and compile); then ``repeats`` timings each, interleaved (1, 2,
+    1, 2, …) so the machine's drift hits both alike. The figure is the ratio of the medians;
+    ``es_generation_scaling_spread`` is the range of the per-repeat ratios (pair k: 1-worker
+    timing k over 2-worker timing k). Two workers can give at most 2.0 on the same cells: a
+    single timing per pool once read 2.67 here (11.44 s against 4.28 s)."""
     config = load_config(data=f"es: {{population: {population}, episodes_per_candidate: "
                               f"{episodes}, episode_s: {episode_s}}}")
     task = make_task("feedback-offset", config)
@@ -145,15 +151,22 @@ def bench_es_generation(scenario, population: int = 8, episodes: int = 2,
     common = dict(task=task.name, config=yaml.safe_dump(config, sort_keys=True),
                   scenario=scenario_yaml, terrain_seed=12345, terrain_scale=None)
     thetas = [0.1 * rng.standard_normal(n) for _ in range(population + 1)]
-    walls = {}
-    for workers in (1, 2):
-        with worker_pool(workers) as pool:
+    walls = {1: [], 2: []}
+    with worker_pool(1) as one, worker_pool(2) as two:
+        pools = {1: one, 2: two}
+        for workers, pool in pools.items():  # warm-up: env builds, first calls
             generation_results(thetas, generation, common, workers=workers, pool=pool)
-            start = time.perf_counter()
-            generation_results(thetas, generation, common, workers=workers, pool=pool)
-            walls[workers] = time.perf_counter() - start
-    return dict(es_generation_s_1_worker=walls[1], es_generation_s_2_workers=walls[2],
-                es_generation_scaling=walls[1] / walls[2])
+        for _ in range(repeats):
+            for workers, pool in pools.items():
+                start = time.perf_counter()
+                generation_results(thetas, generation, common, workers=workers, pool=pool)
+                walls[workers].append(time.perf_counter() - start)
+    ratios = np.array(walls[1]) / np.array(walls[2])
+    return dict(es_generation_s_1_worker=float(np.median(walls[1])),
+                es_generation_s_2_workers=float(np.median(walls[2])),
+                es_generation_scaling=float(np.median(walls[1]) / np.median(walls[2])),
+                es_generation_scaling_spread=[float(ratios.min()), float(ratios.max())],
+                es_generation_repeats=int(repeats))
 
 
 def run_rl_benchmarks(scenario, repeats: int = 3, duration: float = 2.0) -> dict:
@@ -165,7 +178,8 @@ def run_rl_benchmarks(scenario, repeats: int = 3, duration: float = 2.0) -> dict
     results.update(bench_env_steps(scenario, steps=steps, repeats=repeats))
     results.update(bench_vector(steps=steps, repeats=repeats))
     # 2 episodes of duration/2 per candidate: a candidate simulates `duration` in all.
-    results.update(bench_es_generation(scenario, episodes=2, episode_s=duration / 2))
+    results.update(bench_es_generation(scenario, episodes=2, episode_s=duration / 2,
+                                       repeats=repeats))
     return results
 
 
