@@ -16,7 +16,8 @@ author = "the tqbot-drake developers"
 # The installed package's version (pyproject.toml), on every page: the sidebar's title and
 # the footer, which also names the licence (LICENSE, BSD-3-Clause as Drake's own).
 try:
-    from importlib.metadata import PackageNotFoundError, version as _version
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as _version
     release = version = _version("tqbot-drake")
 except PackageNotFoundError:  # a checkout that was never installed
     release = version = "unreleased"
