@@ -296,5 +296,5 @@ def run_benchmarks(scenario, duration: float = 2.0, repeats: int = 3,
     return results
 
 
-__all__ = ["run_benchmarks", "learning_installed", "bench_station", "bench_cables", "bench_cpg", "bench_controller",
-           "bench_run_walk", "build_bare_plant"]
+__all__ = ["run_benchmarks", "learning_installed", "bench_station", "bench_cables",
+           "bench_cpg", "bench_controller", "bench_run_walk", "build_bare_plant"]
