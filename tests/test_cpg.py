@@ -219,7 +219,9 @@ def test_compiled_kernels_agree_with_the_pure_functions():
     lam16 = cpg.expand_leg_weights(lam4)
     new = x.copy()
     cpg._update_kernel(new, vector, lam4, network._edges, network._params)
-    rate = cpg.phase_rate(x[:16], lam16, vector, network._src, network._dst, network._weights)
+    src, dst = network._edges
+    weights = network._params[:src.size]
+    rate = cpg.phase_rate(x[:16], lam16, vector, src, dst, weights)
     np.testing.assert_allclose(new[64:], rate, atol=1e-12)
     np.testing.assert_allclose(new[:16], (x[:16] + network._dt * rate) % (2 * np.pi), atol=1e-12)
     np.testing.assert_allclose(new[16:32], vector[:16] + (x[16:32] - vector[:16])

@@ -393,6 +393,41 @@ def _stance_weight_kernel(phases, hip_rate, mu, out):
             out[leg] = 1.0 if d2 <= 0.0 else 0.0
 
 
+def cpg_kernel_parameters(topology: str = "divergent_2", rate_hz: float = 300.0,
+                          coupling_weight: float = COUPLING_WEIGHT):
+    """(edges (2, E), params) of `_update_kernel` for a topology and tick rate: the coupling
+    edges (source j, destination i), then their weights, dt, and the per-tick decay factors of
+    amplitudes and offsets. `CpgNetwork` and the fast loop (`tqbot_drake.fast_loop`) tick the
+    same kernel with these."""
+    adjacency = topology_matrix(topology)
+    dst, src = np.nonzero(adjacency)
+    weights = coupling_weight * adjacency[dst, src]
+    dt = 1.0 / rate_hz
+    edges = np.vstack([src.astype(np.int64), dst.astype(np.int64)])
+    params = np.concatenate([weights, [dt, np.exp(-AMPLITUDE_RATE * dt),
+                                       np.exp(-OFFSET_RATE * dt)]])
+    return edges, params
+
+
+def cpg_initial_state(gait: "Gait | None" = None, initial_phases=None) -> np.ndarray:
+    """The CPG's 80-entry state (phases, r_st, r_sw, x, phase rates) at a gait's values, the
+    phases at its lags (locked) unless given."""
+    gait = gait if gait is not None else load_gait("trot")
+    x0 = np.zeros(80)
+    x0[_PHASE] = gait.phase_lag if initial_phases is None else initial_phases
+    x0[_PHASE] %= 2 * np.pi
+    x0[_R_ST], x0[_R_SW], x0[_X] = (gait.amplitude_stance, gait.amplitude_swing, gait.offset)
+    x0[_RATE] = 2 * np.pi * gait.frequency_stance
+    return x0
+
+
+def soft_start(x) -> None:
+    """Zeroes a CPG state's amplitudes and offsets in place (`CpgNetwork.SetSoftStart`)."""
+    x[_R_ST] = 0.0
+    x[_R_SW] = 0.0
+    x[_X] = 0.0
+
+
 # --- Systems ---------------------------------------------------------------------------------
 
 # CpgNetwork discrete state layout.
@@ -433,30 +468,15 @@ class CpgNetwork(LeafSystem):
                  initial_gait: Gait | None = None, initial_phases=None,
                  coupling_weight: float = COUPLING_WEIGHT):
         super().__init__()
-        adjacency = topology_matrix(topology)
         self.topology = topology
-        self._dst, self._src = np.nonzero(adjacency)
-        self._weights = coupling_weight * adjacency[self._dst, self._src]
         self._dt = 1.0 / rate_hz
-        self._decay_r = np.exp(-AMPLITUDE_RATE * self._dt)
-        self._decay_x = np.exp(-OFFSET_RATE * self._dt)
-        gait = initial_gait if initial_gait is not None else load_gait("trot")
-        x0 = np.zeros(80)
-        x0[_PHASE] = gait.phase_lag if initial_phases is None else initial_phases
-        x0[_PHASE] %= 2 * np.pi
-        x0[_R_ST], x0[_R_SW], x0[_X] = (gait.amplitude_stance, gait.amplitude_swing,
-                                        gait.offset)
-        x0[_RATE] = 2 * np.pi * gait.frequency_stance
+        self._edges, self._params = cpg_kernel_parameters(topology, rate_hz, coupling_weight)
+        x0 = cpg_initial_state(initial_gait, initial_phases)
         self._state = self.DeclareDiscreteState(x0)
         self._gait = self.DeclareVectorInputPort("gait", Gait.VECTOR_SIZE)
         self._lambda = self.DeclareVectorInputPort("stance_weight", 4)
         self._feedback = self.DeclareVectorInputPort("feedback", FEEDBACK_SIZE)
         self._zero_feedback = np.zeros(FEEDBACK_SIZE)
-        self._src, self._dst = self._src.astype(np.int64), self._dst.astype(np.int64)
-        # Packed for `_update_kernel` (fewer arguments: a cheaper compiled call per tick).
-        self._edges = np.vstack([self._src, self._dst])
-        self._params = np.concatenate([self._weights, [self._dt, self._decay_r,
-                                                       self._decay_x]])
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._Update)
         # The whole state (80: phases, r_st, r_sw, x, phase rates) as a C++ output, so that
         # `add_cpg` can feed the internal feedback without a Python call per tick.
@@ -485,10 +505,7 @@ class CpgNetwork(LeafSystem):
     def SetSoftStart(self, context) -> None:
         """Starts this context's amplitudes and offsets at zero (set-points at the standing
         pose); they then grow to the gait's at a_r, a_x (time constant 50 ms)."""
-        x = context.get_mutable_discrete_state(self._state).get_mutable_value()
-        x[_R_ST] = 0.0
-        x[_R_SW] = 0.0
-        x[_X] = 0.0
+        soft_start(context.get_mutable_discrete_state(self._state).get_mutable_value())
 
     def CalcSetpoints(self, context, output: BasicVector):
         feedback = (self._feedback.Eval(context) if self._feedback.HasValue(context)

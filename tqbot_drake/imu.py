@@ -35,6 +35,46 @@ _QUAT, _GYRO, _ACCEL, _GYRO_BIAS, _ACCEL_BIAS, _TICK = (slice(0, 4), slice(4, 7)
 # Then 17–19: the last sample's v_W, 20: the time of the state it saw, 21: 1 once it exists.
 
 
+def imu_parameters(imu, rate_hz: float, source_time_step: float | None = None) -> np.ndarray:
+    """`_sample_kernel`'s parameters: bias random-walk steps, white-noise standard deviations
+    per sample, ranges, attitude noise, the sample period and the source's step (0: none).
+    `ImuSensor` and the fast loop (`tqbot_drake.fast_loop`) sample with the same kernel."""
+    return np.array([imu.gyro_bias_random_walk / np.sqrt(rate_hz),
+                     imu.accel_bias_random_walk / np.sqrt(rate_hz),
+                     imu.gyro_noise_density * np.sqrt(rate_hz),
+                     imu.accel_noise_density * np.sqrt(rate_hz), imu.gyro_range,
+                     imu.accel_range, imu.attitude_noise, 1.0 / rate_hz,
+                     source_time_step or 0.0])
+
+
+def imu_initial_state(imu, seed: int) -> np.ndarray:
+    """The sensor's 22-entry state before its first sample (level, at rest, initial biases
+    drawn from the seed)."""
+    initial = np.zeros(22)
+    initial[_QUAT] = [1, 0, 0, 0]
+    initial[_ACCEL] = -GRAVITY_W
+    bias = np.random.default_rng([int(seed), 0x1A9]).standard_normal(6)
+    initial[_GYRO_BIAS] = imu.gyro_initial_bias * bias[:3]
+    initial[_ACCEL_BIAS] = imu.accel_initial_bias * bias[3:]
+    return initial
+
+
+class ImuNoise:
+    """The IMU's standard normals as a pure function of (seed, sample index), drawn in blocks
+    of `_BLOCK` samples: ``noise(tick)`` (15: gyro, accel, their bias steps, attitude)."""
+
+    def __init__(self, seed: int):
+        self._seed = int(seed)
+        self._block_index, self._block = None, None
+
+    def __call__(self, tick: int) -> np.ndarray:
+        block_index, row = divmod(int(tick), _BLOCK)
+        if block_index != self._block_index:
+            rng = np.random.default_rng([self._seed, block_index])
+            self._block, self._block_index = rng.standard_normal((_BLOCK, 15)), block_index
+        return self._block[row]
+
+
 class ImuSensor(LeafSystem):
     """The IMU's measurement stage: noise, bias, saturation and sample-and-hold.
 
@@ -74,22 +114,10 @@ class ImuSensor(LeafSystem):
         super().__init__()
         self._imu = imu
         self._seed = int(seed)
-        self._gyro_white = imu.gyro_noise_density * np.sqrt(rate_hz)
-        self._accel_white = imu.accel_noise_density * np.sqrt(rate_hz)
-        self._gyro_walk = imu.gyro_bias_random_walk / np.sqrt(rate_hz)
-        self._accel_walk = imu.accel_bias_random_walk / np.sqrt(rate_hz)
-        self._params = np.array([self._gyro_walk, self._accel_walk, self._gyro_white,
-                                 self._accel_white, imu.gyro_range, imu.accel_range,
-                                 imu.attitude_noise, 1.0 / rate_hz,
-                                 source_time_step or 0.0])
-        self._block_index, self._block = None, None
+        self._params = imu_parameters(imu, rate_hz, source_time_step)
+        self._noise = ImuNoise(self._seed)
         self._true_motion = self.DeclareVectorInputPort("true_motion", 10)
-        initial = np.zeros(22)
-        initial[_QUAT] = [1, 0, 0, 0]
-        initial[_ACCEL] = -GRAVITY_W
-        bias = np.random.default_rng([self._seed, 0x1A9]).standard_normal(6)
-        initial[_GYRO_BIAS] = imu.gyro_initial_bias * bias[:3]
-        initial[_ACCEL_BIAS] = imu.accel_initial_bias * bias[3:]
+        initial = imu_initial_state(imu, self._seed)
         self._state = self.DeclareDiscreteState(initial)
         self.DeclarePeriodicDiscreteUpdateEvent(1.0 / rate_hz, 0.0, self._Sample)
         state_only = {self.xd_ticket()}
@@ -103,11 +131,7 @@ class ImuSensor(LeafSystem):
 
     def noise(self, tick: int) -> np.ndarray:
         """The 15 standard normals of sample `tick`: gyro, accel, their bias steps, attitude."""
-        block_index, row = divmod(int(tick), _BLOCK)
-        if block_index != self._block_index:
-            rng = np.random.default_rng([self._seed, block_index])
-            self._block, self._block_index = rng.standard_normal((_BLOCK, 15)), block_index
-        return self._block[row]
+        return self._noise(tick)
 
     def _Sample(self, context, discrete_state):
         x = discrete_state.get_mutable_vector(self._state).get_mutable_value()

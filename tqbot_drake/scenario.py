@@ -303,11 +303,52 @@ class Stand:
 
 
 @dataclass
+class Mujoco:
+    """MuJoCo's settings when ``physics.engine`` is ``mujoco`` (`tqbot_drake.mujoco_model`).
+
+    The robot, its cables, motors and ground are the same figures as Drake's (no second copy):
+    only how each engine solves contact differs, and these set MuJoCo's side of it. Contact is
+    soft in both: MuJoCo's through ``solref``/``solimp`` (acceleration-level, not a stiffness
+    in N/m), fitted to Drake's point contact on the standing robot and a drop
+    (docs/engines.md); friction is the ground's dynamic coefficient, as SAP uses.
+    """
+
+    # "implicitfast" integrates joint damping and the motors' velocity gains implicitly (what
+    # SAP does for the built-in PD); "Euler" and "RK4" are MuJoCo's explicit options.
+    integrator: str = _check("choice", "implicitfast",
+                             choices=("implicitfast", "implicit", "Euler", "RK4"))
+    # Friction cone: "elliptic" is the exact Coulomb cone (as Drake's), "pyramidal" cheaper.
+    cone: str = _check("choice", "elliptic", choices=("elliptic", "pyramidal"))
+    iterations: int = _check("positive", 50)  # constraint solver (Newton) iterations
+    ls_iterations: int = _check("positive", 20)  # its line-search iterations
+    tolerance: float = _check("positive", 1e-8)  # its convergence tolerance
+    # Contact solref (direct form: time constant [s], damping ratio) and solimp (d_min, d_max,
+    # width [m]): see docs/engines.md for the fit to Drake's standing penetration and rebound.
+    contact_time_constant: float = _check("positive", 0.005)
+    contact_damping_ratio: float = _check("positive", 1.0)
+    contact_solimp_dmin: float = _check("positive", 0.9)
+    contact_solimp_dmax: float = _check("positive", 0.95)
+    contact_solimp_width: float = _check("positive", 0.001)
+    impratio: float = _check("positive", 1.0)  # frictional-to-normal impedance ratio
+
+
+@dataclass
+class Physics:
+    """Which engine simulates the robot: Drake's MultibodyPlant (``plant``) or MuJoCo, behind
+    the same station ports (`tqbot_drake.station.make_station`)."""
+
+    engine: str = _check("choice", "drake", choices=("drake", "mujoco"))
+    mujoco: Mujoco = _sub(Mujoco)
+
+
+@dataclass
 class Scenario:
     """Everything one simulation of TQbot needs."""
 
     seed: int = 0  # the one random seed (IMU noise, randomised runs)
     rates: Rates = _sub(Rates)
+    # The physics engine (drake by default); the plant step is rates.plant_time_step for both.
+    physics: Physics = _sub(Physics)
     # Drake's plant settings. Its time_step must equal rates.plant_time_step (checked).
     # Output ports are computed on demand (use_sampled_output_ports false): a sampled plant
     # computes and stores contact results, reaction forces and accelerations at every step
@@ -393,6 +434,11 @@ def validate_scenario(scenario: Scenario) -> Scenario:
         if getattr(r, low) > getattr(r, high):
             raise ScenarioError(f"randomization.{low} = {getattr(r, low)} exceeds "
                                 f"randomization.{high} = {getattr(r, high)}")
+    m = scenario.physics.mujoco
+    if not 0 < m.contact_solimp_dmin <= m.contact_solimp_dmax < 1:
+        raise ScenarioError("physics.mujoco.contact_solimp_dmin <= contact_solimp_dmax, both in "
+                            f"(0, 1), must hold (got {m.contact_solimp_dmin}, "
+                            f"{m.contact_solimp_dmax})")
     validate_hardware_config(scenario.hardware)
     return scenario
 

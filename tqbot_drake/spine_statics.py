@@ -360,6 +360,40 @@ def closure_margin_grid(geometry: SpineGeometry, postures) -> np.ndarray:
     return margins.reshape(postures.shape[:-1])
 
 
+def statics_tick_setup(scenario, front_load=None):
+    """(points, params, state, command): what `_tick_kernel` needs for a scenario, and the
+    state (16) and winch command (20) it starts from (the neutral posture's statics).
+    `SpineCableStatics` and the fast loop (`tqbot_drake.fast_loop`) tick the same kernel."""
+    spine = scenario.robot.spine
+    geometry = SpineGeometry.from_scenario(scenario)
+    cables = spine.cables
+    period = 1.0 / scenario.rates.control_rate_hz
+    kp, kd = scenario.actuators.winch_kp, scenario.actuators.winch_kd
+    v = spine.variant()
+    # Everything a tick needs, packed for `_tick_kernel` (one compiled call per tick); the
+    # front load is (mass, p_Com, gravity in the middle frame), zero when not given.
+    mass, p_com, gravity = ((0.0, np.zeros(3), np.zeros(3)) if front_load is None else
+                            (float(front_load[0]), front_load[1], [0.0, 0.0, -9.81]))
+    points = np.vstack([geometry.outlets, geometry.attachments])
+    params = np.concatenate([
+        [cables.stiffness, cables.pretension_ratio, spine.winch_radius,
+         cables.max_rotation_rate * period, period, kp, kd,
+         scenario.actuators.effort_limit, float(cables.passive_compensation),
+         float(front_load is not None), mass], p_com, gravity,
+        [v.stiffness_roll, v.stiffness_pitch, v.stiffness_yaw],
+        geometry.neutral_lengths()]).astype(float)
+    neutral = solve_spine_statics(np.zeros(3), geometry, cables.stiffness,
+                                  cables.pretension_ratio, spine.winch_radius,
+                                  _external_load(np.zeros(3), params))
+    # State: posture (3), winch angles (4), tensions (4), winch rates (4), status (1); and
+    # the winch command it implies (20), a second group served by a C++ state output.
+    initial = np.concatenate([np.zeros(3), neutral.winch_angles, neutral.tensions,
+                              np.zeros(4), [0.0]])
+    command = np.concatenate([neutral.winch_angles, np.zeros(4), np.full(4, kp),
+                              np.full(4, kd), 2.0 * spine.winch_radius * neutral.tensions])
+    return points, params, initial, command
+
+
 class SpineCableStatics(LeafSystem):
     """Desired spine posture → rate-limited posture → statics → winch commands, at 300 Hz.
 
@@ -406,29 +440,9 @@ class SpineCableStatics(LeafSystem):
         self._cables = spine.cables
         self._winch_radius = spine.winch_radius
         self._period = 1.0 / scenario.rates.control_rate_hz
-        kp, kd = scenario.actuators.winch_kp, scenario.actuators.winch_kd
-        v = spine.variant()
-        # Everything a tick needs, packed for `_tick_kernel` (one compiled call per tick); the
-        # front load is (mass, p_Com, gravity in the middle frame), zero when not given.
-        mass, p_com, gravity = ((0.0, np.zeros(3), np.zeros(3)) if front_load is None else
-                                (float(front_load[0]), front_load[1], [0.0, 0.0, -9.81]))
-        self._points = np.vstack([self._geometry.outlets, self._geometry.attachments])
-        self._params = np.concatenate([
-            [self._cables.stiffness, self._cables.pretension_ratio, self._winch_radius,
-             spine.cables.max_rotation_rate * self._period, self._period, kp, kd,
-             scenario.actuators.effort_limit, float(self._cables.passive_compensation),
-             float(front_load is not None), mass], p_com, gravity,
-            [v.stiffness_roll, v.stiffness_pitch, v.stiffness_yaw],
-            self._geometry.neutral_lengths()]).astype(float)
-        neutral = self.solve(np.zeros(3))
-        # State: posture (3), winch angles (4), tensions (4), winch rates (4), status (1); and
-        # the winch command it implies (20), a second group served by a C++ state output.
-        initial = np.concatenate([np.zeros(3), neutral.winch_angles, neutral.tensions,
-                                  np.zeros(4), [0.0]])
+        self._points, self._params, initial, command = statics_tick_setup(scenario, front_load)
         self._state = self.DeclareDiscreteState(initial)
-        self._command = self.DeclareDiscreteState(np.concatenate([
-            neutral.winch_angles, np.zeros(4), np.full(4, kp), np.full(4, kd),
-            2.0 * self._winch_radius * neutral.tensions]))
+        self._command = self.DeclareDiscreteState(command)
         self._desired = self.DeclareVectorInputPort("desired_posture", 3)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
         self.DeclareStateOutputPort("winch_command", self._command)
@@ -526,7 +540,7 @@ def neutral_winch_command(scenario) -> np.ndarray:
 
 
 
-__all__ = ["neutral_winch_command",
+__all__ = ["neutral_winch_command", "statics_tick_setup",
            "SpineGeometry", "SpineStaticsError", "SpineStatics", "SpineCableStatics",
            "spine_rotation", "spine_posture", "rear_posture", "wire_vectors",
            "wire_structure_matrix", "closure_margin", "winch_angles",

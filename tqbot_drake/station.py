@@ -74,10 +74,11 @@ from tqbot_drake.model import (
 )
 from tqbot_drake.spine_statics import neutral_winch_command
 from tqbot_drake.terrain import (
+    START_CLEARANCE,
     RoughTerrain,
     add_rough_terrain,
     block_heights,
-    max_height_near,
+    start_lift,
 )
 
 PLANT_NAME = "plant"
@@ -419,22 +420,6 @@ def set_held_command(station, root_context, command) -> None:
     command = np.asarray(command, dtype=float)
     state = context.get_mutable_discrete_state(0)
     state.SetFromVector(np.tile(command, state.size() // command.size))
-
-
-START_CLEARANCE = 0.005  # [m] on rough ground, the feet start this far above the highest block
-FOOTPRINT_HALF_WIDTH = 0.75  # [m] the robot's footprint at any heading, from its centre
-
-
-def start_lift(scenario, xy=(0.0, 0.0), heights=None) -> float:
-    """[m] How far the standing pose starts above z = 0 at xy: on rough ground the highest
-    block within the robot's footprint (`FOOTPRINT_HALF_WIDTH`) plus `START_CLEARANCE`, so no
-    foot starts inside a block; it drops onto them. `heights` ((n, n)) defaults to those of
-    ``terrain.seed``."""
-    terrain = scenario.terrain
-    if terrain.kind != "rough":
-        return 0.0
-    heights = block_heights(terrain, terrain.seed) if heights is None else heights
-    return max_height_near(terrain, heights, xy, FOOTPRINT_HALF_WIDTH) + START_CLEARANCE
 
 
 def set_standing_state(station, root_context, scenario, xy=(0.0, 0.0), heading: float = 0.0,

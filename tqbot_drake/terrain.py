@@ -58,6 +58,22 @@ def max_height_near(terrain, heights, xy, half_width: float) -> float:
     return float(np.max(np.asarray(heights)[np.ix_(near_x, near_y)]))
 
 
+START_CLEARANCE = 0.005  # [m] on rough ground, the feet start this far above the highest block
+FOOTPRINT_HALF_WIDTH = 0.75  # [m] the robot's footprint at any heading, from its centre
+
+
+def start_lift(scenario, xy=(0.0, 0.0), heights=None) -> float:
+    """[m] How far the standing pose starts above z = 0 at xy: on rough ground the highest
+    block within the robot's footprint (`FOOTPRINT_HALF_WIDTH`) plus `START_CLEARANCE`, so no
+    foot starts inside a block; it drops onto them. `heights` ((n, n)) defaults to those of
+    ``terrain.seed``."""
+    terrain = scenario.terrain
+    if terrain.kind != "rough":
+        return 0.0
+    heights = block_heights(terrain, terrain.seed) if heights is None else heights
+    return max_height_near(terrain, heights, xy, FOOTPRINT_HALF_WIDTH) + START_CLEARANCE
+
+
 @dataclasses.dataclass
 class RoughTerrain:
     """The blocks of the tile in a plant: what `set_heights` and `height_at` need."""

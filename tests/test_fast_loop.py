@@ -1,0 +1,75 @@
+"""The fast loop (`tqbot_drake.fast_loop`) against the Diagrams it stands in for: the same
+kernels in the same order give the same set-points and motor commands, tick by tick."""
+
+import numpy as np
+import pytest
+
+from tqbot_drake.controller import gait_schedule, make_controller
+from tqbot_drake.cpg import load_gait
+from tqbot_drake.fast_loop import FastController, event_times
+from tqbot_drake.scenario import load_scenario
+
+
+def _drake_and_fast(scenario, schedule, seconds, feedback_at):
+    """Each tick's (Drake, fast) command and set-points, with the feedback input set to
+    ``feedback_at(k)`` before advancing to tick k."""
+    from pydrake.systems.analysis import Simulator
+    controller = make_controller(scenario, schedule)
+    simulator = Simulator(controller)
+    context = simulator.get_mutable_context()
+    cpg = controller.GetSubsystemByName("cpg")
+    cpg.SetSoftStart(cpg.GetMyMutableContextFromRoot(context))
+    controller.GetInputPort("imu.attitude").FixValue(context, [1.0, 0.0, 0.0, 0.0])
+    controller.GetInputPort("imu.angular_velocity").FixValue(context, np.zeros(3))
+    feedback_port = controller.GetInputPort("feedback")
+    fast = FastController(scenario, schedule)
+    fast.soft_start()
+    simulator.Initialize()
+    period = 1.0 / scenario.rates.control_rate_hz
+    rows = []
+    times = event_times(period, 0.0, seconds)
+    for k, t in enumerate(times):
+        feedback = feedback_at(k)
+        feedback_port.FixValue(context, feedback)
+        if k:
+            # Drake runs the events at t_{k-1} at the start of this advance, with the input
+            # as it is now (they are left pending by the advance that ended at t_{k-1}).
+            simulator.AdvanceTo(t)
+            fast.tick(times[k - 1], feedback)
+        drake = controller.GetOutputPort("tqbot.command").Eval(context)
+        setpoints = controller.GetOutputPort("setpoints").Eval(context)
+        rows.append((drake.copy(), fast.command(t, feedback), setpoints.copy(),
+                     fast.setpoints(t, feedback).copy()))
+        if not scenario.robot.spine.model == "cables":
+            np.testing.assert_allclose(
+                fast.spine_joint_command(t, feedback),
+                controller.GetOutputPort("spine.joint_command").Eval(context), atol=1e-9)
+    return rows
+
+
+@pytest.mark.parametrize("spine", ["cables", "joints"])
+def test_fast_controller_matches_the_controller_diagram_tick_by_tick(spine):
+    """3 s: a walk switching to a trot at 1.5 s, with a feedback that changes every 0.1 s
+    (offsets, amplitudes, phases; and the spine posture through it): every command entry and
+    set-point within 1e-9 of the Diagram's at every one of the 900 ticks."""
+    scenario = load_scenario(data=f"robot: {{spine: {{model: {spine}}}}}")
+    schedule = [(0.0, load_gait("walk")), (1.5, load_gait("trot"))]
+    rng = np.random.default_rng(5)
+    changes = [0.05 * rng.standard_normal(45) for _ in range(31)]
+    rows = _drake_and_fast(scenario, schedule, 3.0, lambda k: changes[k // 30])
+    assert len(rows) == 900
+    worst_command = max(np.abs(d - f).max() for d, f, _, _ in rows)
+    worst_setpoint = max(np.abs(d - f).max() for _, _, d, f in rows)
+    assert worst_command <= 1e-9 and worst_setpoint <= 1e-9, (worst_command, worst_setpoint)
+    # The comparison is not vacuous: the commands moved, and the winches followed the spine.
+    commands = np.array([d for d, _, _, _ in rows])
+    assert np.ptp(commands[:, :12], axis=0).min() > 0.05
+    if spine == "cables":
+        assert np.ptp(commands[:, 12:16], axis=0).min() > 0.01
+
+
+def test_event_times_are_drakes_k_times_period():
+    times = event_times(1.0 / 300, 0.0, 0.02)
+    assert times == [k * (1.0 / 300) for k in range(6)]
+    assert event_times(0.001, 0.005, 0.007) == [0.005, 0.006]
+    assert gait_schedule("trot")[0][0] == 0.0

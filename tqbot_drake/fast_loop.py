@@ -1,0 +1,350 @@
+"""The fast loop: the walking controller's math and MuJoCo's physics stepped without Drake
+systems, for training at many samples a second.
+
+Users analyse and swap the controller as LeafSystems (`tqbot_drake.controller`); this module
+calls the very same compiled kernels those systems tick — the CPG's (`cpg._update_kernel`,
+`_setpoints_kernel`, `_stance_weight_kernel`), the spine statics' (`spine_statics._tick_kernel`),
+the IMU's (`imu._sample_kernel`) — in the order a Drake Simulator runs them, so a test holds its
+set-points and motor commands to the Diagram's on the same inputs (`tests/test_fast_loop.py`).
+
+Timing follows Drake's discrete semantics exactly: each periodic stream (the plant step h, the
+300 Hz control tick, the IMU, the 50 Hz policy latch) has event times k·period; events at the
+same time see the values from before any of them (the station's command hold latches the
+controller's output computed from its state before its own tick; a plant step uses the command
+held before the step), and a run that advances to time t leaves the events at t for the next
+advance. `FastController` is the controller; `FastWalker` closes the loop around a
+`tqbot_drake.mujoco_model.MujocoStepper`.
+"""
+
+import bisect
+
+import numpy as np
+
+from tqbot_drake.actuators import NUM_ACTUATORS, default_gains
+from tqbot_drake.controller import SPINE_ROLL_SIGN, leg_command_map, spine_joint_map
+from tqbot_drake.cpg import (
+    FEEDBACK_SIZE,
+    HIPS,
+    NUM_OUTPUTS,
+    _setpoints_kernel,
+    _stance_weight_kernel,
+    _update_kernel,
+    cpg_initial_state,
+    cpg_kernel_parameters,
+    soft_start,
+)
+from tqbot_drake.imu import ImuNoise, _sample_kernel, imu_initial_state, imu_parameters
+from tqbot_drake.spine_drive import LEG_COMMAND_SIZE
+from tqbot_drake.spine_statics import _tick_kernel, statics_tick_setup
+
+_PHASES, _RATES = slice(0, 16), slice(64, 80)
+
+
+class FastController:
+    """The controller subdiagram (`tqbot_drake.controller.make_controller`) as plain state and
+    kernels: gait schedule → CPG ⇄ internal feedback → leg command map, and the spine drive
+    (cable statics) or the joint spine's servo targets.
+
+    `command` and `setpoints` are what the Diagram outputs at a tick time before its tick
+    (what the station's hold latches there); `tick` then advances the state as the Diagram's
+    discrete updates at that time do.
+
+    Args:
+        scenario: the `Scenario` (rates, gains, spine).
+        schedule: [(start, Gait), ...] as for `make_controller`.
+        topology, initial_phases: the CPG's.
+    """
+
+    def __init__(self, scenario, schedule, topology: str = "divergent_2", initial_phases=None):
+        if not schedule or schedule[0][0] != 0:
+            raise ValueError("a gait schedule starts at t = 0")
+        self.scenario = scenario
+        rate = scenario.rates.control_rate_hz
+        self.period = 1.0 / rate
+        self.schedule = list(schedule)
+        self._times = [float(t) for t, _ in schedule]
+        self._gaits = [np.ascontiguousarray(g.as_vector()) for _, g in schedule]
+        self._offsets = [np.ascontiguousarray(g.stance_phase_offset, dtype=float)
+                         for _, g in schedule]
+        self._edges, self._params = cpg_kernel_parameters(topology, rate)
+        self.cpg = cpg_initial_state(schedule[0][1], initial_phases)
+        self._A, self._b = leg_command_map(scenario)
+        self.cables = scenario.robot.spine.model == "cables"
+        if self.cables:
+            self._points, self._statics_params, self.statics, self.winch = \
+                statics_tick_setup(scenario)
+        else:
+            kp, kd = default_gains(scenario)
+            self.winch = np.concatenate([np.zeros(8), kp[12:], kd[12:], np.zeros(4)])
+            self._spine_joints = spine_joint_map(scenario.robot.spine.configuration)
+        self._spine_select = np.zeros((3, NUM_OUTPUTS))
+        self._spine_select[:, :3] = np.diag([SPINE_ROLL_SIGN, 1.0, 1.0])
+        self._lam = np.empty(4)
+        self._set = np.empty(NUM_OUTPUTS)
+
+    def soft_start(self) -> None:
+        """Amplitudes and offsets from zero (`CpgNetwork.SetSoftStart`)."""
+        soft_start(self.cpg)
+
+    def entry(self, time: float) -> int:
+        """The schedule entry in force at ``time`` (`GaitScheduler.index`)."""
+        return bisect.bisect_right(self._times, time) - 1
+
+    def stance_weight(self, time: float) -> np.ndarray:
+        """λ per leg from the CPG's current state (`InternalFeedback`)."""
+        _stance_weight_kernel(self.cpg[_PHASES], self.cpg[_RATES][HIPS],
+                              self._offsets[self.entry(time)], self._lam)
+        return self._lam
+
+    def setpoints(self, time: float, feedback) -> np.ndarray:
+        """θ (15) of the current state with ``feedback`` (45)."""
+        lam = self.stance_weight(time)
+        _setpoints_kernel(self.cpg, lam, feedback, self._set)
+        return self._set
+
+    def command(self, time: float, feedback) -> np.ndarray:
+        """The 80-entry motor command the controller outputs now."""
+        leg = self._A @ self.setpoints(time, feedback) + self._b
+        out = np.empty(5 * NUM_ACTUATORS)
+        for field in range(5):
+            out[16 * field:16 * field + 12] = leg[12 * field:12 * (field + 1)]
+            out[16 * field + 12:16 * (field + 1)] = self.winch[4 * field:4 * (field + 1)]
+        return out
+
+    def spine_joint_command(self, time: float, feedback) -> np.ndarray:
+        """The joint spine's servo targets (12), as ``spine.joint_command``."""
+        return self._spine_joints @ self.setpoints(time, feedback)
+
+    def tick(self, time: float, feedback) -> None:
+        """The controller's discrete updates at a tick time: the CPG and the spine statics,
+        both from the state before the tick."""
+        lam = self.stance_weight(time).copy()
+        if self.cables:
+            desired = self._spine_select @ self.setpoints(time, feedback)
+        gait = self._gaits[self.entry(time)]
+        _update_kernel(self.cpg, gait, lam, self._edges, self._params)
+        if self.cables and not _tick_kernel(self.statics, self.winch, desired, self._points,
+                                            self._statics_params):
+            raise ValueError(f"FastController: desired spine posture {desired} is not finite")
+
+    @property
+    def phases(self) -> np.ndarray:
+        return self.cpg[_PHASES]
+
+
+class FastImu:
+    """The IMU (`tqbot_drake.imu.ImuSensor`) as plain state: `sample` at its rate, from the
+    true motion (q_WB, ω_W, v_W) of the state the sample sees."""
+
+    def __init__(self, imu, rate_hz: float, seed: int, source_time_step: float):
+        self._params = imu_parameters(imu, rate_hz, source_time_step)
+        self._noise = ImuNoise(seed)
+        self.state = imu_initial_state(imu, seed)
+
+    def sample(self, motion, time: float) -> None:
+        _sample_kernel(self.state, self._noise(int(self.state[16])), motion, time,
+                       self._params)
+
+    @property
+    def attitude(self) -> np.ndarray:
+        return self.state[0:4]
+
+    @property
+    def angular_velocity(self) -> np.ndarray:
+        return self.state[4:7]
+
+
+class FastPolicyLatch:
+    """`tqbot_drake.rl.policy.PolicySystem`'s latch as plain state: at each policy event the
+    action becomes clip(prior + learned, −1, 1) and the feedback M·action + held entries.
+
+    Args:
+        feedback_map: M (45 × n_a) (`Task.feedback_map`).
+        prior: the prior action (n_a); held: the prior's held feedback (45).
+        actor: observation → learned action (deployed policy), or None (the env sets
+            ``learned`` before each advance).
+    """
+
+    def __init__(self, feedback_map, prior, held, actor=None):
+        self.map = np.asarray(feedback_map, dtype=float)
+        self.prior = np.asarray(prior, dtype=float)
+        self.held = np.asarray(held, dtype=float)
+        self.actor = actor
+        self.learned = np.zeros(self.prior.size)
+        self.reset()
+
+    def reset(self) -> None:
+        self.action = np.clip(self.prior, -1.0, 1.0)
+        self.feedback = self.map @ self.action + self.held
+
+    def latch(self, learned) -> None:
+        learned = np.asarray(learned, dtype=float)
+        if learned.shape != self.prior.shape or not np.all(np.isfinite(learned)):
+            raise ValueError(f"policy action must be {self.prior.size} finite values, got "
+                             f"{learned!r}")
+        self.action = np.clip(self.prior + learned, -1.0, 1.0)
+        self.feedback = self.map @ self.action + self.held
+
+
+class FastWalker:
+    """The walking diagram's loop — station (MuJoCo physics, command hold, IMU), controller and
+    an optional policy latch — stepped without Drake systems (module docstring).
+
+    Args:
+        scenario: the `Scenario` (its rates, actuators, IMU, spine).
+        schedule: the gait schedule; topology, initial_phases: the CPG's.
+        robot: the `MujocoRobot` (built from the scenario when None).
+        model: the `MjModel` to step (an env's own copy), default ``robot.model``.
+        policy: a `FastPolicyLatch` whose feedback drives the controller, or None (zero
+            feedback, or whatever ``feedback`` is set to).
+        policy_rate_hz: its rate.
+    """
+
+    def __init__(self, scenario, schedule, robot=None, model=None, topology="divergent_2",
+                 initial_phases=None, policy: FastPolicyLatch | None = None,
+                 policy_rate_hz: float = 50.0):
+        # Deferred: mujoco (the optional [mujoco] extra).
+        from tqbot_drake.mujoco_model import (
+            MujocoStepper,
+            a1_controls,
+            make_mujoco_robot,
+            pd_torques,
+        )
+        self._pd_torques, self._a1_controls = pd_torques, a1_controls
+        self.scenario = scenario
+        self.robot = robot if robot is not None else make_mujoco_robot(scenario)
+        self.stepper = MujocoStepper(self.robot, model)
+        self.controller = FastController(scenario, schedule, topology, initial_phases)
+        self._schedule_args = (schedule, topology, initial_phases)
+        rates = scenario.rates
+        self.h = rates.plant_time_step
+        self.imu = FastImu(scenario.imu, rates.imu_rate_hz, scenario.seed, self.h)
+        self.policy = policy
+        self._streams = {"plant": self.h, "control": 1.0 / rates.control_rate_hz,
+                         "imu": 1.0 / rates.imu_rate_hz}
+        if policy is not None:
+            self._streams["policy"] = 1.0 / policy_rate_hz
+        self.feedback = np.zeros(FEEDBACK_SIZE)  # without a policy: a constant feedback
+        self.latency = scenario.actuators.latency_ticks
+        r = self.robot
+        self._x = np.empty(r.nq_drake + r.nv_drake)
+        self._nq = r.nq_drake
+        self._scratch_ctrl = np.zeros(self.stepper.model.nu)
+        self._torques = np.zeros(NUM_ACTUATORS)
+        self.time = 0.0
+        self._next = {}
+        self.held = np.zeros(5 * NUM_ACTUATORS)
+
+    # --- state ---------------------------------------------------------------------------
+
+    def reset(self, x_drake, soft: bool = True) -> None:
+        """Time 0 with the robot at Drake-layout state ``x_drake``, the controller, IMU and
+        policy at their initial state (CPG soft start when ``soft``), the hold at the
+        controller's first command (as `tqbot_drake.walking.prepare_walk`)."""
+        schedule, topology, phases = self._schedule_args
+        self.controller = FastController(self.scenario, schedule, topology, phases)
+        if soft:
+            self.controller.soft_start()
+        s = self.scenario
+        self.imu = FastImu(s.imu, s.rates.imu_rate_hz, s.seed, self.h)
+        if self.policy is not None:
+            self.policy.reset()
+        d = self.stepper.data
+        d.qpos[:] = self.stepper.model.qpos0
+        d.qvel[:] = 0.0
+        d.qacc_warmstart[:] = 0.0
+        self.robot.set_drake_state(d, x_drake)
+        self.stepper.refresh()
+        self.time = 0.0
+        self._next = {name: 0 for name in self._streams}
+        first = self.controller.command(0.0, self.current_feedback())
+        self.held = first
+        self._delay = [first.copy() for _ in range(self.latency)]
+
+    def current_feedback(self) -> np.ndarray:
+        return self.policy.feedback if self.policy is not None else self.feedback
+
+    def state(self) -> np.ndarray:
+        """The robot's [q; v] in Drake's layout (the station's ``tqbot.state``)."""
+        d = self.stepper.data
+        return self.robot.drake_state(d.qpos, d.qvel, self._x)
+
+    def motion(self) -> np.ndarray:
+        """The middle segment's (q_WB, ω_W, v_W): the IMU's true motion."""
+        r, x = self.robot, self.state()
+        q0, v0 = r.base_q_drake, self._nq + r.base_v_drake
+        return np.concatenate([x[q0:q0 + 4], x[v0:v0 + 6]])
+
+    def measured_joint_state(self) -> np.ndarray:
+        """[q, dq, τ] (48) of the 16 motors, as the station's ``tqbot.measured_joint_state``:
+        τ the motor law at the held command and the current state."""
+        r, d = self.robot, self.stepper.data
+        if r.driver == "builtin_pd":
+            self._pd_torques(self.held, d.qpos, d.qvel, r.actuated_qpos, r.actuated_dof,
+                             self.stepper._effort, self._torques)
+        else:
+            self._a1_controls(self.held, d.qpos, d.qvel, r.actuated_qpos, r.actuated_dof,
+                              self.stepper._effort, self.stepper._corner, self.stepper._speed,
+                              self._scratch_ctrl, r.motor_actuators, self._torques)
+        return np.concatenate([d.qpos[r.actuated_qpos], d.qvel[r.actuated_dof], self._torques])
+
+    # --- time ----------------------------------------------------------------------------
+
+    def advance(self, t_end: float, observe=None) -> None:
+        """Runs every event group with time in [now, t_end) (Drake's AdvanceTo: the events at
+        t_end are left for the next advance). ``observe()`` builds the actor's observation at a
+        policy event (a policy with an actor)."""
+        streams, nxt = self._streams, self._next
+        while True:
+            t = min(k * streams[name] for name, k in nxt.items())
+            if t >= t_end:
+                break
+            due = [name for name, k in nxt.items() if k * streams[name] == t]
+            self._run_group(t, due, observe)
+            for name in due:
+                nxt[name] += 1
+        self.time = t_end
+
+    def _run_group(self, t, due, observe) -> None:
+        # Every read first (the values before any event of this group), then every update.
+        controller = self.controller
+        feedback = self.current_feedback()
+        new_held = controller.command(t, feedback) if "control" in due else None
+        if "plant" in due and not controller.cables:
+            self.stepper.servo_command[:] = controller.spine_joint_command(t, feedback)
+        motion = self.motion() if "imu" in due else None
+        learned = None
+        if "policy" in due:
+            learned = (self.policy.actor(observe()) if self.policy.actor is not None
+                       else self.policy.learned)
+        if "control" in due:
+            controller.tick(t, feedback)
+        if motion is not None:
+            self.imu.sample(motion, t)
+        if learned is not None:
+            self.policy.latch(learned)
+        if "plant" in due:
+            self.stepper.step(self.held)
+        if new_held is not None:
+            if self.latency:
+                self._delay.append(new_held)
+                self.held = self._delay.pop(0)
+            else:
+                self.held = new_held
+
+
+def event_times(period: float, start: float, end: float):
+    """The periodic stream's event times k·period in [start, end) (Drake's
+    ``offset + k·period`` with offset 0)."""
+    k = int(np.ceil(start / period))
+    if k * period < start:
+        k += 1
+    times = []
+    while k * period < end:
+        times.append(k * period)
+        k += 1
+    return times
+
+
+__all__ = ["FastController", "FastImu", "FastPolicyLatch", "FastWalker", "event_times",
+           "FEEDBACK_SIZE", "LEG_COMMAND_SIZE"]
