@@ -19,7 +19,7 @@ $(BASE): pyproject.toml | $(VENV)/bin/python
 	touch $(BASE)
 
 $(ALL): pyproject.toml | $(VENV)/bin/python
-	$(VENV)/bin/pip install --quiet --no-compile -e ".[rl,test,docs]"
+	$(VENV)/bin/pip install --quiet --no-compile -e ".[rl,mujoco,test,docs]"
 	touch $(ALL) $(BASE)
 
 install: $(ALL)
