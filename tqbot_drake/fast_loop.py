@@ -38,6 +38,7 @@ from tqbot_drake.spine_drive import LEG_COMMAND_SIZE
 from tqbot_drake.spine_statics import _tick_kernel, statics_tick_setup
 
 _PHASES, _RATES = slice(0, 16), slice(64, 80)
+_PLANT, _CONTROL, _IMU, _POLICY = 1, 2, 4, 8  # the event streams' bits in a group's mask
 
 
 class FastController:
@@ -232,7 +233,7 @@ class FastWalker:
         self._scratch_ctrl = np.zeros(self.stepper.model.nu)
         self._torques = np.zeros(NUM_ACTUATORS)
         self.time = 0.0
-        self._next = {}
+        self._times, self._horizon, self._group = None, 30.0, 0
         self.held = np.zeros(5 * NUM_ACTUATORS)
 
     # --- state ---------------------------------------------------------------------------
@@ -256,7 +257,9 @@ class FastWalker:
         self.robot.set_drake_state(d, x_drake)
         self.stepper.refresh()
         self.time = 0.0
-        self._next = {name: 0 for name in self._streams}
+        self._group = 0
+        if self._times is None:
+            self._extend_schedule(self._horizon)
         first = self.controller.command(0.0, self.current_feedback())
         self.held = first
         self._delay = [first.copy() for _ in range(self.latency)]
@@ -294,36 +297,62 @@ class FastWalker:
         """Runs every event group with time in [now, t_end) (Drake's AdvanceTo: the events at
         t_end are left for the next advance). ``observe()`` builds the actor's observation at a
         policy event (a policy with an actor)."""
-        streams, nxt = self._streams, self._next
         while True:
-            t = min(k * streams[name] for name, k in nxt.items())
+            if self._group >= len(self._times):
+                self._extend_schedule(max(t_end, self._horizon) + 10.0)
+            t = self._times[self._group]
             if t >= t_end:
                 break
-            due = [name for name, k in nxt.items() if k * streams[name] == t]
-            self._run_group(t, due, observe)
-            for name in due:
-                nxt[name] += 1
+            mask = self._masks[self._group]
+            if mask == _PLANT:  # a run of plant steps alone: one call
+                run = self._plant_runs[self._group]
+                last = min(self._group + run, int(np.searchsorted(self._times, t_end)))
+                self.stepper.step(self.held, last - self._group)
+                self._group = last
+                continue
+            self._run_group(t, mask, observe)
+            self._group += 1
         self.time = t_end
 
-    def _run_group(self, t, due, observe) -> None:
+    def _extend_schedule(self, horizon: float) -> None:
+        """The merged event groups of every stream up to ``horizon``: their times (each
+        stream's k·period, equal times one group) and which streams are due."""
+        bits = {"plant": _PLANT, "control": _CONTROL, "imu": _IMU, "policy": _POLICY}
+        times = {}
+        for name, period in self._streams.items():
+            for t in event_times(period, 0.0, horizon):
+                times[t] = times.get(t, 0) | bits[name]
+        self._times = np.array(sorted(times))
+        self._masks = np.array([times[t] for t in self._times], dtype=np.int64)
+        # For each group, how many plant-only groups start there (0 where it is not one).
+        runs = np.zeros(len(self._masks), dtype=np.int64)
+        count = 0
+        for g in range(len(self._masks) - 1, -1, -1):
+            count = count + 1 if self._masks[g] == _PLANT else 0
+            runs[g] = count
+        self._plant_runs = runs
+        self._horizon = horizon
+
+    def _run_group(self, t, mask, observe) -> None:
         # Every read first (the values before any event of this group), then every update.
         controller = self.controller
         feedback = self.current_feedback()
-        new_held = controller.command(t, feedback) if "control" in due else None
-        if "plant" in due and not controller.cables:
+        control, plant = mask & _CONTROL, mask & _PLANT
+        new_held = controller.command(t, feedback) if control else None
+        if plant and not controller.cables:
             self.stepper.servo_command[:] = controller.spine_joint_command(t, feedback)
-        motion = self.motion() if "imu" in due else None
+        motion = self.motion() if mask & _IMU else None
         learned = None
-        if "policy" in due:
+        if mask & _POLICY:
             learned = (self.policy.actor(observe()) if self.policy.actor is not None
                        else self.policy.learned)
-        if "control" in due:
+        if control:
             controller.tick(t, feedback)
         if motion is not None:
             self.imu.sample(motion, t)
         if learned is not None:
             self.policy.latch(learned)
-        if "plant" in due:
+        if plant:
             self.stepper.step(self.held)
         if new_held is not None:
             if self.latency:
