@@ -17,7 +17,7 @@ PACKAGE = ROOT / "tqbot_drake"
 # Third-party modules a function may import where it needs them: optional extras ([rl]) or
 # heavy to load, needed by few commands — and pydrake, which the robot's computer lacks.
 DEFERRABLE = {"torch", "ray", "serial", "matplotlib", "rsl_rl", "tensordict", "gymnasium",
-              "cma", "pydot", "pydrake", "yourdfpy", "nbformat", "selenium"}
+              "cma", "pydot", "pydrake", "yourdfpy", "nbformat", "selenium", "mujoco"}
 
 
 def _modules() -> dict:

@@ -228,8 +228,7 @@ def test_standing_height_and_motor_torques_match_drakes_station(driver):
     and fitted, not derived (docs/engines.md)."""
     from pydrake.systems.analysis import Simulator
 
-    from tqbot_drake.station import get_plant, make_station, set_standing_state, \
-        standing_command
+    from tqbot_drake.station import get_plant, make_station, set_standing_state, standing_command
     scenario = load_scenario(data=f"actuators: {{driver: {driver}}}")
     station = make_station(scenario, visual=False)
     simulator = Simulator(station)

@@ -34,6 +34,7 @@ from tqbot_drake.cpg import (
     soft_start,
 )
 from tqbot_drake.imu import ImuNoise, _sample_kernel, imu_initial_state, imu_parameters
+from tqbot_drake.mujoco_model import MujocoStepper, a1_controls, make_mujoco_robot, pd_torques
 from tqbot_drake.spine_drive import LEG_COMMAND_SIZE
 from tqbot_drake.spine_statics import _tick_kernel, statics_tick_setup
 
@@ -205,12 +206,6 @@ class FastWalker:
                  initial_phases=None, policy: FastPolicyLatch | None = None,
                  policy_rate_hz: float = 50.0):
         # Deferred: mujoco (the optional [mujoco] extra).
-        from tqbot_drake.mujoco_model import (
-            MujocoStepper,
-            a1_controls,
-            make_mujoco_robot,
-            pd_torques,
-        )
         self._pd_torques, self._a1_controls = pd_torques, a1_controls
         self.scenario = scenario
         self.robot = robot if robot is not None else make_mujoco_robot(scenario)

@@ -23,11 +23,11 @@ LAYERS = (
     # cables, statics, terrain, and the station (simulated, or the robot behind LCM).
     ("robot", ("scenario", "model", "leg_kinematics", "actuators", "imu", "cables",
                "spine_statics", "terrain", "cable_visual", "station", "stand",
-               "hardware_station")),
+               "hardware_station", "mujoco_model", "mujoco_station")),
     # The controller: CPG, its internal feedback, the spine drive.
     ("controller", ("cpg", "controller", "spine_drive")),
     # Walking composes station and controller with an optional feedback system handed to it.
-    ("walking", ("walking", "figures")),
+    ("walking", ("walking", "figures", "fast_loop")),
     # Learning: tasks, envs, the policy LeafSystem and its file, the learners.
     ("learning", ("rl", "rl.*")),
     # What runs on top: the robot over LCM, the studies.

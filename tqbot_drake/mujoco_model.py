@@ -35,6 +35,8 @@ import functools
 
 import numba
 import numpy as np
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
 
 from tqbot_drake.actuators import NUM_ACTUATORS, default_gains
 from tqbot_drake.cables import spine_cables
@@ -72,8 +74,6 @@ def mujoco_urdf(scenario) -> str:
 def _drake_layout(urdf: str, spine_stiffness: tuple):
     """Drake's state layout of the robot (joint name → index in its q and v) from the URDF."""
     # Deferred: pydrake's plant only for reading its ordering (the robot layer has pydrake).
-    from pydrake.multibody.parsing import Parser
-    from pydrake.multibody.plant import MultibodyPlant
     plant = MultibodyPlant(0.0)
     (instance,) = Parser(plant).AddModelsFromString(urdf, "urdf")
     plant.Finalize()
@@ -510,6 +510,39 @@ def pd_torques(command, qpos, qvel, qpos_index, dof_index, effort_limit, torques
         torques[i] = min(effort_limit, max(-effort_limit, tau))
 
 
+@numba.njit(cache=True)
+def _step_forces(command, qpos, qvel, ten_length, ten_velocity, ctrl, qfrc, ints, floats,
+                 torques, diagnostics):
+    """One step's motors and wires in one compiled call (`pd_controls` and `pd_torques`, or
+    `a1_controls`; then `cable_step_forces`), the set-up packed by `MujocoStepper`:
+    ints = mode (0 built-in PD, 1 A1), motors, wires, motor actuators, motor qpos, motor
+    dofs, tendons, wire actuators, winch qpos, winch dofs; floats = effort limit, corner
+    speed, speed limit, kp (motors), L0, r_w, k, c (wires)."""
+    mode, n, w = ints[0], ints[1], ints[2]
+    o = 3
+    actuators, qpos_index, dof_index = ints[o:o + n], ints[o + n:o + 2 * n], \
+        ints[o + 2 * n:o + 3 * n]
+    o += 3 * n
+    tendons, wire_actuators, winch_q, winch_dof = ints[o:o + w], ints[o + w:o + 2 * w], \
+        ints[o + 2 * w:o + 3 * w], ints[o + 3 * w:o + 4 * w]
+    effort, corner, speed = floats[0], floats[1], floats[2]
+    kp = floats[3:3 + n]
+    o = 3 + n
+    rest, radius, k, c = floats[o:o + w], floats[o + w:o + 2 * w], floats[o + 2 * w:o + 3 * w], \
+        floats[o + 3 * w:o + 4 * w]
+    if mode == 0:
+        pd_controls(command, kp, ctrl, actuators)
+        pd_torques(command, qpos, qvel, qpos_index, dof_index, effort, torques)
+    else:
+        a1_controls(command, qpos, qvel, qpos_index, dof_index, effort, corner, speed, ctrl,
+                    actuators, torques)
+    if w:
+        qfrc[:] = 0.0
+        cable_step_forces(ten_length, ten_velocity, qpos, qvel, tendons, winch_q, winch_dof,
+                          rest, radius, k, c, ctrl, wire_actuators, qfrc, diagnostics[0],
+                          diagnostics[1], diagnostics[2])
+
+
 class MujocoStepper:
     """Advances one `mujoco.MjData` by plant steps under a held 80-entry motor command: the
     motors (built-in PD or the explicit A1 model) and the wires evaluated at each step's start,
@@ -539,6 +572,18 @@ class MujocoStepper:
         self.tensions, self.lengths, self.slack = np.zeros(n), np.zeros(n), np.zeros(n)
         self.torques = np.zeros(NUM_ACTUATORS)
         self.servo_command = np.zeros(2 * len(robot.servo_actuators))
+        d = self.data
+        # The data's arrays never move: their views are taken once (an attribute read of
+        # MjData makes a new numpy view each time, measurable at every plant step).
+        self._views = (d.qpos, d.qvel, d.ten_length, d.ten_velocity, d.ctrl, d.qfrc_applied)
+        self._ints = np.concatenate([
+            [0 if self._builtin else 1, NUM_ACTUATORS, n], robot.motor_actuators,
+            robot.actuated_qpos, robot.actuated_dof, robot.cable_tendons,
+            robot.cable_actuators, robot.cable_winch_q, robot.cable_winch_dof]).astype(np.int64)
+        self._floats = np.concatenate([
+            [self._effort, self._corner, self._speed], self._kp, robot.cable_rest,
+            robot.cable_radius, robot.cable_stiffness, robot.cable_damping]).astype(float)
+        self._diagnostics = np.zeros((3, n))
 
     def step(self, command, steps: int = 1) -> None:
         """``steps`` plant steps holding ``command`` (80). Each is MuJoCo's split step:
@@ -547,33 +592,34 @@ class MujocoStepper:
         """
         d, m = self.data, self.model
         step1, step2 = self._mujoco.mj_step1, self._mujoco.mj_step2
+        if len(self.robot.servo_actuators):
+            for _ in range(steps):
+                step1(m, d)
+                self.apply(command)
+                step2(m, d)
+            return
+        qpos, qvel, length, rate, ctrl, qfrc = self._views
+        ints, floats, torques, diagnostics = self._ints, self._floats, self.torques, \
+            self._diagnostics
         for _ in range(steps):
             step1(m, d)
-            self.apply(command)
+            _step_forces(command, qpos, qvel, length, rate, ctrl, qfrc, ints, floats, torques,
+                         diagnostics)
             step2(m, d)
+        self.tensions[:], self.lengths[:], self.slack[:] = diagnostics
 
     def apply(self, command) -> None:
         """This step's controls and applied forces from the current state (between
         `mj_step1` and `mj_step2`, which leave the tendons' lengths and rates current)."""
         r, d = self.robot, self.data
-        if self._builtin:
-            pd_controls(command, self._kp, d.ctrl, r.motor_actuators)
-            pd_torques(command, d.qpos, d.qvel, r.actuated_qpos, r.actuated_dof,
-                       self._effort, self.torques)
-        else:
-            a1_controls(command, d.qpos, d.qvel, r.actuated_qpos, r.actuated_dof,
-                        self._effort, self._corner, self._speed, d.ctrl, r.motor_actuators,
-                        self.torques)
+        qpos, qvel, length, rate, ctrl, qfrc = self._views
+        _step_forces(command, qpos, qvel, length, rate, ctrl, qfrc, self._ints, self._floats,
+                     self.torques, self._diagnostics)
+        self.tensions[:], self.lengths[:], self.slack[:] = self._diagnostics
         if len(r.servo_actuators):
             n = len(r.servo_actuators)
             spine, s = r.scenario.robot.spine, self.servo_command
             d.ctrl[r.servo_actuators] = s[:n] + spine.servo_kd * s[n:] / spine.servo_kp
-        if len(r.cable_tendons):
-            d.qfrc_applied[:] = 0.0
-            cable_step_forces(d.ten_length, d.ten_velocity, d.qpos, d.qvel, r.cable_tendons,
-                              r.cable_winch_q, r.cable_winch_dof, r.cable_rest, r.cable_radius,
-                              r.cable_stiffness, r.cable_damping, d.ctrl, r.cable_actuators,
-                              d.qfrc_applied, self.tensions, self.lengths, self.slack)
 
     def refresh(self) -> None:
         """Recomputes the derived quantities (positions, tendon lengths, the wires' tensions

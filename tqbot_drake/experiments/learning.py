@@ -38,7 +38,6 @@ import yaml
 from tqbot_drake.atomic import write_text_atomic
 from tqbot_drake.cells import run_study
 from tqbot_drake.errors import UserError
-from tqbot_drake.rl.env import TqbotEnv
 from tqbot_drake.rl.es import STATE_FILE, train_es
 from tqbot_drake.rl.evaluate import (
     EPISODES_PER_TILE,
@@ -49,6 +48,7 @@ from tqbot_drake.rl.evaluate import (
     evaluation_result,
     plot_evaluation,
 )
+from tqbot_drake.rl.fast_env import make_env
 from tqbot_drake.rl.policy import TorchActor, load_policy_file, policy_file
 from tqbot_drake.rl.tasks import load_config, load_prior, make_task
 from tqbot_drake.scenario import load_scenario
@@ -79,7 +79,7 @@ def _env(task, terrain_seed, policy, duration, terrain=None, scenario_yaml=None)
             config, actor = load_config(), None
         config["env"]["episode_s"] = float(duration)
         scenario = load_scenario(data=scenario_yaml) if scenario_yaml else None
-        _ENVS[key] = TqbotEnv(task=task, scenario=scenario, config=config, terrain=terrain,
+        _ENVS[key] = make_env(task=task, scenario=scenario, config=config, terrain=terrain,
                               terrain_seed=terrain_seed, actor=actor)
     return _ENVS[key]
 

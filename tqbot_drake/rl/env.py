@@ -61,22 +61,12 @@ class SimulationDiverged(RuntimeError):
     """The simulation produced a non-finite state or Drake refused to continue."""
 
 
-class TqbotEnv(gym.Env):
-    """A learning task on the walking diagram (module docstring).
-
-    Args:
-        task: a name of `tqbot_drake.rl.tasks.TASK_NAMES`.
-        scenario: the robot and simulation (default scenario when None; copied).
-        config: the learning configuration (`load_config()` when None).
-        terrain: "flat" or "rough" (default: the task's: rough for feedback, flat for spine).
-        terrain_seed: first key of every rough tile this env draws; give each env of a vector
-            its own, and evaluation envs seeds that training never uses.
-        build_seed: draws what is fixed when the env is built (with randomisation on: the
-            command latency and the motor strength).
-        actor: a callable observation → action run inside the `PolicySystem` (the deployed
-            LeafSystem, e.g. a `TorchActor`): `step` then takes ``None``. Either way
-            ``info["action"]`` is the action applied (clipped to the action space).
-    """
+class _EnvBase(gym.Env):
+    """What every TQbot env shares, whatever simulates it: the task and configuration, the
+    per-env draws (randomised motor strength and latency), the episode's draws, rewards,
+    termination, the curriculum and the summaries. Subclasses build the simulation
+    (`_build`) and provide the hooks below; `TqbotEnv` (Drake's Diagram) and
+    `tqbot_drake.rl.fast_env.FastTqbotEnv` (MuJoCo through the fast loop) are the two."""
 
     metadata = {"render_modes": []}
 
@@ -93,12 +83,13 @@ class TqbotEnv(gym.Env):
         if scenario.terrain.kind == "rough":
             scenario.terrain.seed = self.terrain_seed
         self.randomization = scenario.randomization
+        self.motor_strength = 1.0
         if self.randomization.enabled:
             if scenario.actuators.driver != "builtin_pd":
                 raise ConfigError("randomization (motor strength) needs actuators.driver = "
                                  f"builtin_pd, not {scenario.actuators.driver!r}")
-            # Drawn once per env: both change what the diagram is built with (drake 1.51 keeps
-            # PD gains on the model, not in the Context).
+            # Drawn once per env: both change what the simulation is built with (drake 1.51
+            # keeps PD gains on the model, not in the Context).
             rng = np.random.default_rng([int(build_seed), 0x1A7E])
             r = self.randomization
             scenario.actuators.latency_ticks = int(rng.integers(0, r.latency_ticks_max + 1))
@@ -123,42 +114,9 @@ class TqbotEnv(gym.Env):
         #: the terrain curriculum's level (0 flat .. levels: the full ±height_range)
         self.curriculum_level = int(curriculum.get("start_level", 0)) if self._curriculum \
             else None
-
-        self.policy_system = PolicySystem(self.task, self.config, reference_positions(scenario),
-                                          actor)
         self._actor_inside = actor is not None
-        self.diagram, self.parts = make_walking_diagram(
-            scenario, self.task.gait_schedule(), feedback=self.policy_system, loggers=False,
-            visual=False)
-        self.simulator = Simulator(self.diagram)
-        self.context = self.simulator.get_mutable_context()
-        station = self.parts["station"]
-        self.plant = get_plant(station)
-        self.plant_context = self.plant.GetMyMutableContextFromRoot(self.context)
-        self.policy_context = self.policy_system.GetMyContextFromRoot(self.context)
-        self.terrain = find_rough_terrain(station, scenario)
-        self._scene_graph = station.GetSubsystemByName("scene_graph")
-        # Every state of the diagram is discrete (plant, CPG, holds, IMU, policy latch).
-        if self.context.num_abstract_states() or self.context.num_continuous_states():
-            raise RuntimeError("TqbotEnv's reset restores discrete state only; the walking "
-                               "diagram grew another kind of state")
-        self._default_discrete = self.context.get_discrete_state().Clone()
-        self._action_port = (None if self._actor_inside
-                             else self.diagram.GetInputPort("policy.action"))
-        self._action_state = self.policy_system.GetOutputPort("action")
-        self._command_port = (self.diagram.GetInputPort("policy.command")
-                              if self.task.num_commands else None)
-        self._observation_port = self.policy_system.GetOutputPort("observation")
-        self._measured_port = self.policy_system.GetInputPort("measured_joint_state")
-        self._query_port = self.plant.get_geometry_query_input_port()
-        instance = self.plant.GetModelInstanceByName(MODEL_NAME)
-        self._instance = instance
-        self._middle = self.plant.GetBodyByName("middle", instance)
-        self._feet = [self.plant.GetBodyByName(f"{leg}_foot", instance) for leg in LEG_NAMES]
-        self._contacts = GroundContacts(self.plant)
         self._foot_radius = scenario.robot.leg.foot_radius
-        self._leg_v = self._leg_velocity_indices()
-        self._nominal_mass = self._middle.default_mass()
+        self._build(actor)
 
         n_a = self.task.num_actions
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n_a,), dtype=np.float32)
@@ -168,6 +126,47 @@ class TqbotEnv(gym.Env):
             "privileged": gym.spaces.Box(-np.inf, np.inf, (PRIVILEGED_SIZE,), dtype=np.float32),
         })
         self._episode = None
+
+    # --- what a simulation provides (subclasses) ---------------------------------------------
+
+    def _build(self, actor) -> None:
+        """Builds the simulation; sets ``terrain`` (a `RoughTerrain` or None) and ``prior``."""
+        raise NotImplementedError
+
+    def _restart(self) -> None:
+        """Time 0, every state at its default (before the episode's pose)."""
+        raise NotImplementedError
+
+    def _set_heights(self, heights) -> None:
+        """The rough tile's blocks at ``heights`` ((n, n) [m])."""
+        raise NotImplementedError
+
+    def _prepare(self, start, heading) -> None:
+        """The standing pose at ``start``, ``heading``; controller and hold at their start."""
+        raise NotImplementedError
+
+    def _apply_randomisation(self, friction: float, payload: float) -> None:
+        raise NotImplementedError
+
+    def _begin(self, command: float) -> None:
+        """The episode's first instant: zero learned action, the speed command set."""
+        raise NotImplementedError
+
+    def _advance(self, t: float, action) -> None:
+        """Simulates to ``t`` with the learned ``action`` (None with the actor inside)."""
+        raise NotImplementedError
+
+    def _latched_action(self) -> np.ndarray:
+        """The action the policy latched at this period's start (prior included, clipped)."""
+        raise NotImplementedError
+
+    def _measure(self) -> dict:
+        """The instant's raw measurements: ``R`` (3 × 3) and ``p`` of the middle segment,
+        ``v_W``, ``omega_W``, ``feet`` (4 × 3) [m], ``contact`` (4 bool), ``body_contact``,
+        ``leg_velocity`` (12), ``measured`` (48: the motors' [q, dq, τ]) and ``policy`` (the
+        actor's observation)."""
+        raise NotImplementedError
+
 
     # --- episode -------------------------------------------------------------------------------
 
@@ -181,9 +180,7 @@ class TqbotEnv(gym.Env):
         set from outside; else the env's own curriculum, or 1)."""
         super().reset(seed=seed)
         rng = self.np_random
-        context = self.context
-        context.SetTime(0.0)
-        context.SetDiscreteState(self._default_discrete)
+        self._restart()
         options = dict(options or {})
         tile_seed = options.get("tile_seed")
         if self.terrain is not None and (seed is not None or tile_seed is not None
@@ -192,8 +189,7 @@ class TqbotEnv(gym.Env):
             key = (self.terrain_seed, draw)
             scale = self._terrain_scale(options)
             if (key, scale) != (self.tile_key, self.tile_scale):
-                self.terrain.set_heights(self._scene_graph, context,
-                                         scale * block_heights(self.scenario.terrain, key))
+                self._set_heights(scale * block_heights(self.scenario.terrain, key))
                 self.tile_key, self.tile_scale = key, scale
             self._episodes_on_tile = 0
         self._episodes_on_tile += 1
@@ -212,19 +208,14 @@ class TqbotEnv(gym.Env):
                 raise ValueError(f"env reset: start_shift {options['start_shift']!r} must be "
                                  "two finite numbers [m]")
             start = start + shift
-        prepare_walk(self.parts, context, self.scenario, xy=start, heading=heading,
-                     heights=None if self.terrain is None else self.terrain.heights)
+        self._prepare(start, heading)
         randomised = self._randomise(rng)
-        if self._action_port is not None:
-            self._action_port.FixValue(context, np.zeros(self.task.num_actions))
-        if self._command_port is not None:
-            self._command_port.FixValue(context, [command])
-        self.simulator.Initialize()
+        self._begin(command)
         self._cos, self._sin = np.cos(heading), np.sin(heading)
         self._episode = dict(
             steps=0, tile=list(self.tile_key), heading=heading, command=command,
             start=start.copy(),
-            previous_action=np.clip(self.policy_system.prior, -1.0, 1.0),
+            previous_action=np.clip(self.prior, -1.0, 1.0),
             previous_leg_velocity=np.zeros(12), air_time=np.zeros(4),
             terms={k: 0.0 for k in self._reward_weights}, reward=0.0, distance=0.0,
             last_xy=start.copy(), roll=[], pitch=[], **randomised)
@@ -237,15 +228,7 @@ class TqbotEnv(gym.Env):
             return {}
         friction = float(rng.uniform(r.friction_min, r.friction_max))
         payload = float(rng.uniform(0.0, r.payload_max))
-        sg_context = self._scene_graph.GetMyMutableContextFromRoot(self.context)
-        inspector = self._scene_graph.model_inspector()
-        for geometry_id in self._contacts.foot_geometries():
-            props = ProximityProperties(inspector.GetProximityProperties(geometry_id))
-            props.UpdateProperty("material", "coulomb_friction",
-                                 CoulombFriction(friction, friction))
-            self._scene_graph.AssignRole(sg_context, self.plant.get_source_id(), geometry_id,
-                                         props, RoleAssign.kReplace)
-        self._middle.SetMass(self.plant_context, self._nominal_mass + payload)
+        self._apply_randomisation(friction, payload)
         return dict(friction=friction, payload_kg=payload, motor_strength=self.motor_strength,
                     latency_ticks=self.scenario.actuators.latency_ticks)
 
@@ -257,17 +240,12 @@ class TqbotEnv(gym.Env):
             if action is not None:
                 raise ValueError("this env's PolicySystem runs its own actor: step(None)")
         else:  # checked here, so a bad action is reported as such, not from inside AdvanceTo
-            self._action_port.FixValue(self.context, check_action(action, self.task.num_actions))
+            action = check_action(action, self.task.num_actions)
         episode["steps"] += 1
         t = episode["steps"] * self.dt
-        try:
-            self.simulator.AdvanceTo(t)
-        except RuntimeError as e:
-            raise SimulationDiverged(
-                f"{self.task.name}: the simulation failed at t = {t:.3f} s "
-                f"(tile {episode['tile']}, heading {episode['heading']:.3f}): {e}") from e
+        self._advance(t, action)
         # What the policy system latched (clipped to the action space) at this period's start.
-        action = self._action_state.Eval(self.policy_context).copy()
+        action = self._latched_action()
         observation, measured = self._observe()
         if not np.all(np.isfinite(observation["policy"])):
             raise SimulationDiverged(f"{self.task.name}: non-finite state at t = {t:.3f} s")
@@ -322,20 +300,16 @@ class TqbotEnv(gym.Env):
     def _observe(self):
         """(observation dict, measurements for rewards) at the current time."""
         episode = self._episode
-        plant, pc = self.plant, self.plant_context
-        X = plant.EvalBodyPoseInWorld(pc, self._middle)
-        V = plant.EvalBodySpatialVelocityInWorld(pc, self._middle)
-        R = X.rotation()
-        v_W = V.translational()
+        raw = self._measure()
+        R, p, v_W = raw["R"], raw["p"], raw["v_W"]
         c, s = self._cos, self._sin
         velocity = np.array([c * v_W[0] + s * v_W[1], -s * v_W[0] + c * v_W[1], v_W[2]])
-        omega_B = R.inverse().multiply(V.rotational())
+        omega_B = R.inverse().multiply(raw["omega_W"])
         rpy = RollPitchYaw(R).vector()[:2]  # R = R_z(yaw) R_y(pitch) R_x(roll), as the IMU's
-        p = X.translation()
         ground = self._ground_height(np.array([p[:2]]))[0]
-        feet = np.array([plant.EvalBodyPoseInWorld(pc, b).translation() for b in self._feet])
+        feet = raw["feet"]
         clearance = feet[:, 2] - self._foot_radius - self._ground_height(feet[:, :2])
-        contact, body_contact = self._contacts.classify(self._query_port.Eval(pc))
+        contact, body_contact = raw["contact"], raw["body_contact"]
         air = episode["air_time"]
         first_contact = contact & (air > 0)
         air_time = air.copy()
@@ -346,14 +320,13 @@ class TqbotEnv(gym.Env):
         episode["roll"].append(rpy[0])
         episode["pitch"].append(rpy[1])
         fell = metrics.detect_fall(np.array([rpy[0]]), np.array([rpy[1]]), [body_contact])
-        policy = self._observation_port.Eval(self.policy_context)
+        policy = raw["policy"]
         privileged = np.concatenate([velocity, [p[2] - ground], contact.astype(float),
                                      clearance, rpy])
-        v = plant.GetVelocities(pc, self._instance)
-        measured = dict(velocity=velocity, omega_B=omega_B, leg_velocity=v[self._leg_v],
+        measured = dict(velocity=velocity, omega_B=omega_B, leg_velocity=raw["leg_velocity"],
                         first_contact=first_contact, air_time=air_time,
                         body_contact=body_contact, fell=fell, position=p,
-                        joint_positions=self._measured_port.Eval(self.policy_context)[:16])
+                        joint_positions=raw["measured"][:16])
         return dict(policy=policy.astype(np.float32),
                     privileged=privileged.astype(np.float32)), measured
 
@@ -361,12 +334,6 @@ class TqbotEnv(gym.Env):
         if self.terrain is None:
             return np.zeros(len(xy))
         return self.terrain.height_at(xy)
-
-    def _leg_velocity_indices(self) -> np.ndarray:
-        v_global = list(self.plant.GetVelocitiesFromArray(
-            self._instance, np.arange(self.plant.num_velocities())))
-        return np.array([v_global.index(self.plant.GetJointByName(
-            j, self._instance).velocity_start()) for j in ACTUATED_JOINTS[:12]])
 
     def _info(self) -> dict:
         e = self._episode
@@ -387,6 +354,123 @@ class TqbotEnv(gym.Env):
                     stability_value=stability, fell=fall_reason is not None,
                     fall_reason=fall_reason, command=e["command"], tile=e["tile"],
                     heading=e["heading"], terrain_scale=self.tile_scale)
+
+
+class TqbotEnv(_EnvBase):
+    """A learning task on the walking diagram (module docstring).
+
+    Args:
+        task: a name of `tqbot_drake.rl.tasks.TASK_NAMES`.
+        scenario: the robot and simulation (default scenario when None; copied).
+        config: the learning configuration (`load_config()` when None).
+        terrain: "flat" or "rough" (default: the task's: rough for feedback, flat for spine).
+        terrain_seed: first key of every rough tile this env draws; give each env of a vector
+            its own, and evaluation envs seeds that training never uses.
+        build_seed: draws what is fixed when the env is built (with randomisation on: the
+            command latency and the motor strength).
+        actor: a callable observation → action run inside the `PolicySystem` (the deployed
+            LeafSystem, e.g. a `TorchActor`): `step` then takes ``None``. Either way
+            ``info["action"]`` is the action applied (clipped to the action space).
+    """
+
+    def _build(self, actor) -> None:
+        scenario = self.scenario
+        self.policy_system = PolicySystem(self.task, self.config, reference_positions(scenario),
+                                          actor)
+        self.prior = self.policy_system.prior
+        self.diagram, self.parts = make_walking_diagram(
+            scenario, self.task.gait_schedule(), feedback=self.policy_system, loggers=False,
+            visual=False)
+        self.simulator = Simulator(self.diagram)
+        self.context = self.simulator.get_mutable_context()
+        station = self.parts["station"]
+        self.plant = get_plant(station)
+        self.plant_context = self.plant.GetMyMutableContextFromRoot(self.context)
+        self.policy_context = self.policy_system.GetMyContextFromRoot(self.context)
+        self.terrain = find_rough_terrain(station, scenario)
+        self._scene_graph = station.GetSubsystemByName("scene_graph")
+        # Every state of the diagram is discrete (plant, CPG, holds, IMU, policy latch).
+        if self.context.num_abstract_states() or self.context.num_continuous_states():
+            raise RuntimeError("TqbotEnv's reset restores discrete state only; the walking "
+                               "diagram grew another kind of state")
+        self._default_discrete = self.context.get_discrete_state().Clone()
+        self._action_port = (None if self._actor_inside
+                             else self.diagram.GetInputPort("policy.action"))
+        self._action_state = self.policy_system.GetOutputPort("action")
+        self._command_port = (self.diagram.GetInputPort("policy.command")
+                              if self.task.num_commands else None)
+        self._observation_port = self.policy_system.GetOutputPort("observation")
+        self._measured_port = self.policy_system.GetInputPort("measured_joint_state")
+        self._query_port = self.plant.get_geometry_query_input_port()
+        instance = self.plant.GetModelInstanceByName(MODEL_NAME)
+        self._instance = instance
+        self._middle = self.plant.GetBodyByName("middle", instance)
+        self._feet = [self.plant.GetBodyByName(f"{leg}_foot", instance) for leg in LEG_NAMES]
+        self._contacts = GroundContacts(self.plant)
+        self._leg_v = self._leg_velocity_indices()
+        self._nominal_mass = self._middle.default_mass()
+
+    def _restart(self) -> None:
+        self.context.SetTime(0.0)
+        self.context.SetDiscreteState(self._default_discrete)
+
+    def _set_heights(self, heights) -> None:
+        self.terrain.set_heights(self._scene_graph, self.context, heights)
+
+    def _prepare(self, start, heading) -> None:
+        prepare_walk(self.parts, self.context, self.scenario, xy=start, heading=heading,
+                     heights=None if self.terrain is None else self.terrain.heights)
+
+    def _apply_randomisation(self, friction: float, payload: float) -> None:
+        sg_context = self._scene_graph.GetMyMutableContextFromRoot(self.context)
+        inspector = self._scene_graph.model_inspector()
+        for geometry_id in self._contacts.foot_geometries():
+            props = ProximityProperties(inspector.GetProximityProperties(geometry_id))
+            props.UpdateProperty("material", "coulomb_friction",
+                                 CoulombFriction(friction, friction))
+            self._scene_graph.AssignRole(sg_context, self.plant.get_source_id(), geometry_id,
+                                         props, RoleAssign.kReplace)
+        self._middle.SetMass(self.plant_context, self._nominal_mass + payload)
+
+    def _begin(self, command: float) -> None:
+        if self._action_port is not None:
+            self._action_port.FixValue(self.context, np.zeros(self.task.num_actions))
+        if self._command_port is not None:
+            self._command_port.FixValue(self.context, [command])
+        self.simulator.Initialize()
+
+    def _advance(self, t: float, action) -> None:
+        if action is not None:
+            self._action_port.FixValue(self.context, action)
+        try:
+            self.simulator.AdvanceTo(t)
+        except RuntimeError as e:
+            episode = self._episode
+            raise SimulationDiverged(
+                f"{self.task.name}: the simulation failed at t = {t:.3f} s "
+                f"(tile {episode['tile']}, heading {episode['heading']:.3f}): {e}") from e
+
+    def _latched_action(self) -> np.ndarray:
+        return self._action_state.Eval(self.policy_context).copy()
+
+    def _measure(self) -> dict:
+        plant, pc = self.plant, self.plant_context
+        X = plant.EvalBodyPoseInWorld(pc, self._middle)
+        V = plant.EvalBodySpatialVelocityInWorld(pc, self._middle)
+        feet = np.array([plant.EvalBodyPoseInWorld(pc, b).translation() for b in self._feet])
+        contact, body_contact = self._contacts.classify(self._query_port.Eval(pc))
+        v = plant.GetVelocities(pc, self._instance)
+        return dict(R=X.rotation(), p=X.translation(), v_W=V.translational(),
+                    omega_W=V.rotational(), feet=feet, contact=contact,
+                    body_contact=body_contact, leg_velocity=v[self._leg_v],
+                    measured=self._measured_port.Eval(self.policy_context),
+                    policy=self._observation_port.Eval(self.policy_context))
+
+    def _leg_velocity_indices(self) -> np.ndarray:
+        v_global = list(self.plant.GetVelocitiesFromArray(
+            self._instance, np.arange(self.plant.num_velocities())))
+        return np.array([v_global.index(self.plant.GetJointByName(
+            j, self._instance).velocity_start()) for j in ACTUATED_JOINTS[:12]])
 
 
 __all__ = ["TqbotEnv", "reference_positions", "SimulationDiverged", "PRIVILEGED_SIZE"]

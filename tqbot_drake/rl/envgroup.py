@@ -16,7 +16,7 @@ import traceback
 import numpy as np
 
 from tqbot_drake.cells import die_with_parent
-from tqbot_drake.rl.env import TqbotEnv
+from tqbot_drake.rl.fast_env import make_env
 from tqbot_drake.rl.tasks import ConfigError
 from tqbot_drake.scenario import load_scenario
 
@@ -66,7 +66,7 @@ class EnvGroup:
 
     def __init__(self, task, config, scenario_yaml, seeds, terrain=None):
         scenario = load_scenario(data=scenario_yaml) if scenario_yaml else load_scenario()
-        self.envs = [TqbotEnv(task, scenario, config, terrain=terrain, terrain_seed=seed,
+        self.envs = [make_env(task, scenario, config, terrain=terrain, terrain_seed=seed,
                               build_seed=seed) for seed in seeds]
         self.seeds = list(seeds)
         self._observations = None

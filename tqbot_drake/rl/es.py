@@ -41,7 +41,7 @@ from tqdm import tqdm
 
 from tqbot_drake.atomic import write_text_atomic
 from tqbot_drake.cells import ray_session, run_cells, worker_pool
-from tqbot_drake.rl.env import TqbotEnv
+from tqbot_drake.rl.fast_env import make_env
 from tqbot_drake.rl.policy import (
     POLICY_FILE,
     actor_observation_size,
@@ -167,7 +167,7 @@ def _env(cell):
         task = make_task(cell["task"], config)
         actor = LinearActor(FeatureSpec(task, config))
         scenario = load_scenario(data=cell["scenario"]) if cell.get("scenario") else None
-        env = TqbotEnv(task=cell["task"], scenario=scenario, config=config,
+        env = make_env(task=cell["task"], scenario=scenario, config=config,
                        terrain_seed=cell["terrain_seed"], actor=actor)
         _ENVS[key] = (env, actor)
     return _ENVS[key]

@@ -1,9 +1,9 @@
 """`tqbot evaluate`: a trained policy against the same gait without it, on the same terrains.
 
 Both arms run the deployed diagram — the policy is the `PolicySystem` LeafSystem with the
-checkpoint's actor inside (`TqbotEnv(actor=...)`); the baseline is the same diagram with zero
-feedback — over the same episodes: the same rough tiles (terrain seeds from a stream training
-never uses), start places, headings and commands.
+checkpoint's actor inside (`make_env(actor=...)`: `TqbotEnv`, or `FastTqbotEnv` on MuJoCo); the
+baseline is the same diagram with zero feedback — over the same episodes: the same rough tiles
+(terrain seeds from a stream training never uses), start places, headings and commands.
 """
 
 import copy
@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from tqbot_drake.atomic import write_text_atomic
-from tqbot_drake.rl.env import TqbotEnv
+from tqbot_drake.rl.fast_env import make_env
 from tqbot_drake.rl.policy import TorchActor, load_policy_file, policy_file
 from tqbot_drake.rl.tasks import ConfigError, load_prior, make_task
 
@@ -129,12 +129,12 @@ def evaluate(policy, episodes: int = 5, terrain: str | None = None, seed: int = 
         config["env"]["episode_s"] = float(duration)
     kwargs = dict(task=info["task"], scenario=scenario, terrain=terrain,
                   terrain_seed=EVAL_TERRAIN_SEED + seed)
-    with_policy, joints_policy = _run(TqbotEnv(actor=TorchActor(path), config=config, **kwargs),
+    with_policy, joints_policy = _run(make_env(actor=TorchActor(path), config=config, **kwargs),
                                       episodes, seed, external=False)
     if baseline == "none":
         base_config = copy.deepcopy(config)
         base_config["env"]["prior"], base_config["env"]["prior_feedback"] = "none", None
-        base_env, external, label = TqbotEnv(config=base_config, **kwargs), True, "no feedback"
+        base_env, external, label = make_env(config=base_config, **kwargs), True, "no feedback"
     elif baseline == "constant" or baseline.startswith("constant:"):
         base_config = copy.deepcopy(config)
         name = baseline.partition(":")[2]
@@ -147,7 +147,7 @@ def evaluate(policy, episodes: int = 5, terrain: str | None = None, seed: int = 
         # offsets are a constant for the amplitude policy too (the same episodes either way).
         feedback_task = make_task(info["task"], config).kind == "feedback"
         base_kwargs = dict(kwargs, task="feedback-all") if feedback_task else kwargs
-        base_env, external = TqbotEnv(config=base_config, **base_kwargs), True
+        base_env, external = make_env(config=base_config, **base_kwargs), True
         label = f"constant ({base_config['env']['prior']})"
     else:
         other = policy_file(baseline)
@@ -157,7 +157,7 @@ def evaluate(policy, episodes: int = 5, terrain: str | None = None, seed: int = 
                               f"{info['task']}")
         other_config = copy.deepcopy(other_info["config"])
         other_config["env"]["episode_s"] = config["env"]["episode_s"]
-        base_env = TqbotEnv(actor=TorchActor(other), config=other_config, **kwargs)
+        base_env = make_env(actor=TorchActor(other), config=other_config, **kwargs)
         external, label = False, str(other)
     baseline_episodes, joints_baseline = _run(base_env, episodes, seed, external=external)
     result = evaluation_result(with_policy, baseline_episodes, label, path, info["task"],
