@@ -227,10 +227,17 @@ def test_compiled_kernels_agree_with_the_pure_functions():
     np.testing.assert_allclose(new[16:32], vector[:16] + (x[16:32] - vector[:16])
                                * np.exp(-cpg.AMPLITUDE_RATE / 300.0), atol=1e-12)
     feedback = rng.normal(size=45) * 0.1
+    swing = rng.normal(size=30) * 0.1
     out = np.empty(15)
-    cpg._setpoints_kernel(x, lam4, feedback, out)
+    cpg._setpoints_kernel(x, lam4, feedback, swing, out)
     np.testing.assert_allclose(out, cpg.setpoints(x[:16], x[16:32], x[32:48], x[48:64], lam16,
-                                                  feedback), atol=1e-12)
+                                                  feedback, swing), atol=1e-12)
+    # Swing feedback acts on the legs in swing (λ = 0: legs 1 and 3) and nowhere else.
+    without = np.empty(15)
+    cpg._setpoints_kernel(x, lam4, feedback, np.zeros(30), without)
+    moved = np.flatnonzero(np.abs(out - without) > 1e-12) + 1  # oscillator numbers
+    legs = {int(cpg.OSCILLATOR_LEG[k]) for k in moved}
+    assert legs == {1, 3}
     phases, rates, mu = rng.uniform(0, 2 * np.pi, 4), rng.uniform(-3, 8, 4), rng.uniform(0, 3, 4)
     phases[0], mu[0] = 0.0, 0.0  # θ̇' = 0 case
     weight = np.empty(4)

@@ -22,6 +22,7 @@ def _drake_and_fast(scenario, schedule, seconds, feedback_at):
     controller.GetInputPort("imu.attitude").FixValue(context, [1.0, 0.0, 0.0, 0.0])
     controller.GetInputPort("imu.angular_velocity").FixValue(context, np.zeros(3))
     feedback_port = controller.GetInputPort("feedback")
+    swing_port = controller.GetInputPort("swing_feedback")
     fast = FastController(scenario, schedule)
     fast.soft_start()
     simulator.Initialize()
@@ -30,7 +31,8 @@ def _drake_and_fast(scenario, schedule, seconds, feedback_at):
     times = event_times(period, 0.0, seconds)
     for k, t in enumerate(times):
         feedback = feedback_at(k)
-        feedback_port.FixValue(context, feedback)
+        feedback_port.FixValue(context, feedback[:45])
+        swing_port.FixValue(context, feedback[45:])
         if k:
             # Drake runs the events at t_{k-1} at the start of this advance, with the input
             # as it is now (they are left pending by the advance that ended at t_{k-1}).
@@ -50,12 +52,13 @@ def _drake_and_fast(scenario, schedule, seconds, feedback_at):
 @pytest.mark.parametrize("spine", ["cables", "joints"])
 def test_fast_controller_matches_the_controller_diagram_tick_by_tick(spine):
     """3 s: a walk switching to a trot at 1.5 s, with a feedback that changes every 0.1 s
-    (offsets, amplitudes, phases; and the spine posture through it): every command entry and
-    set-point within 1e-9 of the Diagram's at every one of the 900 ticks."""
+    (offsets, amplitudes, phases, the swing offsets and amplitudes; and the spine posture
+    through it): every command entry and set-point within 1e-9 of the Diagram's at every one
+    of the 900 ticks."""
     scenario = load_scenario(data=f"robot: {{spine: {{model: {spine}}}}}")
     schedule = [(0.0, load_gait("walk")), (1.5, load_gait("trot"))]
     rng = np.random.default_rng(5)
-    changes = [0.05 * rng.standard_normal(45) for _ in range(31)]
+    changes = [0.05 * rng.standard_normal(75) for _ in range(31)]
     rows = _drake_and_fast(scenario, schedule, 3.0, lambda k: changes[k // 30])
     assert len(rows) == 900
     worst_command = max(np.abs(d - f).max() for d, f, _, _ in rows)

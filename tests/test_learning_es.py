@@ -11,7 +11,12 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("cma")
 
-from tqbot_drake.rl.tasks import ConfigError, load_config, make_task  # noqa: E402
+from tqbot_drake.rl.tasks import (  # noqa: E402
+    ConfigError,
+    full_feedback,
+    load_config,
+    make_task,
+)
 from tqbot_drake.terrain import block_heights  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -50,7 +55,7 @@ def test_prior_is_resolved_into_the_config_and_mapped_to_each_tasks_actions():
         make_task("feedback-offset", rough).prior_action(rough)
     every = make_task("feedback-all", rough)
     np.testing.assert_allclose(every.feedback_map(rough) @ every.prior_action(rough),
-                               rough["env"]["prior_feedback"], atol=1e-12)
+                               full_feedback(rough["env"]["prior_feedback"]), atol=1e-12)
     assert not np.any(every.held_feedback(rough))
     # Held instead (env.prior_outside: hold): the offsets are the action, the amplitudes and
     # phases are held, and together they are the whole prior.
@@ -58,7 +63,7 @@ def test_prior_is_resolved_into_the_config_and_mapped_to_each_tasks_actions():
     offset = make_task("feedback-offset", held)
     action, rest = offset.prior_action(held), offset.held_feedback(held)
     np.testing.assert_allclose(offset.feedback_map(held) @ action + rest,
-                               held["env"]["prior_feedback"], atol=1e-12)
+                               full_feedback(held["env"]["prior_feedback"]), atol=1e-12)
     assert not np.any(rest[:15]) and rest[15 + 7] == pytest.approx(-0.15)
     assert not np.any(offset.held_feedback(rough))  # refuse: nothing is held
     with pytest.raises(ConfigError, match="prior_outside must be refuse or hold"):
@@ -158,7 +163,7 @@ def test_es_trains_resumes_and_exports_a_policy_the_leafsystem_loads(tmp_path, s
     assert system.metadata["learner"] == "es" and system.metadata["iteration"] == 2
     spec = __import__("tqbot_drake.rl.es", fromlist=["FeatureSpec"]).FeatureSpec(
         system.task, system.config)
-    x = np.random.default_rng(2).normal(size=system.get_output_port(2).size())
+    x = np.random.default_rng(2).normal(size=system.GetOutputPort("observation").size())
     np.testing.assert_allclose(system._actor(x), LinearActor(spec, state["optimizer"].mean)(x),
                                rtol=1e-5, atol=1e-5)
     np.testing.assert_allclose(system.prior, system.task.prior_action(config))

@@ -52,13 +52,15 @@ def test_terrain_heights_in_range_seeded_and_distinct(small_scenario):
 
 
 def test_tasks_and_config_errors():
-    assert len(TASK_NAMES) == 7
+    assert len(TASK_NAMES) == 9
     assert make_task("feedback-all").num_actions == 45
+    assert make_task("feedback-swing").num_actions == 24
+    assert make_task("feedback-full").num_actions == 69
     assert make_task("feedback-amplitude").num_actions == 15
     spine = make_task("spine-pace")
     assert spine.num_actions == 9 and spine.num_commands == 1
     M = spine.feedback_map(load_config())
-    assert M.shape == (45, 9) and set(np.nonzero(M)[0]) == {0, 1, 2, 15, 16, 17, 30, 31, 32}
+    assert M.shape == (75, 9) and set(np.nonzero(M)[0]) == {0, 1, 2, 15, 16, 17, 30, 31, 32}
     with pytest.raises(ConfigError, match="unknown task"):
         make_task("feedback-nothing")
     with pytest.raises(ConfigError, match="env.rewards.feedback.bogus is not a reward term"):

@@ -15,8 +15,10 @@ robot's) 16-motor command. Inside:
   policies; evaluated only when read).
 
 Ports: inputs ``imu.attitude`` (4), ``imu.angular_velocity`` (3), ``feedback`` (45, F^x, F^r,
-F^v of SPEC §4.6; zero when unconnected); outputs ``tqbot.command`` (80), with the ``joints``
-spine also ``spine.joint_command`` (12), and ``setpoints`` (15), ``phases`` (16),
+F^v of SPEC §4.6; zero when unconnected), ``swing_feedback`` (30, F^x_sw, F^r_sw: offsets and
+amplitudes added in swing only, `tqbot_drake.cpg.setpoints`; zero when unconnected); outputs
+``tqbot.command`` (80), with the ``joints`` spine also ``spine.joint_command`` (12), and
+``setpoints`` (15), ``phases`` (16),
 ``order_parameter`` (2), ``stance_weight`` (4), ``estimated_roll_pitch_yaw`` (3),
 ``estimated_angular_velocity`` (3), with cables ``spine.status`` (1).
 """
@@ -143,6 +145,7 @@ def make_controller(scenario, schedule, topology: str = "divergent_2", initial_p
     builder.ExportInput(estimate.GetInputPort("attitude"), "imu.attitude")
     builder.ExportInput(estimate.GetInputPort("angular_velocity"), "imu.angular_velocity")
     builder.ExportInput(cpg.GetInputPort("feedback"), "feedback")
+    builder.ExportInput(cpg.GetInputPort("swing_feedback"), "swing_feedback")
     builder.ExportOutput(estimate.GetOutputPort("roll_pitch_yaw"), "estimated_roll_pitch_yaw")
     builder.ExportOutput(estimate.GetOutputPort("angular_velocity"),
                          "estimated_angular_velocity")
@@ -176,6 +179,7 @@ FEEDBACK_SIGNALS = {  # a feedback system's input ports → where they are wired
     "imu.angular_velocity": ("station", "imu.angular_velocity"),
     "phases": ("controller", "phases"),
     "stance_weight": ("controller", "stance_weight"),
+    "foot_contact": ("station", "tqbot.foot_contact"),
 }
 
 
@@ -219,6 +223,10 @@ def _add_feedback(builder, feedback, station, controller, command):
         name = port.get_name()
         if name in FEEDBACK_SIGNALS:
             system, output = FEEDBACK_SIGNALS[name]
+            if not sources[system].HasOutputPort(output):
+                raise UserError(f"the feedback system {feedback.get_name()!r} reads {name!r}, "
+                                f"which this {system} ({sources[system].get_name()}) does not "
+                                f"offer (no output {output!r})")
             builder.Connect(sources[system].GetOutputPort(output), port)
         elif name == "command" and command is not None:
             if not np.isfinite(command):
@@ -231,6 +239,9 @@ def _add_feedback(builder, feedback, station, controller, command):
     if command is not None and not feedback.HasInputPort("command"):
         raise UserError(f"the feedback system {feedback.get_name()!r} takes no speed command")
     builder.Connect(feedback.GetOutputPort("feedback"), controller.GetInputPort("feedback"))
+    if feedback.HasOutputPort("swing_feedback"):
+        builder.Connect(feedback.GetOutputPort("swing_feedback"),
+                        controller.GetInputPort("swing_feedback"))
     return feedback
 
 

@@ -49,6 +49,9 @@ from tqbot_drake.errors import UserError
 NUM_OSCILLATORS = 16
 NUM_OUTPUTS = 15  # oscillators 1..15 produce set-points
 FEEDBACK_SIZE = 3 * NUM_OUTPUTS
+# Swing feedback (F^x_sw, F^r_sw): offsets and amplitudes added only in swing, weighted by
+# (1 − λ) per leg — zero on the spine oscillators, whose λ is 1 (they have no swing).
+SWING_FEEDBACK_SIZE = 2 * NUM_OUTPUTS
 COUPLING_WEIGHT = 4.0  # w_ij on every connection (thesis)
 AMPLITUDE_RATE = 20.0  # a_r [1/s] (thesis)
 OFFSET_RATE = 20.0  # a_x [1/s] (thesis)
@@ -318,11 +321,16 @@ def phase_rate(phase, lambda16, gait_vector, edges_src, edges_dst, weights):
     return 2 * np.pi * frequency + coupling
 
 
-def setpoints(phase, r_stance, r_swing, offset, lambda16, feedback):
-    """θ of oscillators 1..15 (SPEC eq. 4.17) with feedback (F^x, F^r, F^v) of 45 entries."""
+def setpoints(phase, r_stance, r_swing, offset, lambda16, feedback, swing_feedback=None):
+    """θ of oscillators 1..15 (SPEC eq. 4.17) with feedback (F^x, F^r, F^v) of 45 entries,
+    and optionally swing feedback (F^x_sw, F^r_sw) of 30 acting in swing only:
+
+        θ = x + F^x + (1 − λ) F^x_sw + (f(r) + F^r + (1 − λ) F^r_sw) cos(φ + F^v)."""
     fx, fr, fv = feedback[:15], feedback[15:30], feedback[30:45]
-    amplitude = blend(lambda16[1:], r_stance[1:], r_swing[1:]) + fr
-    return offset[1:] + fx + amplitude * np.cos(phase[1:] + fv)
+    swing = np.zeros(30) if swing_feedback is None else np.asarray(swing_feedback)
+    gate = 1 - lambda16[1:]
+    amplitude = blend(lambda16[1:], r_stance[1:], r_swing[1:]) + fr + gate * swing[15:]
+    return offset[1:] + fx + gate * swing[:15] + amplitude * np.cos(phase[1:] + fv)
 
 
 def order_parameter(phase, phase_lag):
@@ -372,13 +380,14 @@ def _update_kernel(x, gait, lam4, edges, params):
 
 
 @numba.njit(cache=True)
-def _setpoints_kernel(x, lam4, feedback, out):
+def _setpoints_kernel(x, lam4, feedback, swing, out):
     n = 16
     for k in range(1, n):
         lam = lam4[(k - 4) % 4] if k >= 4 else 1.0
-        amplitude = lam * x[n + k] + (1 - lam) * x[2 * n + k] + feedback[15 + k - 1]
-        out[k - 1] = x[3 * n + k] + feedback[k - 1] + amplitude * np.cos(x[k] + feedback[
-            30 + k - 1])
+        amplitude = (lam * x[n + k] + (1 - lam) * x[2 * n + k] + feedback[15 + k - 1]
+                     + (1 - lam) * swing[15 + k - 1])
+        out[k - 1] = (x[3 * n + k] + feedback[k - 1] + (1 - lam) * swing[k - 1]
+                      + amplitude * np.cos(x[k] + feedback[30 + k - 1]))
 
 
 @numba.njit(cache=True)
@@ -444,6 +453,7 @@ class CpgNetwork(LeafSystem):
         - gait
         - stance_weight
         - feedback
+        - swing_feedback
         output_ports:
         - setpoints
         - phases
@@ -452,10 +462,12 @@ class CpgNetwork(LeafSystem):
 
     Inputs: ``gait`` (96, `Gait.as_vector`), switchable at run time; ``stance_weight`` (4) λ per
     leg from `InternalFeedback`; ``feedback`` (45) F^x, F^r, F^v for oscillators 1..15, zero
-    when unconnected. Outputs: ``setpoints`` (15) θ of oscillators 1..15 [rad] in the
-    controller convention (spine roll/pitch/yaw, then shoulders, hips, knees, legs LF LR RF RR);
-    ``phases`` (16) φ wrapped to [0, 2π); ``hip_phase_rates`` (4) φ̇ of the hips at the last
-    tick [rad/s]; ``order_parameter`` (2) (h, Ψ).
+    when unconnected; ``swing_feedback`` (30) F^x_sw, F^r_sw acting in swing only (weighted
+    by 1 − λ: `setpoints`), zero when unconnected. Outputs: ``setpoints`` (15) θ of
+    oscillators 1..15 [rad] in the controller convention (spine roll/pitch/yaw, then
+    shoulders, hips, knees, legs LF LR RF RR); ``phases`` (16) φ wrapped to [0, 2π);
+    ``hip_phase_rates`` (4) φ̇ of the hips at the last tick [rad/s]; ``order_parameter`` (2)
+    (h, Ψ).
 
     Args:
         topology: one of TOPOLOGIES.
@@ -476,7 +488,9 @@ class CpgNetwork(LeafSystem):
         self._gait = self.DeclareVectorInputPort("gait", Gait.VECTOR_SIZE)
         self._lambda = self.DeclareVectorInputPort("stance_weight", 4)
         self._feedback = self.DeclareVectorInputPort("feedback", FEEDBACK_SIZE)
+        self._swing = self.DeclareVectorInputPort("swing_feedback", SWING_FEEDBACK_SIZE)
         self._zero_feedback = np.zeros(FEEDBACK_SIZE)
+        self._zero_swing = np.zeros(SWING_FEEDBACK_SIZE)
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._Update)
         # The whole state (80: phases, r_st, r_sw, x, phase rates) as a C++ output, so that
         # `add_cpg` can feed the internal feedback without a Python call per tick.
@@ -485,7 +499,8 @@ class CpgNetwork(LeafSystem):
         self.DeclareVectorOutputPort("setpoints", NUM_OUTPUTS, self.CalcSetpoints,
                                      prerequisites_of_calc={self.xd_ticket(),
                                                             self._lambda.ticket(),
-                                                            self._feedback.ticket()})
+                                                            self._feedback.ticket(),
+                                                            self._swing.ticket()})
         self.DeclareVectorOutputPort("phases", NUM_OSCILLATORS, self.CalcPhases,
                                      prerequisites_of_calc=state_only)
         self.DeclareVectorOutputPort("hip_phase_rates", 4, self.CalcHipRates,
@@ -510,8 +525,11 @@ class CpgNetwork(LeafSystem):
     def CalcSetpoints(self, context, output: BasicVector):
         feedback = (self._feedback.Eval(context) if self._feedback.HasValue(context)
                     else self._zero_feedback)
+        swing = (self._swing.Eval(context) if self._swing.HasValue(context)
+                 else self._zero_swing)
         _setpoints_kernel(context.get_discrete_state(self._state).value(),
-                          self._lambda.Eval(context), feedback, output.get_mutable_value())
+                          self._lambda.Eval(context), feedback, swing,
+                          output.get_mutable_value())
 
     def CalcPhases(self, context, output: BasicVector):
         output.SetFromVector(context.get_discrete_state(self._state).value()[_PHASE])

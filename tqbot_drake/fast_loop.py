@@ -26,6 +26,7 @@ from tqbot_drake.cpg import (
     FEEDBACK_SIZE,
     HIPS,
     NUM_OUTPUTS,
+    SWING_FEEDBACK_SIZE,
     _setpoints_kernel,
     _stance_weight_kernel,
     _update_kernel,
@@ -83,6 +84,7 @@ class FastController:
         self._spine_select[:, :3] = np.diag([SPINE_ROLL_SIGN, 1.0, 1.0])
         self._lam = np.empty(4)
         self._set = np.empty(NUM_OUTPUTS)
+        self._no_swing = np.zeros(SWING_FEEDBACK_SIZE)
 
     def soft_start(self) -> None:
         """Amplitudes and offsets from zero (`CpgNetwork.SetSoftStart`)."""
@@ -99,9 +101,11 @@ class FastController:
         return self._lam
 
     def setpoints(self, time: float, feedback) -> np.ndarray:
-        """θ (15) of the current state with ``feedback`` (45)."""
+        """θ (15) of the current state with ``feedback``: the 45 of the controller's
+        ``feedback`` port, optionally followed by the 30 of its ``swing_feedback``."""
         lam = self.stance_weight(time)
-        _setpoints_kernel(self.cpg, lam, feedback, self._set)
+        swing = feedback[FEEDBACK_SIZE:] if len(feedback) > FEEDBACK_SIZE else self._no_swing
+        _setpoints_kernel(self.cpg, lam, feedback[:FEEDBACK_SIZE], swing, self._set)
         return self._set
 
     def command(self, time: float, feedback) -> np.ndarray:
@@ -161,8 +165,9 @@ class FastPolicyLatch:
     action becomes clip(prior + learned, −1, 1) and the feedback M·action + held entries.
 
     Args:
-        feedback_map: M (45 × n_a) (`Task.feedback_map`).
-        prior: the prior action (n_a); held: the prior's held feedback (45).
+        feedback_map: M (75 × n_a) (`Task.feedback_map`: the controller's 45 feedback entries,
+            then its 30 swing-feedback entries).
+        prior: the prior action (n_a); held: the prior's held feedback (75).
         actor: observation → learned action (deployed policy), or None (the env sets
             ``learned`` before each advance).
     """
@@ -220,7 +225,8 @@ class FastWalker:
                          "imu": 1.0 / rates.imu_rate_hz}
         if policy is not None:
             self._streams["policy"] = 1.0 / policy_rate_hz
-        self.feedback = np.zeros(FEEDBACK_SIZE)  # without a policy: a constant feedback
+        # Without a policy: a constant feedback (45, or 75 with the swing feedback).
+        self.feedback = np.zeros(FEEDBACK_SIZE + SWING_FEEDBACK_SIZE)
         self.latency = scenario.actuators.latency_ticks
         r = self.robot
         self._x = np.empty(r.nq_drake + r.nv_drake)
@@ -330,6 +336,7 @@ class FastWalker:
 
     def _run_group(self, t, mask, observe) -> None:
         # Every read first (the values before any event of this group), then every update.
+        self.time = t
         controller = self.controller
         feedback = self.current_feedback()
         control, plant = mask & _CONTROL, mask & _PLANT

@@ -23,7 +23,7 @@ LAYERS = (
     # cables, statics, terrain, and the station (simulated, or the robot behind LCM).
     ("robot", ("scenario", "model", "leg_kinematics", "actuators", "imu", "cables",
                "spine_statics", "terrain", "cable_visual", "station", "stand",
-               "hardware_station", "mujoco_model", "mujoco_station")),
+               "hardware_station", "mujoco_model", "mujoco_station", "foot_contact")),
     # The controller: CPG, its internal feedback, the spine drive.
     ("controller", ("cpg", "controller", "spine_drive")),
     # Walking composes station and controller with an optional feedback system handed to it.

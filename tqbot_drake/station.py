@@ -9,7 +9,9 @@ over its interface, so a controller wired to them runs unchanged against a hardw
 * ``tqbot.measured_joint_state`` (output, 48): what the 16 motors report, [q, dq, τ] in actuator
   order (`add_measured_joint_state`) — what controllers and policies read;
 * ``imu.attitude`` (4), ``imu.angular_velocity`` (3), ``imu.acceleration`` (3): the middle
-  segment's IMU.
+  segment's IMU;
+* ``tqbot.foot_contact`` (4): each foot touching the ground (1) or not (0), what the feet's
+  force sensors measure (`tqbot_drake.foot_contact.FootContactSensor`; evaluated when read).
 
 The ground is the scenario's ``terrain``: flat, or a tile of rough blocks (`find_rough_terrain`
 gives its `RoughTerrain`, whose heights a Context can change without a rebuild).
@@ -61,6 +63,7 @@ from tqbot_drake.actuators import (
 )
 from tqbot_drake.cable_visual import add_cable_visualizer
 from tqbot_drake.cables import add_spine_cables
+from tqbot_drake.foot_contact import FootContactSensor
 from tqbot_drake.hardware_station import make_hardware_station
 from tqbot_drake.imu import add_imu
 from tqbot_drake.leg_kinematics import LegLengths, foot_jacobian, standing_leg_angles
@@ -292,6 +295,9 @@ def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuild
                          "plant.body_spatial_accelerations")
     builder.ExportOutput(plant.get_contact_results_output_port(), "plant.contact_results")
     builder.ExportOutput(scene_graph.get_query_output_port(), "plant.geometry_query")
+    feet = builder.AddNamedSystem("foot_contact", FootContactSensor(plant))
+    builder.Connect(scene_graph.get_query_output_port(), feet.get_input_port())
+    builder.ExportOutput(feet.get_output_port(), "tqbot.foot_contact")
     if not own_builder:
         return None
     diagram = builder.Build()

@@ -20,8 +20,9 @@ from tqbot_drake.controller import (  # the controller's wiring, used here and o
     add_controller,
     gait_schedule,
 )
+from tqbot_drake.foot_contact import GroundContacts
 from tqbot_drake.metrics import roll_pitch_yaw
-from tqbot_drake.model import LEG_NAMES, MODEL_NAME
+from tqbot_drake.model import MODEL_NAME
 from tqbot_drake.station import (
     frame_path,
     get_plant,
@@ -32,43 +33,6 @@ from tqbot_drake.station import (
 )
 
 LOG_RATE_HZ = 50.0  # [Hz] metrics and plots are computed from samples at this rate
-
-
-class GroundContacts:
-    """Which of the robot's geometries touch the ground, from the scene graph's point-pair
-    query: what the plant's point-contact results list, without their force solve (reading
-    the plant's contact results between solves costs one of its own: 0.36 ms a read, measured
-    at 50 Hz during a trot). Robot–robot pairs are not ground contact."""
-
-    TRUNK = ("front", "middle", "rear")
-
-    def __init__(self, plant):
-        instance = plant.GetModelInstanceByName(MODEL_NAME)
-        feet = [plant.GetBodyByName(f"{leg}_foot", instance) for leg in LEG_NAMES]
-        #: geometry id → foot index 0..3 (LF, LR, RF, RR), "trunk" or "robot"
-        self.roles = {g: k for k, foot in enumerate(feet)
-                      for g in plant.GetCollisionGeometriesForBody(foot)}
-        for index in plant.GetBodyIndices(instance):
-            body = plant.get_body(index)
-            for g in plant.GetCollisionGeometriesForBody(body):
-                self.roles.setdefault(g, "trunk" if body.name() in self.TRUNK else "robot")
-
-    def foot_geometries(self) -> list:
-        return [g for g, role in self.roles.items() if not isinstance(role, str)]
-
-    def classify(self, query_object) -> tuple[np.ndarray, bool]:
-        """(feet touching the ground (4,), a trunk segment touching it)."""
-        feet, trunk = np.zeros(4, dtype=bool), False
-        for pair in query_object.ComputePointPairPenetration():
-            a, b = self.roles.get(pair.id_A), self.roles.get(pair.id_B)
-            if (a is None) == (b is None):
-                continue
-            role = b if a is None else a
-            if role == "trunk":
-                trunk = True
-            elif role != "robot":
-                feet[role] = True
-        return feet, trunk
 
 
 class BodyContactMonitor(LeafSystem):

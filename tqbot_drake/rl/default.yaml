@@ -15,7 +15,10 @@ env:
   # a ∈ [-1, 1] (the action space) → feedback F = scale · a, per feedback family [rad]
   # (assumed: offsets and amplitudes up to 0.15 rad, the size of the gait's own amplitudes —
   # hip 0.175, knee 0.4 rad; phase shifts up to ±π/4).
-  action_scale: {offset: 0.15, amplitude: 0.15, phase: 0.785}
+  # The swing families (feedback-swing, feedback-full) act in swing only, on the legs: up to
+  # 0.15 rad of extra offset and amplitude while a leg swings (assumed, as the others).
+  action_scale: {offset: 0.15, amplitude: 0.15, phase: 0.785, swing_offset: 0.15,
+                 swing_amplitude: 0.15}
   # The action is prior + learned (residual learning: Silver et al. 2018): the prior is a
   # constant feedback kept as data (tqbot_drake/rl/priors/NAME.json, or a path to such a file:
   # 45 entries F^x, F^r, F^v [rad] and where they came from); `none` is a zero prior. The
@@ -29,6 +32,12 @@ env:
   # M·clip(prior_action + learned, -1, 1) + held, the held part constant, so the learned
   # residual acts on the task's family on top of the whole prior.
   prior_outside: refuse
+  # What the actor sees besides the motors, the IMU, the hips' phases, the previous action and
+  # the command (tqbot_drake.rl.policy.actor_observation): `stance_weight` (λ per leg, the
+  # internal feedback's stance/swing switch, 4) and `foot_contact` (each foot touching the
+  # ground, 4: what TQbot's foot force sensors measure; the station's tqbot.foot_contact).
+  # Empty: the observation the shipped policies were trained with.
+  observation_extras: []
   # Terrain curriculum (Rudin et al. 2021), rough ground only: each env's block heights are
   # the tile's scaled by level / levels (level 0: flat); an episode without a fall that goes
   # at least promote_forward_m forward raises the env's level by one, a fall lowers it by one.

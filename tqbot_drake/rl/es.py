@@ -56,7 +56,8 @@ STATE_FILE = "es_state.pkl"
 # typical excursion (assumed, from the trot's measured ranges: joint offsets ~0.3 rad, joint
 # rates ~5 rad/s, body tilt ~0.1 rad, body rates ~1 rad/s; phases are cos/sin already).
 FEATURE_SCALE = dict(joint_positions=1 / 0.3, joint_velocities=1 / 5.0, attitude=1 / 0.1,
-                     angular_velocity=1.0, hip_phase=1.0, gait_phase=1.0)
+                     angular_velocity=1.0, hip_phase=1.0, gait_phase=1.0, stance_weight=1.0,
+                     foot_contact=1.0)
 ES_TERRAIN_SEED = 7 * 10 ** 8  # ES tiles: neither PPO's (1000·seed + i), the constant search's
                                # (5e8) nor evaluation's (1e9 + seed)
 

@@ -108,19 +108,26 @@ class FastTqbotEnv(_EnvBase):
 
     def _actor_observation(self) -> np.ndarray:
         w = self.walker
+        extras = []
+        for extra in self.task.observation_extras:
+            if extra == "stance_weight":
+                extras.append(w.controller.stance_weight(w.time).copy())
+            else:
+                self._collide()
+                extras.append(self._contacts()[0].astype(float))
         return actor_observation(w.measured_joint_state(), w.imu.attitude,
                                  w.imu.angular_velocity, w.controller.phases,
-                                 self._latch.action, self._command, self._q_reference)
+                                 self._latch.action, self._command, self._q_reference, extras)
 
-    def _measure(self) -> dict:
-        w, m, d, r = self.walker, self.model, self.data, self.robot
-        x = w.state()
-        q0, v0 = r.base_q_drake, r.nq_drake + r.base_v_drake
-        quaternion = x[q0:q0 + 4] / np.linalg.norm(x[q0:q0 + 4])
-        R = RotationMatrix(Quaternion(quaternion))
-        # Positions and contacts of the current state (the last step's own ran before it).
-        self._mujoco.mj_kinematics(m, d)
-        self._mujoco.mj_collision(m, d)
+    def _collide(self) -> None:
+        """Positions and contacts of the current state (the last step computed its own before
+        it integrated)."""
+        self._mujoco.mj_kinematics(self.model, self.data)
+        self._mujoco.mj_collision(self.model, self.data)
+
+    def _contacts(self):
+        """(feet touching the ground (4), a trunk segment touching it) after `_collide`."""
+        d = self.data
         contact, body_contact = np.zeros(4, dtype=bool), False
         if d.ncon:
             geoms = d.contact.geom[:d.ncon]
@@ -134,6 +141,16 @@ class FastTqbotEnv(_EnvBase):
                     contact[role] = True
                 elif role == -1:
                     body_contact = True
+        return contact, body_contact
+
+    def _measure(self) -> dict:
+        w, d, r = self.walker, self.data, self.robot
+        x = w.state()
+        q0, v0 = r.base_q_drake, r.nq_drake + r.base_v_drake
+        quaternion = x[q0:q0 + 4] / np.linalg.norm(x[q0:q0 + 4])
+        R = RotationMatrix(Quaternion(quaternion))
+        self._collide()
+        contact, body_contact = self._contacts()
         measured = w.measured_joint_state()
         return dict(R=R, p=x[q0 + 4:q0 + 7].copy(), v_W=x[v0 + 3:v0 + 6].copy(),
                     omega_W=x[v0:v0 + 3].copy(), feet=d.xpos[r.foot_bodies].copy(),

@@ -20,7 +20,13 @@ from it; `FeedbackPolicy` and `SpinePolicy` check the kind.
 Actor observation (what TQbot measures, in this order): the 16 motors' positions relative to the
 standing pose and their velocities (``tqbot.measured_joint_state``), the IMU's roll and pitch
 and its angular rate, cos and sin of the 4 hip oscillators' phases (the controller's own
-state), the previous action, and the commanded forward speed (spine task).
+state), the previous action, and the commanded forward speed (spine task); then the
+configuration's extras (``env.observation_extras``): each leg's stance weight λ (the internal
+feedback's stance/swing switch) and each foot's contact (the station's ``tqbot.foot_contact``,
+what the feet's force sensors measure).
+
+The feedback is the task's feedback space (75, `tqbot_drake.rl.tasks.FEEDBACK_SPACE`): its
+first 45 go to the controller's ``feedback`` port, the last 30 to ``swing_feedback``.
 """
 
 import json
@@ -31,7 +37,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from tqbot_drake.actuators import MEASURED_JOINT_STATE_SIZE
-from tqbot_drake.cpg import NUM_OSCILLATORS
+from tqbot_drake.cpg import FEEDBACK_SIZE, NUM_OSCILLATORS
 from tqbot_drake.leg_kinematics import standing_leg_angles
 from tqbot_drake.metrics import roll_pitch_yaw
 from tqbot_drake.model import NUM_ACTUATORS
@@ -52,32 +58,44 @@ def reference_positions(scenario) -> np.ndarray:
     return np.concatenate([standing_leg_angles(scenario).reshape(12), winch])
 
 
+EXTRA_SIZES = {"stance_weight": 4, "foot_contact": 4}
+
+
 def actor_observation_size(task) -> int:
     return 2 * NUM_ACTUATORS + 2 + 3 + 2 * len(HIP_OSCILLATORS) + task.num_actions + \
-        task.num_commands
+        task.num_commands + sum(EXTRA_SIZES[e] for e in task.observation_extras)
 
 
 def observation_layout(task) -> dict:
     """Feature group → slice of the actor observation (the ES learner's inputs)."""
     n = NUM_ACTUATORS
     start_action = 2 * n + 5 + 2 * len(HIP_OSCILLATORS)
-    return dict(joint_positions=slice(0, n), joint_velocities=slice(n, 2 * n),
-                attitude=slice(2 * n, 2 * n + 2), angular_velocity=slice(2 * n + 2, 2 * n + 5),
-                hip_phase=np.r_[2 * n + 5:2 * n + 13],
-                gait_phase=np.array([2 * n + 5, 2 * n + 9]),  # cos, sin of the LF hip
-                previous_action=slice(start_action, start_action + task.num_actions),
-                command=slice(start_action + task.num_actions,
-                              start_action + task.num_actions + task.num_commands))
+    layout = dict(joint_positions=slice(0, n), joint_velocities=slice(n, 2 * n),
+                  attitude=slice(2 * n, 2 * n + 2), angular_velocity=slice(2 * n + 2, 2 * n + 5),
+                  hip_phase=np.r_[2 * n + 5:2 * n + 13],
+                  gait_phase=np.array([2 * n + 5, 2 * n + 9]),  # cos, sin of the LF hip
+                  previous_action=slice(start_action, start_action + task.num_actions),
+                  command=slice(start_action + task.num_actions,
+                                start_action + task.num_actions + task.num_commands))
+    start = start_action + task.num_actions + task.num_commands
+    for extra in task.observation_extras:
+        layout[extra] = slice(start, start + EXTRA_SIZES[extra])
+        start += EXTRA_SIZES[extra]
+    for extra in EXTRA_SIZES:
+        layout.setdefault(extra, slice(start, start))  # absent: an empty group
+    return layout
 
 
 def actor_observation(measured, attitude, angular_velocity, phases, previous_action, command,
-                      q_reference) -> np.ndarray:
-    """The actor's observation (module docstring) from the robot's measurements."""
+                      q_reference, extras=()) -> np.ndarray:
+    """The actor's observation (module docstring) from the robot's measurements; ``extras``
+    the values of the task's observation extras, in order."""
     rpy = roll_pitch_yaw(attitude)
     hips = np.asarray(phases)[HIP_OSCILLATORS]
     return np.concatenate([
         measured[:NUM_ACTUATORS] - q_reference, measured[NUM_ACTUATORS:2 * NUM_ACTUATORS],
-        rpy[:2], angular_velocity, np.cos(hips), np.sin(hips), previous_action, command])
+        rpy[:2], angular_velocity, np.cos(hips), np.sin(hips), previous_action, command,
+        *extras])
 
 
 def check_action(action, size: int) -> np.ndarray:
@@ -103,9 +121,12 @@ class PolicySystem(LeafSystem):
         - imu.angular_velocity
         - phases
         - command (spine task)
+        - stance_weight (env.observation_extras)
+        - foot_contact (env.observation_extras)
         - action (training only)
         output_ports:
         - feedback
+        - swing_feedback
         - action
         - observation
 
@@ -140,13 +161,18 @@ class PolicySystem(LeafSystem):
         self._phases = self.DeclareVectorInputPort("phases", NUM_OSCILLATORS)
         self._command = (self.DeclareVectorInputPort("command", task.num_commands)
                          if task.num_commands else None)
+        self._extras = [self.DeclareVectorInputPort(name, EXTRA_SIZES[name])
+                        for name in task.observation_extras]
         self._action_in = self.DeclareVectorInputPort("action", n_a) if actor is None else None
         # The policy starts with the prior applied (a zero learned part).
         self._action_state = self.DeclareDiscreteState(np.clip(self.prior, -1.0, 1.0))
-        self._feedback_state = self.DeclareDiscreteState(self._feedback(self.prior))
+        prior_feedback = self._feedback(self.prior)
+        self._feedback_state = self.DeclareDiscreteState(prior_feedback[:FEEDBACK_SIZE])
+        self._swing_state = self.DeclareDiscreteState(prior_feedback[FEEDBACK_SIZE:])
         self.DeclarePeriodicDiscreteUpdateEvent(1.0 / float(config["env"]["policy_rate_hz"]),
                                                 0.0, self._update)
         self.DeclareStateOutputPort("feedback", self._feedback_state)
+        self.DeclareStateOutputPort("swing_feedback", self._swing_state)
         self.DeclareStateOutputPort("action", self._action_state)
         self.DeclareVectorOutputPort("observation", actor_observation_size(task),
                                      self._calc_observation)
@@ -161,7 +187,7 @@ class PolicySystem(LeafSystem):
         return actor_observation(
             self._measured.Eval(context), self._attitude.Eval(context), self._rate.Eval(context),
             self._phases.Eval(context), context.get_discrete_state(self._action_state).value(),
-            command, self._q_reference)
+            command, self._q_reference, [port.Eval(context) for port in self._extras])
 
     def _calc_observation(self, context, output: BasicVector):
         output.SetFromVector(self.observation(context))
@@ -173,8 +199,11 @@ class PolicySystem(LeafSystem):
             learned = self._actor(self.observation(context))
         action = np.clip(self.prior + check_action(learned, self.task.num_actions), -1.0, 1.0)
         discrete_state.get_mutable_vector(self._action_state).SetFromVector(action)
+        feedback = self._feedback(action)
         discrete_state.get_mutable_vector(self._feedback_state).SetFromVector(
-            self._feedback(action))
+            feedback[:FEEDBACK_SIZE])
+        discrete_state.get_mutable_vector(self._swing_state).SetFromVector(
+            feedback[FEEDBACK_SIZE:])
 
     def _feedback(self, action) -> np.ndarray:
         return self._map @ np.clip(action, -1.0, 1.0) + self.held_feedback

@@ -5,6 +5,12 @@ Two tasks, seven names:
 * ``feedback-offset``, ``feedback-amplitude``, ``feedback-all`` (SPEC §5 b): the trot on rough
   ground; the policy outputs F^x (15), F^r (15) or all of F^x, F^r, F^v (45) of SPEC eq. 4.17
   for the 15 output oscillators, into the controller's ``feedback`` port;
+* ``feedback-swing``, ``feedback-full``: the same trot, acting in swing: the swing offsets and
+  amplitudes F^x_sw, F^r_sw of the 12 leg oscillators (24; added in swing only, weighted by
+  1 − λ, into the controller's ``swing_feedback`` port), alone or beside all 45 of
+  ``feedback-all`` (69). The stall on the blocks is a swing-phase problem (the swing foot
+  rises too little to clear the next block's face: `tqbot stall-analysis`), which an offset
+  acting on stance and swing alike can only trade against the stance;
 * ``spine-walk``, ``spine-trot``, ``spine-pace``, ``spine-bound`` (SPEC §5 a): the gait's legs
   as in the library with the spine's own motion removed, on flat ground, with a commanded
   forward speed; the policy outputs F^x, F^r, F^v of the spine oscillators (roll, pitch, yaw:
@@ -22,16 +28,34 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from tqbot_drake.cpg import FEEDBACK_SIZE, NUM_OUTPUTS, Gait, load_gait
+from tqbot_drake.cpg import FEEDBACK_SIZE, NUM_OUTPUTS, SWING_FEEDBACK_SIZE, Gait, load_gait
 from tqbot_drake.errors import UserError
 from tqbot_drake.rl import rewards
 
 DEFAULT_CONFIG = Path(__file__).with_name("default.yaml")
-FEEDBACK_VARIANTS = ("offset", "amplitude", "all")
+FEEDBACK_VARIANTS = ("offset", "amplitude", "all", "swing", "full")
 SPINE_GAITS = ("walk", "trot", "pace", "bound")
 TASK_NAMES = tuple(f"feedback-{v}" for v in FEEDBACK_VARIANTS) + tuple(
     f"spine-{g}" for g in SPINE_GAITS)
 FAMILIES = ("offset", "amplitude", "phase")  # F^x, F^r, F^v: blocks of 15 in the feedback
+SWING_FAMILIES = ("swing_offset", "swing_amplitude")  # F^x_sw, F^r_sw: the swing feedback
+ALL_FAMILIES = FAMILIES + SWING_FAMILIES
+#: A task's feedback space: the 45 of the ``feedback`` port, then the 30 of ``swing_feedback``.
+FEEDBACK_SPACE = FEEDBACK_SIZE + SWING_FEEDBACK_SIZE
+LEG_OUTPUTS = tuple(range(3, NUM_OUTPUTS))  # output oscillators 3..14: shoulders, hips, knees
+#: Extra observations a configuration may give the actor (``env.observation_extras``).
+OBSERVATION_EXTRAS = ("stance_weight", "foot_contact")
+
+
+def full_feedback(values) -> np.ndarray:
+    """A 45- or 75-entry feedback vector as the 75 of a task's feedback space (no swing part:
+    zeros)."""
+    values = np.asarray(values, dtype=float)
+    if values.size == FEEDBACK_SPACE:
+        return values.copy()
+    out = np.zeros(FEEDBACK_SPACE)
+    out[:FEEDBACK_SIZE] = values
+    return out
 
 
 class ConfigError(UserError):
@@ -50,6 +74,8 @@ class Task:
     # (family, oscillator index 0..14) per action entry, in action order.
     action_targets: tuple
     command_range: tuple | None  # (low, high) [m/s] forward speed, spine task only
+    # What the actor observes beyond the base observation (env.observation_extras).
+    observation_extras: tuple = ()
 
     @property
     def num_actions(self) -> int:
@@ -67,10 +93,10 @@ class Task:
         prior = config["env"].get("prior_feedback")
         if prior is None:
             return np.zeros(self.num_actions)
-        action, held = self._split_prior(config, np.asarray(prior, dtype=float))
+        action, held = self._split_prior(config, full_feedback(prior))
         lost = np.flatnonzero(held)
         if lost.size and config["env"].get("prior_outside", "refuse") != "hold":
-            names = [f"{FAMILIES[k // NUM_OUTPUTS]}[{k % NUM_OUTPUTS}]" for k in lost]
+            names = [f"{ALL_FAMILIES[k // NUM_OUTPUTS]}[{k % NUM_OUTPUTS}]" for k in lost]
             raise ConfigError(f"env.prior {config['env'].get('prior')!r} sets feedback the "
                               f"{self.name} task does not act on ({', '.join(names)}): use a "
                               f"task whose actions include them (feedback-all), or hold them "
@@ -82,13 +108,14 @@ class Task:
         return action
 
     def held_feedback(self, config) -> np.ndarray:
-        """(45,) [rad] the prior's entries outside the task's actions, held constant (only with
+        """(75,) [rad] the prior's entries outside the task's actions, held constant (only with
         ``env.prior_outside: hold``; zeros otherwise and without a prior). The feedback is
-        ``feedback_map · action + held_feedback``."""
+        ``feedback_map · action + held_feedback``, in the task's feedback space (`FEEDBACK_SPACE`:
+        the 45 of the controller's ``feedback``, then the 30 of its ``swing_feedback``)."""
         prior = config["env"].get("prior_feedback")
         if prior is None or config["env"].get("prior_outside", "refuse") != "hold":
-            return np.zeros(FEEDBACK_SIZE)
-        return self._split_prior(config, np.asarray(prior, dtype=float))[1]
+            return np.zeros(FEEDBACK_SPACE)
+        return self._split_prior(config, full_feedback(prior))[1]
 
     def _split_prior(self, config, prior):
         M = self.feedback_map(config)
@@ -98,12 +125,17 @@ class Task:
         return action, held
 
     def feedback_map(self, config) -> np.ndarray:
-        """M (45 × n_a): feedback = M · a, with the configuration's scale per family."""
+        """M (75 × n_a): feedback = M · a in the task's feedback space (`FEEDBACK_SPACE`), with
+        the configuration's scale per family."""
         scales = config["env"]["spine_action_scale" if self.kind == "spine" else "action_scale"]
-        M = np.zeros((FEEDBACK_SIZE, self.num_actions))
+        M = np.zeros((FEEDBACK_SPACE, self.num_actions))
         for column, (family, oscillator) in enumerate(self.action_targets):
-            M[NUM_OUTPUTS * FAMILIES.index(family) + oscillator, column] = scales[family]
+            M[NUM_OUTPUTS * ALL_FAMILIES.index(family) + oscillator, column] = scales[family]
         return M
+
+    @property
+    def acts_in_swing(self) -> bool:
+        return any(family in SWING_FAMILIES for family, _ in self.action_targets)
 
     def gait_schedule(self):
         """[(0, Gait)]: the library gait, for the spine task without its spine motion."""
@@ -126,16 +158,20 @@ def make_task(name: str, config=None) -> Task:
     """The `Task` of a task name (see the module docstring)."""
     config = config or load_config()
     kind, _, variant = name.partition("-")
+    extras = tuple(config["env"].get("observation_extras") or ())
     if kind == "feedback" and variant in FEEDBACK_VARIANTS:
-        families = FAMILIES if variant == "all" else (variant,)
+        families = (FAMILIES if variant in ("all", "full") else
+                    () if variant == "swing" else (variant,))
         targets = tuple((family, k) for family in families for k in range(NUM_OUTPUTS))
-        return Task(name, "feedback", "trot", "rough", targets, None)
+        if variant in ("swing", "full"):
+            targets += tuple((family, k) for family in SWING_FAMILIES for k in LEG_OUTPUTS)
+        return Task(name, "feedback", "trot", "rough", targets, None, extras)
     if kind == "spine" and variant in SPINE_GAITS:
         targets = tuple((family, k) for family in FAMILIES for k in range(3))
         low, high = (float(v) for v in config["env"]["commands"][variant])
         if not 0 <= low <= high:
             raise ConfigError(f"env.commands.{variant} = [{low}, {high}] must be 0 ≤ low ≤ high")
-        return Task(name, "spine", variant, "flat", targets, (low, high))
+        return Task(name, "spine", variant, "flat", targets, (low, high), extras)
     raise ConfigError(f"unknown task {name!r}; the tasks are {list(TASK_NAMES)}")
 
 
@@ -165,8 +201,11 @@ def upgrade_config(config: dict) -> dict:
     keys added since at their defaults (prior none, no curriculum, the ES block)."""
     default = default_config()
     config = copy.deepcopy(config)
-    for key in ("prior", "prior_feedback", "prior_outside", "curriculum"):
+    for key in ("prior", "prior_feedback", "prior_outside", "curriculum",
+                "observation_extras"):
         config["env"].setdefault(key, default["env"][key])
+    for family in SWING_FAMILIES:  # scales of the families added since
+        config["env"]["action_scale"].setdefault(family, default["env"]["action_scale"][family])
     config.setdefault("es", default["es"])
     return config
 
@@ -227,10 +266,11 @@ def load_prior(name: str) -> dict:
 
 
 def _check_feedback_vector(values, name: str) -> None:
-    if (not isinstance(values, list) or len(values) != FEEDBACK_SIZE
+    if (not isinstance(values, list) or len(values) not in (FEEDBACK_SIZE, FEEDBACK_SPACE)
             or not all(_is_number(v) and np.isfinite(v) for v in values)):
         raise ConfigError(f"{name} must list {FEEDBACK_SIZE} finite numbers (F^x, F^r, F^v "
-                          f"of the 15 output oscillators) [rad], got {values!r}")
+                          f"of the 15 output oscillators) [rad], or {FEEDBACK_SPACE} (then "
+                          f"F^x_sw, F^r_sw too), got {values!r}")
 
 
 def resolve_prior(config: dict) -> dict:
@@ -312,7 +352,7 @@ _RANGES = {
     "ppo.algorithm.schedule": ("fixed", "adaptive"),
 }
 FEATURE_GROUPS = ("joint_positions", "joint_velocities", "attitude", "angular_velocity",
-                  "hip_phase", "gait_phase", "command")
+                  "hip_phase", "gait_phase", "command", "stance_weight", "foot_contact")
 FITNESS = ("forward", "tracking", "reward")
 
 
@@ -359,11 +399,15 @@ def check_config(config: dict) -> None:
         if value is not None:
             _check_range(name, value, rule)
     env = config["env"]
-    for block in ("action_scale", "spine_action_scale"):
-        for family in FAMILIES:
+    for block, families in (("action_scale", ALL_FAMILIES), ("spine_action_scale", FAMILIES)):
+        for family in families:
             if family not in env[block]:
                 raise ConfigError(f"env.{block} has no {family} scale")
             _check_range(f"env.{block}.{family}", env[block][family], "positive")
+    for extra in env.get("observation_extras", []):
+        if extra not in OBSERVATION_EXTRAS:
+            raise ConfigError(f"env.observation_extras: {extra!r} is not an observation "
+                              f"(known: {', '.join(OBSERVATION_EXTRAS)})")
     for gait, value in env["commands"].items():
         if (not isinstance(value, list) or len(value) != 2
                 or not all(_is_number(v) for v in value) or not 0 <= value[0] <= value[1]):
@@ -440,4 +484,6 @@ __all__ = ["Task", "make_task", "run_configuration", "RUN_CHECKPOINTS", "load_co
            "check_config", "without_spine_motion",
            "default_config", "resolve_prior", "load_prior", "prior_path", "upgrade_config",
            "PRIORS_DIR", "FEATURE_GROUPS", "FITNESS",
-           "ConfigError", "TASK_NAMES", "FEEDBACK_VARIANTS", "SPINE_GAITS", "FAMILIES"]
+           "ConfigError", "TASK_NAMES", "FEEDBACK_VARIANTS", "SPINE_GAITS", "FAMILIES",
+           "SWING_FAMILIES", "ALL_FAMILIES", "FEEDBACK_SPACE", "LEG_OUTPUTS", "full_feedback",
+           "OBSERVATION_EXTRAS"]
