@@ -38,9 +38,9 @@ contact solve of its own — read them at multiples of the plant step (the walki
 import contextlib
 
 import numpy as np
-from pydrake.geometry import Box, Meshcat, MeshcatParams, Role
+from pydrake.geometry import Meshcat, MeshcatParams, Role
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlant
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (
@@ -75,11 +75,12 @@ from tqbot_drake.model import (
     WINCH_JOINTS,
     add_tqbot,
 )
+from tqbot_drake.mujoco_station import MUJOCO_SYSTEM, make_mujoco_station
 from tqbot_drake.spine_statics import neutral_winch_command
 from tqbot_drake.terrain import (
     START_CLEARANCE,
     RoughTerrain,
-    add_rough_terrain,
+    add_ground,
     block_heights,
     start_lift,
 )
@@ -94,29 +95,6 @@ COMMAND_HOLD = "command_hold"
 def make_meshcat() -> Meshcat:
     """A Meshcat server bound to localhost only (never all interfaces), on a free port."""
     return Meshcat(MeshcatParams(host="localhost", show_stats_plot=False))
-
-
-def add_ground(plant, scenario, visual: bool = True):
-    """The scenario's ground with its friction; returns the `RoughTerrain` or None (flat).
-
-    Flat: a large box, top face at z = 0 (a box rather than a HalfSpace: Drake warns that
-    half-spaces cannot touch deformables). Rough (``terrain.kind``): the tile of blocks of
-    `tqbot_drake.terrain`, heights from ``terrain.seed``, on the flat box lowered to the
-    blocks' lowest possible top. `visual` false skips the blocks' illustration geometry
-    (nothing draws them; learning envs).
-    """
-    friction = CoulombFriction(scenario.ground.static_friction, scenario.ground.dynamic_friction)
-    size = scenario.ground.size
-    rough = scenario.terrain.kind == "rough"
-    top = -scenario.terrain.height_range if rough else 0.0
-    X_WG = RigidTransform([0.0, 0.0, top - 0.5])
-    plant.RegisterCollisionGeometry(plant.world_body(), X_WG, Box(size, size, 1.0), "ground",
-                                    friction)
-    plant.RegisterVisualGeometry(plant.world_body(), X_WG, Box(size, size, 1.0), "ground_visual",
-                                 [0.85, 0.85, 0.8, 1.0])
-    if not rough:
-        return None
-    return add_rough_terrain(plant, scenario.terrain, friction, visual)
 
 
 def add_plant(builder, scenario, gantry_height: float | None = None, visual: bool = True):
@@ -187,9 +165,11 @@ def standing_command(scenario, total_mass: float) -> np.ndarray:
 def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuilder | None = None,
                  gantry_height: float | None = None, visual: bool = True, *,
                  hardware: bool = False, lcm=None):
-    """The simulated TQbot station, or with ``hardware=True`` the real robot behind the same
-    ports over LCM (`tqbot_drake.hardware_station.make_hardware_station`: no plant; ``lcm``
-    is its bus, default the scenario's ``hardware.lcm_url``; the plant-only ports are absent).
+    """The simulated TQbot station (Drake's MultibodyPlant, or with ``physics.engine: mujoco``
+    MuJoCo behind the same ports: `tqbot_drake.mujoco_station`), or with ``hardware=True`` the
+    real robot behind the same ports over LCM
+    (`tqbot_drake.hardware_station.make_hardware_station`: no plant; ``lcm`` is its bus,
+    default the scenario's ``hardware.lcm_url``; the plant-only ports are absent).
 
     Args:
         scenario: a validated `Scenario`.
@@ -208,6 +188,8 @@ def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuild
         if meshcat is not None or builder is not None or gantry_height is not None:
             raise ValueError("make_station(hardware=True) takes only the scenario and lcm")
         return make_hardware_station(scenario, lcm)
+    if scenario.physics.engine == "mujoco":
+        return make_mujoco_station(scenario, meshcat, builder, gantry_height, visual)
     own_builder = builder is None
     builder = DiagramBuilder() if own_builder else builder
     plant, scene_graph, instance = add_plant(builder, scenario, gantry_height,
@@ -411,8 +393,18 @@ def frame_path(meshcat, positions, heading_offset=(1.4, 1.2, 0.9)) -> None:
 
 
 def get_plant(station):
-    """The station's MultibodyPlant."""
+    """The station's MultibodyPlant (a MuJoCo station's: the kinematic plant of the same model
+    that draws it and answers its geometry queries, never simulated)."""
+    if station.HasSubsystemNamed(MUJOCO_SYSTEM):
+        return station.GetSubsystemByName(MUJOCO_SYSTEM).kinematic_plant
     return station.GetSubsystemByName(PLANT_NAME)
+
+
+def mujoco_physics(station):
+    """A MuJoCo station's `MujocoPlant`, or None for Drake's station."""
+    if isinstance(station, MultibodyPlant) or not station.HasSubsystemNamed(MUJOCO_SYSTEM):
+        return None
+    return station.GetSubsystemByName(MUJOCO_SYSTEM)
 
 
 def set_held_command(station, root_context, command) -> None:
@@ -440,6 +432,13 @@ def set_standing_state(station, root_context, scenario, xy=(0.0, 0.0), heading: 
         xy, heading: where the middle segment stands [m] and which way it faces [rad].
         heights: the rough blocks' heights in this Context (default: those of the seed).
     """
+    physics = mujoco_physics(station)
+    if physics is not None:
+        physics.set_robot_state(physics.GetMyMutableContextFromRoot(root_context),
+                                physics.robot.standing_state(xy, heading, heights))
+        mass = float(physics.robot.model.body_mass.sum())
+        set_held_command(station, root_context, standing_command(scenario, mass))
+        return
     plant = station if isinstance(station, MultibodyPlant) else get_plant(station)
     context = plant.GetMyMutableContextFromRoot(root_context)
     instance = plant.GetModelInstanceByName(MODEL_NAME)
@@ -462,7 +461,7 @@ def set_standing_state(station, root_context, scenario, xy=(0.0, 0.0), heading: 
         set_held_command(station, root_context, standing_command(scenario, mass))
 
 
-__all__ = ["make_station", "make_meshcat", "find_rough_terrain", "start_lift",
+__all__ = ["make_station", "make_meshcat", "find_rough_terrain", "start_lift", "mujoco_physics",
            "add_measured_joint_state", "MEASURED_JOINT_STATE_SIZE", "START_CLEARANCE",
            "meshcat_recording", "get_plant", "set_standing_state",
            "set_held_command", "standing_command", "frame_path", "neutral_winch_command",

@@ -200,3 +200,26 @@ def add_rough_terrain(plant, terrain, friction: CoulombFriction,
 
 __all__ = ["RoughTerrain", "add_rough_terrain", "block_heights", "block_centres", "tile_mesh",
            "max_height_near", "BLOCK_DEPTH"]
+
+
+def add_ground(plant, scenario, visual: bool = True):
+    """The scenario's ground with its friction; returns the `RoughTerrain` or None (flat).
+
+    Flat: a large box, top face at z = 0 (a box rather than a HalfSpace: Drake warns that
+    half-spaces cannot touch deformables). Rough (``terrain.kind``): the tile of blocks of
+    `tqbot_drake.terrain`, heights from ``terrain.seed``, on the flat box lowered to the
+    blocks' lowest possible top. `visual` false skips the blocks' illustration geometry
+    (nothing draws them; learning envs).
+    """
+    friction = CoulombFriction(scenario.ground.static_friction, scenario.ground.dynamic_friction)
+    size = scenario.ground.size
+    rough = scenario.terrain.kind == "rough"
+    top = -scenario.terrain.height_range if rough else 0.0
+    X_WG = RigidTransform([0.0, 0.0, top - 0.5])
+    plant.RegisterCollisionGeometry(plant.world_body(), X_WG, Box(size, size, 1.0), "ground",
+                                    friction)
+    plant.RegisterVisualGeometry(plant.world_body(), X_WG, Box(size, size, 1.0), "ground_visual",
+                                 [0.85, 0.85, 0.8, 1.0])
+    if not rough:
+        return None
+    return add_rough_terrain(plant, scenario.terrain, friction, visual)

@@ -37,10 +37,21 @@ finite_float = number(float, lambda v: True, "a number")
 
 
 def scenario(args):
-    """The `Scenario` of ``--scenario`` (a file or a preset name), or the defaults."""
+    """The `Scenario` of ``--scenario`` (a file or a preset name), or the defaults; with
+    ``--engine`` its ``physics.engine`` set so."""
     # Deferred: pydrake (not on the robot's computer).
     from tqbot_drake.scenario import load_scenario
-    return load_scenario(args.scenario) if args.scenario else load_scenario()
+    s = load_scenario(args.scenario) if args.scenario else load_scenario()
+    if getattr(args, "engine", None):
+        s.physics.engine = args.engine
+    return s
+
+
+def engine_option(p) -> None:
+    """``--engine drake|mujoco``: the physics engine (default: the scenario's
+    ``physics.engine``, drake unless it says otherwise)."""
+    p.add_argument("--engine", choices=("drake", "mujoco"), default=None,
+                   help="physics engine (default: the scenario's physics.engine, drake)")
 
 
 def scenario_path(args):
@@ -119,4 +130,4 @@ class Outcome:
 
 __all__ = ["number", "positive_float", "positive_int", "nonnegative_int", "finite_float",
            "scenario", "scenario_path", "aligned", "format_value", "add_study_options",
-           "library_gaits", "Outcome"]
+           "library_gaits", "Outcome", "engine_option"]

@@ -6,7 +6,13 @@ import sys
 from pathlib import Path
 
 from tqbot_drake.atomic import write_text_atomic
-from tqbot_drake.commands.common import aligned, positive_float, positive_int, scenario
+from tqbot_drake.commands.common import (
+    aligned,
+    engine_option,
+    positive_float,
+    positive_int,
+    scenario,
+)
 from tqbot_drake.errors import UserError
 from tqbot_drake.figures import plot_stand, plot_walk, render_diagram
 
@@ -121,6 +127,7 @@ def register(add) -> None:
     p.add_argument("--html", help="save a self-contained Meshcat replay here")
     p.add_argument("--out", help="directory for stand.json and a height plot")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    engine_option(p)
     p = add("diagram", cmd_diagram, "write the system diagrams of the station, the controller, "
             "the spine drive and the walking diagram (.dot, .svg)")
     p.add_argument("--out", default=str(DIAGRAMS_DIR))
@@ -155,6 +162,7 @@ def register(add) -> None:
                    "outside the trained range refused)")
     p.add_argument("--allow-untrained-command", action="store_true",
                    help="run a --command outside the policy's trained range")
+    engine_option(p)
 
 
 __all__ = ["register", "cmd_walk", "cmd_stand", "cmd_diagram", "cmd_model", "cmd_bench"]

@@ -34,6 +34,22 @@ def run_config(args):
     return config, config_path, 0 if seed is None else seed
 
 
+def engine_scenario_text(args) -> str | None:
+    """`scenario_text` with ``--engine`` (where given) as its ``physics.engine``: the YAML the
+    run's workers build their scenario from."""
+    text = scenario_text(args)
+    if not getattr(args, "engine", None):
+        return text
+    tree = (yaml.safe_load(text) if text else None) or {}
+    if not isinstance(tree, dict):
+        raise UserError(f"--scenario {args.scenario!r} must hold a mapping")
+    physics = tree.setdefault("physics", {})
+    if not isinstance(physics, dict):
+        raise UserError(f"--scenario {args.scenario!r}: physics must be a mapping")
+    physics["engine"] = args.engine
+    return yaml.safe_dump(tree, sort_keys=False)
+
+
 def scenario_text(args) -> str | None:
     """The --scenario file's YAML (a preset name resolves to its file), for runs that record
     their scenario in their config.yaml."""

@@ -3,8 +3,8 @@
 
 from pathlib import Path
 
-from tqbot_drake.commands.common import aligned, positive_float, positive_int
-from tqbot_drake.commands.learning import scenario_text
+from tqbot_drake.commands.common import aligned, engine_option, positive_float, positive_int
+from tqbot_drake.commands.learning import engine_scenario_text, scenario_text
 from tqbot_drake.errors import UserError
 
 
@@ -75,13 +75,17 @@ def cmd_prior_search(args) -> dict:
 
 def cmd_feedback_probe(args) -> dict:
     # Deferred: pydrake (not on the robot's computer), and the [rl] extras.
-    from tqbot_drake.experiments.feedback_probe import run_feedback_probe
+    from tqbot_drake.experiments.feedback_probe import load_candidates, run_feedback_probe
     command = (f"tqbot feedback-probe --base {args.base} --episodes {args.episodes} "
                f"--duration {args.duration:g}"
-               + (f" --scenario {args.scenario}" if args.scenario else ""))
-    report = run_feedback_probe(args.out, args.base, episodes=args.episodes,
-                                duration=args.duration, workers=args.workers,
-                                scenario_yaml=scenario_text(args), write=args.write,
+               + (f" --scenario {args.scenario}" if args.scenario else "")
+               + (f" --candidates {args.candidates}" if args.candidates else "")
+               + (f" --engine {args.engine}" if args.engine else ""))
+    candidates = load_candidates(args.candidates) if args.candidates else None
+    report = run_feedback_probe(args.out, args.base, candidates=candidates,
+                                episodes=args.episodes, duration=args.duration,
+                                workers=args.workers,
+                                scenario_yaml=engine_scenario_text(args), write=args.write,
                                 command=command)
     return {k: v for k, v in report.items() if k != "best_feedback_rad"}
 
@@ -210,6 +214,10 @@ def register(add) -> None:
             "the legs on top of a stored prior, on the same rough episodes: the candidates "
             "for a feedback-all prior", text=_feedback_probe_text)
     p.add_argument("--base", default="constant_offsets", help="the stored prior they change")
+    p.add_argument("--candidates", help="YAML file {name: {group: {family: value}}} (groups "
+                   "shoulders, hips, knees; families offset, amplitude, phase, swing_offset, "
+                   "swing_amplitude) instead of the built-in grid")
+    engine_option(p)
     _constant_search_options(p, "out/feedback_probe", "the best candidate")
     p = add("stall-analysis", cmd_stall_analysis, "why the trot stalls on the blocks: swing "
             "clearance against the steps between blocks, block-face contacts, slip",

@@ -6,9 +6,11 @@ The constant-offset search (`experiments.learning.constant_offset_search`) moves
 (F^x) only; the stall analysis shows the swing foot catching on the block faces, which offsets
 cannot change in swing alone. This probe tries the other two families of SPEC eq. 4.17
 (θ = x + F^x + (r + F^r) cos(φ + F^v)) on groups of legs: each candidate is the base prior plus
-``{group: {family: value [rad]}}``, run as a constant action of the feedback-all task (which
-acts on all 45 entries) on the same rough episodes — tiles of ``PROBE_TERRAIN_SEED``, which no
-evaluation or search uses, ``EPISODES_PER_TILE`` episodes per tile.
+``{group: {family: value [rad]}}``, run as a constant action of the feedback-full task (which
+acts on all 45 entries and on the legs' swing offsets and amplitudes, the families
+``swing_offset`` and ``swing_amplitude``: added in swing only) on the same rough episodes —
+tiles of ``PROBE_TERRAIN_SEED``, which no evaluation or search uses, ``EPISODES_PER_TILE``
+episodes per tile.
 
 Reported per candidate: mean net forward displacement in the start heading, falls, the search
 score (`experiments.learning.search_score`: forward − 1 m per fall) and the paired difference
@@ -24,14 +26,14 @@ import numpy as np
 from tqbot_drake.atomic import write_text_atomic
 from tqbot_drake.errors import UserError
 from tqbot_drake.experiments.learning import _cells_run, constant_action, search_score
-from tqbot_drake.rl.tasks import FAMILIES, load_prior, prior_path
+from tqbot_drake.rl.tasks import ALL_FAMILIES, full_feedback, load_prior, prior_path
 
 PROBE_TERRAIN_SEED = 5_000_000
 PROBE_SEED = 7  # episode seeds 1000·7 + i, as the constant-offset search's
 EPISODES_PER_TILE = 2
 # Output oscillators (0-based, SPEC's 1..15 less one) of each group of legs.
 GROUPS = {"shoulders": range(3, 7), "hips": range(7, 11), "knees": range(11, 15)}
-FAMILY_KEYS = {"offset": 0, "amplitude": 1, "phase": 2}
+FAMILY_KEYS = {family: k for k, family in enumerate(ALL_FAMILIES)}  # blocks of 15 in the 75
 # The grid of 2026-12-17 (docs/learning.md): hip and knee amplitudes up and down, knee phases.
 DEFAULT_CANDIDATES = {
     "knee_amp+0.075": {"knees": {"amplitude": 0.075}},
@@ -50,16 +52,22 @@ DEFAULT_CANDIDATES = {
 
 
 def candidate_feedback(base, change: dict) -> list[float]:
-    """The 45 feedback values [rad] of the base prior plus ``change`` = {group: {family:
-    value}} (added to every oscillator of the group); unknown names are refused."""
-    feedback = np.array(base, dtype=float)
+    """The 75 feedback values [rad] (the 45 of ``feedback``, the 30 of ``swing_feedback``) of
+    the base prior plus ``change`` = {group: {family: value}} (added to every oscillator of the
+    group); unknown names are refused."""
+    feedback = full_feedback(base)
+    if not isinstance(change, dict):
+        raise UserError(f"feedback-probe: a candidate is {{group: {{family: value}}}}, got "
+                        f"{change!r}")
     for group, families in change.items():
         if group not in GROUPS:
             raise UserError(f"feedback-probe: unknown group {group!r} ({', '.join(GROUPS)})")
         for family, value in families.items():
             if family not in FAMILY_KEYS:
                 raise UserError(f"feedback-probe: unknown family {family!r} "
-                                f"({', '.join(FAMILIES)})")
+                                f"({', '.join(ALL_FAMILIES)})")
+            if not np.isfinite(float(value)):
+                raise UserError(f"feedback-probe: {group}.{family} = {value!r} is not finite")
             for k in GROUPS[group]:
                 feedback[15 * FAMILY_KEYS[family] + k] += float(value)
     return feedback.tolist()
@@ -78,14 +86,14 @@ def run_feedback_probe(out="out/feedback_probe", base: str = "constant_offsets",
         raise UserError("feedback-probe: 'prior' names the base prior; call the candidate "
                         "something else")
     base_feedback = load_prior(base)["feedback_rad"]
-    feedback = {"prior": list(map(float, base_feedback))}
+    feedback = {"prior": full_feedback(base_feedback).tolist()}
     feedback.update({name: candidate_feedback(base_feedback, change)
                      for name, change in candidates.items()})
-    cells = [dict(name=f"probe_{name}", arm=name, task="feedback-all",
+    cells = [dict(name=f"probe_{name}", arm=name, task="feedback-full",
                   terrain_seed=PROBE_TERRAIN_SEED, seed=PROBE_SEED,
                   episodes_per_tile=EPISODES_PER_TILE, num_episodes=episodes,
                   duration=duration, scenario=scenario_yaml,
-                  constant=constant_action(values, "feedback-all",
+                  constant=constant_action(values, "feedback-full",
                                            f"feedback-probe candidate {name}"))
              for name, values in feedback.items()]
     results = _cells_run(cells, out, workers)
@@ -131,12 +139,31 @@ def write_probe_prior(report: dict, path, command: str) -> Path:
              f"(the base prior {report['base']!r} and amplitude and phase changes on top of it, "
              f"all on the same rough episodes), scored by net forward minus 1 m per fall; "
              f"the base scored {base['score']:+.3f} ({base['falls']} falls), this "
-             f"{best['score']:+.3f} ({best['falls']} falls). A feedback-all prior: it sets "
-             f"amplitudes and phases, which the feedback-offset task does not act on")
+             f"{best['score']:+.3f} ({best['falls']} falls). It sets amplitudes and phases (and "
+             f"swing terms where its candidate did), which the feedback-offset task does not "
+             f"act on: run it under feedback-all/-full, or hold it (env.prior_outside: hold)")
     path = prior_path(str(path))
     path.parent.mkdir(parents=True, exist_ok=True)
     write_text_atomic(path, json.dumps(prior, indent=2) + "\n")
     return path
 
 
-__all__ = ["run_feedback_probe", "candidate_feedback", "DEFAULT_CANDIDATES", "GROUPS"]
+def load_candidates(path) -> dict:
+    """Candidates from a YAML file: ``{name: {group: {family: value [rad]}}}``, checked."""
+    # Deferred: yaml only for this command's option.
+    import yaml
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except OSError as e:
+        raise UserError(f"feedback-probe: cannot read candidates {path}: {e.strerror}") from e
+    except yaml.YAMLError as e:
+        raise UserError(f"feedback-probe: {path} is not valid YAML: {e}") from e
+    if not isinstance(data, dict) or not data:
+        raise UserError(f"feedback-probe: {path} must map candidate names to changes")
+    for name, change in data.items():
+        candidate_feedback(np.zeros(45), change)  # refuses unknown groups, families, values
+    return data
+
+
+__all__ = ["run_feedback_probe", "candidate_feedback", "load_candidates", "DEFAULT_CANDIDATES",
+           "GROUPS"]

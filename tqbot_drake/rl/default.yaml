@@ -16,9 +16,10 @@ env:
   # (assumed: offsets and amplitudes up to 0.15 rad, the size of the gait's own amplitudes —
   # hip 0.175, knee 0.4 rad; phase shifts up to ±π/4).
   # The swing families (feedback-swing, feedback-full) act in swing only, on the legs: up to
-  # 0.15 rad of extra offset and amplitude while a leg swings (assumed, as the others).
-  action_scale: {offset: 0.15, amplitude: 0.15, phase: 0.785, swing_offset: 0.15,
-                 swing_amplitude: 0.15}
+  # 0.3 rad of extra offset and amplitude while a leg swings (assumed: room to lift a swing
+  # foot over a 5 cm step, which the knee's own 0.4 rad swing does not always clear).
+  action_scale: {offset: 0.15, amplitude: 0.15, phase: 0.785, swing_offset: 0.3,
+                 swing_amplitude: 0.3}
   # The action is prior + learned (residual learning: Silver et al. 2018): the prior is a
   # constant feedback kept as data (tqbot_drake/rl/priors/NAME.json, or a path to such a file:
   # 45 entries F^x, F^r, F^v [rad] and where they came from); `none` is a zero prior. The
