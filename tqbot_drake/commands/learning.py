@@ -8,6 +8,7 @@ import yaml
 
 from tqbot_drake.commands.common import (
     aligned,
+    engine_option,
     positive_float,
     positive_int,
     scenario,
@@ -62,7 +63,7 @@ def scenario_text(args) -> str | None:
 
 
 def cmd_train(args) -> dict:
-    scenario_yaml = scenario_text(args)
+    scenario_yaml = engine_scenario_text(args)
     out = Path(args.out or f"out/train/{args.task}")
     config, config_path, seed = run_config(args)
     common = dict(workers=args.workers, iterations=args.iterations, config=config,
@@ -140,6 +141,7 @@ def register(add) -> None:
                    help="default 0, or the seed of a run's config.yaml given as --config")
     p.add_argument("--max-wall", type=positive_float, default=None,
                    help="[s] stop after the iteration that passes this wall time")
+    engine_option(p)
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p = add("evaluate", cmd_evaluate, "evaluate a trained policy against a baseline arm on "
             "the same episodes (paired differences with 95 %% bootstrap intervals)",
@@ -156,6 +158,7 @@ def register(add) -> None:
     p.add_argument("--duration", type=positive_float, default=None,
                    help="[s] per episode (default 20)")
     p.add_argument("--out", help="directory for evaluation.json and the plots")
+    engine_option(p)
     p.add_argument("--json", action="store_true")
     p = add("export-policy", cmd_export_policy, "export a PPO checkpoint (model_*.pt or a run "
             "folder) as a deployable policy.pt (TorchScript)", text=lambda r, a: r["policy"])

@@ -238,6 +238,36 @@ def generation_results(thetas, episodes, common: dict, **run) -> dict:
     return results
 
 
+def fitness_noise(results, population: int, config, task) -> dict:
+    """How noisy a generation's fitnesses are, against how much its candidates differ:
+
+    * ``episode_fitness_sd``: the spread of one candidate's fitness over the generation's
+      episodes (mean over candidates of the standard deviation of its per-episode scores);
+    * ``paired_fitness_se``: the standard error of a candidate's fitness relative to the
+      distribution's mean on the same episodes (common random numbers: the episodes' own
+      difficulty cancels), mean over candidates;
+    * ``candidate_fitness_sd``: the spread between the candidates' fitnesses;
+    * ``fitness_snr``: candidate_fitness_sd / paired_fitness_se — above 1, the ranking the
+      optimizer sees is more the policies' than the episodes' (issue 29: "fitness noise below
+      the improvement sought")."""
+    kind = config["es"]["fitness"][task.kind]
+    penalty = float(config["es"]["fall_penalty_m"])
+
+    def scores(row):
+        return np.array([episode_fitness(e, kind, penalty, task.command_range)
+                         for e in row["episodes"]])
+    mean = scores(results[population])
+    per = [scores(results[i]) for i in range(population)]
+    k = len(mean)
+    within = float(np.mean([s.std(ddof=1) for s in per])) if k > 1 else float("nan")
+    paired = (float(np.mean([(s - mean).std(ddof=1) / np.sqrt(k) for s in per])) if k > 1
+              else float("nan"))
+    between = float(np.std([s.mean() for s in per], ddof=1))
+    return dict(episode_fitness_sd=within, paired_fitness_se=paired,
+                candidate_fitness_sd=between,
+                fitness_snr=between / paired if paired and np.isfinite(paired) else None)
+
+
 def generation_episodes(task, config, seed: int, generation: int) -> list[dict]:
     """The episodes every candidate of a generation runs: one tile for the generation, seeded
     starts and headings, and (spine task) commands stratified over the range, its two ends
@@ -354,6 +384,7 @@ def train_es(task: str, out, *, workers: int = 1, iterations: int = 10, config: 
                 mean_forward_m=float(np.mean([e["forward_m"] for e in mean_result["episodes"]])),
                 terrain_scale=scale, curriculum_level=state["level"] if scale is not None
                 else None)
+            record.update(fitness_noise(results, len(candidates), config, task_spec))
             history.append(record)
             state["generation"] = generation + 1
             _write_state(out, state)
@@ -381,5 +412,5 @@ def train_es(task: str, out, *, workers: int = 1, iterations: int = 10, config: 
 
 
 __all__ = ["train_es", "run_candidate", "generation_results", "LinearActor", "FeatureSpec",
-           "generation_episodes", "episode_fitness", "export_mean", "STATE_FILE",
+           "generation_episodes", "episode_fitness", "export_mean", "STATE_FILE", "fitness_noise",
            "ES_TERRAIN_SEED", "FEATURE_SCALE"]
