@@ -76,3 +76,24 @@ def test_event_times_are_drakes_k_times_period():
     assert times == [k * (1.0 / 300) for k in range(6)]
     assert event_times(0.001, 0.005, 0.007) == [0.005, 0.006]
     assert gait_schedule("trot")[0][0] == 0.0
+
+
+@pytest.mark.parametrize("gait", ["trot", "bound"])
+def test_fast_walk_is_the_mujoco_walking_diagram_to_the_last_digit(gait):
+    """`fast_walk` (the fast loop) and `run_walk` through the MuJoCo station (the walking
+    Diagram, with its loggers, IMU and contact monitor) run the same events in the same order
+    on the same physics: 2 s of walking give equal series and metrics to 1e-12."""
+    pytest.importorskip("mujoco")
+    from tqbot_drake.fast_loop import fast_walk
+    from tqbot_drake.walking import run_walk
+    scenario = load_scenario(data="physics: {engine: mujoco}")
+    diagram = run_walk(scenario, gait, duration=2.0)
+    fast = fast_walk(scenario, gait, duration=2.0)
+    assert len(fast.times) == len(diagram.times) == 101
+    np.testing.assert_allclose(fast.base_positions, diagram.base_positions, atol=1e-12)
+    np.testing.assert_allclose(fast.setpoints, diagram.setpoints, atol=1e-12)
+    np.testing.assert_allclose(fast.stance_weight, diagram.stance_weight, atol=1e-12)
+    for key, value in diagram.summary().items():
+        if key != "realtime_factor":
+            assert fast.summary()[key] == pytest.approx(value, abs=1e-12), key
+    assert diagram.travel_distance_m > 0.1

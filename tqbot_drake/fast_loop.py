@@ -17,11 +17,19 @@ advance. `FastController` is the controller; `FastWalker` closes the loop around
 """
 
 import bisect
+import copy
+import time
 
 import numpy as np
 
+from tqbot_drake import metrics
 from tqbot_drake.actuators import NUM_ACTUATORS, default_gains
-from tqbot_drake.controller import SPINE_ROLL_SIGN, leg_command_map, spine_joint_map
+from tqbot_drake.controller import (
+    SPINE_ROLL_SIGN,
+    gait_schedule,
+    leg_command_map,
+    spine_joint_map,
+)
 from tqbot_drake.cpg import (
     FEEDBACK_SIZE,
     HIPS,
@@ -38,6 +46,7 @@ from tqbot_drake.imu import ImuNoise, _sample_kernel, imu_initial_state, imu_par
 from tqbot_drake.mujoco_model import MujocoStepper, a1_controls, make_mujoco_robot, pd_torques
 from tqbot_drake.spine_drive import LEG_COMMAND_SIZE
 from tqbot_drake.spine_statics import _tick_kernel, statics_tick_setup
+from tqbot_drake.walking import LOG_RATE_HZ, WalkResult
 
 _PHASES, _RATES = slice(0, 16), slice(64, 80)
 _PLANT, _CONTROL, _IMU, _POLICY = 1, 2, 4, 8  # the event streams' bits in a group's mask
@@ -364,6 +373,83 @@ class FastWalker:
                 self.held = new_held
 
 
+def fast_walk(scenario, gait="trot", duration: float = 20.0, schedule=None,
+              initial_phases=None, start_xy=(0.0, 0.0), heading: float = 0.0,
+              stop_on_fall: bool = True, feedback=None, robot=None):
+    """`tqbot_drake.walking.run_walk` on MuJoCo through the fast loop: the same walk, metrics
+    and 50 Hz series (a `WalkResult`), many times faster than the Diagram (no Meshcat, no
+    feedback system: a constant ``feedback`` (45 or 75) instead). The scenario's engine is
+    taken as mujoco."""
+    # Deferred: mujoco (the optional [mujoco] extra).
+    import mujoco
+    start_xy = tuple(float(v) for v in start_xy)
+    if len(start_xy) != 2 or not np.all(np.isfinite(start_xy)):
+        raise ValueError(f"start_xy {start_xy}: two finite values [m]")
+    scenario = copy.deepcopy(scenario)
+    scenario.physics.engine = "mujoco"
+    schedule = schedule or gait_schedule(gait)
+    walker = FastWalker(scenario, schedule, robot, initial_phases=initial_phases)
+    if feedback is not None:
+        walker.feedback = np.asarray(feedback, dtype=float)
+    r = walker.robot
+    walker.reset(r.standing_state(start_xy, heading))
+    period = 1.0 / LOG_RATE_HZ
+    q0 = r.base_q_drake
+    rows, setpoints, stance, trunk, times = [], [], [], [], []
+    m, d = walker.stepper.model, walker.stepper.data
+    started = time.perf_counter()
+
+    def log(t) -> None:
+        # What the walking diagram's 50 Hz loggers see at t: the state after every event
+        # before t (their publish ends the step that reaches t).
+        times.append(t)
+        rows.append(walker.state().copy())
+        fb = walker.current_feedback()
+        setpoints.append(walker.controller.setpoints(t, fb).copy())
+        stance.append(walker.controller.stance_weight(t).copy())
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_collision(m, d)
+        geoms = d.contact.geom[:d.ncon][d.contact.dist[:d.ncon] < 0.0]
+        trunk.append(bool(np.isin(geoms, r.trunk_geoms).any()))
+    t, k = 0.0, 0
+    log(t)
+    while t < duration - 1e-9:
+        k += 1
+        t = min(duration, k * period)
+        walker.advance(t)
+        log(t)
+        if stop_on_fall and k % int(LOG_RATE_HZ) == 0:
+            x = np.array(rows)
+            rpy = metrics.roll_pitch_yaw(x[:, q0:q0 + 4])
+            if metrics.detect_fall(rpy[:, 0], rpy[:, 1], trunk) is not None:
+                break
+    wall = time.perf_counter() - started
+    x = np.array(rows)
+    rpy = metrics.roll_pitch_yaw(x[:, q0:q0 + 4])
+    xyz = x[:, q0 + 4:q0 + 7]
+    reason = metrics.detect_fall(rpy[:, 0], rpy[:, 1], trunk)
+    fall_time = None
+    if reason is not None:
+        tilted = np.nonzero(metrics.tilt(rpy[:, 0], rpy[:, 1]) > metrics.FALL_TILT)[0]
+        touched = np.nonzero(trunk)[0]
+        fall_time = float(min([times[i[0]] for i in (tilted, touched) if len(i)]))
+    simulated = min(t, duration)
+    displacement = metrics.net_displacement(xyz, float(rpy[0, 2]))
+    name = schedule[0][1].name if len(schedule) == 1 else "+".join(g.name for _, g in schedule)
+    index = dict(zip(r.joint_names, r.joint_q_drake))
+    joints = np.array([index[n] for n in sorted(index, key=index.get)])
+    return WalkResult(
+        gait=name, duration_s=float(simulated),
+        stability_value=metrics.stability_value(rpy[:, 0], rpy[:, 1]),
+        travel_distance_m=metrics.travel_distance(xyz),
+        net_displacement_m=(float(displacement[0]), float(displacement[1])),
+        mean_speed_mps=float(displacement[0] / simulated), fell=reason is not None,
+        fall_reason=reason, fall_time_s=fall_time, realtime_factor=float(simulated / wall),
+        times=np.array(times), base_positions=xyz, base_roll_pitch_yaw=rpy,
+        setpoints=np.array(setpoints), stance_weight=np.array(stance),
+        joint_positions=x[:, joints])
+
+
 def event_times(period: float, start: float, end: float):
     """The periodic stream's event times k·period in [start, end) (Drake's
     ``offset + k·period`` with offset 0)."""
@@ -378,4 +464,5 @@ def event_times(period: float, start: float, end: float):
 
 
 __all__ = ["FastController", "FastImu", "FastPolicyLatch", "FastWalker", "event_times",
+           "fast_walk",
            "FEEDBACK_SIZE", "LEG_COMMAND_SIZE"]

@@ -22,6 +22,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from tqbot_drake.atomic import write_text_atomic
 from tqbot_drake.errors import UserError
@@ -150,8 +151,6 @@ def write_probe_prior(report: dict, path, command: str) -> Path:
 
 def load_candidates(path) -> dict:
     """Candidates from a YAML file: ``{name: {group: {family: value [rad]}}}``, checked."""
-    # Deferred: yaml only for this command's option.
-    import yaml
     try:
         data = yaml.safe_load(Path(path).read_text())
     except OSError as e:
