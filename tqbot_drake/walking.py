@@ -10,6 +10,8 @@ import dataclasses
 import time
 
 import numpy as np
+from pydrake.math import RollPitchYaw
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import VectorLogSink
@@ -22,7 +24,7 @@ from tqbot_drake.controller import (  # the controller's wiring, used here and o
 )
 from tqbot_drake.foot_contact import GroundContacts
 from tqbot_drake.metrics import roll_pitch_yaw
-from tqbot_drake.model import MODEL_NAME
+from tqbot_drake.model import LEG_NAMES, MODEL_NAME, add_tqbot
 from tqbot_drake.station import (
     frame_path,
     get_plant,
@@ -172,6 +174,9 @@ def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
         command: [m/s] the feedback system's speed command input.
         start_xy: [m] where the middle segment starts (on flat ground any start is the same
             physics; a millimetre apart, two runs show how sensitive a walk is to its start).
+
+    With ``physics.engine: mujoco``, no Meshcat and no feedback system, the walk runs through
+    the fast loop (`tqbot_drake.fast_loop.fast_walk`), which repeats this Diagram exactly.
     """
     start_xy = tuple(float(v) for v in start_xy)
     if len(start_xy) != 2 or not np.all(np.isfinite(start_xy)):
@@ -182,6 +187,14 @@ def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
     if configuration is not None:
         scenario.robot.spine.configuration = configuration
     schedule = schedule or gait_schedule(gait, yaw_offset)
+    if scenario.physics.engine == "mujoco" and meshcat is None and feedback is None:
+        # The same walk through the fast loop: identical to this Diagram on MuJoCo, to the
+        # last digit (tests/test_fast_loop.py), several times faster.
+        # Deferred: fast_loop imports this module (WalkResult, LOG_RATE_HZ).
+        from tqbot_drake.fast_loop import fast_walk
+        return fast_walk(scenario, duration=duration, schedule=schedule,
+                         initial_phases=initial_phases, start_xy=start_xy,
+                         stop_on_fall=stop_on_fall)
     diagram, parts = make_walking_diagram(scenario, schedule, meshcat,
                                           initial_phases=initial_phases, feedback=feedback,
                                           command=command)
@@ -259,6 +272,34 @@ def _result(scenario, schedule, parts, context, simulated, wall) -> WalkResult:
         joint_positions=x[:, 7:nq])
 
 
-__all__ = ["run_walk", "make_walking_diagram", "add_controller", "prepare_walk",
+def gait_metrics(scenario, result, contact_tolerance: float = 0.002) -> dict:
+    """Duty factor and foot slip of a walk on flat ground, from its 50 Hz states: each foot's
+    centre from the model's kinematics; a foot is down while its centre is within
+    ``contact_tolerance`` [m] of the foot radius above the ground (both engines' contact is
+    compliant, by under a millimetre at rest). ``duty_factor``: the mean fraction of samples a
+    foot is down; ``slip_mps``: the mean horizontal speed of a foot between two samples it is
+    down in, [m/s]."""
+    plant = MultibodyPlant(0.0)
+    instance = add_tqbot(plant, scenario)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    feet = [plant.GetBodyByName(f"{leg}_foot", instance) for leg in LEG_NAMES]
+    rpy = np.asarray(result.base_roll_pitch_yaw)
+    positions = np.zeros((len(rpy), 4, 3))
+    for k, (angles, xyz, joints) in enumerate(zip(rpy, result.base_positions,
+                                                  result.joint_positions)):
+        quaternion = RollPitchYaw(angles).ToQuaternion().wxyz()
+        plant.SetPositions(context, instance, np.concatenate([quaternion, xyz, joints]))
+        positions[k] = [f.EvalPoseInWorld(context).translation() for f in feet]
+    down = positions[:, :, 2] <= scenario.robot.leg.foot_radius + contact_tolerance
+    dt = np.diff(result.times)[:, None]
+    both = down[1:] & down[:-1]
+    step = np.linalg.norm(np.diff(positions[:, :, :2], axis=0), axis=2) / dt
+    return dict(duty_factor=float(down.mean()),
+                duty_factor_per_foot=down.mean(axis=0).round(4).tolist(),
+                slip_mps=float(step[both].mean()) if both.any() else 0.0)
+
+
+__all__ = ["run_walk", "make_walking_diagram", "add_controller", "prepare_walk", "gait_metrics",
            "gait_schedule", "FEEDBACK_SIGNALS",
            "WalkResult", "BodyContactMonitor", "GroundContacts", "LOG_RATE_HZ"]

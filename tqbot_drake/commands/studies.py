@@ -108,6 +108,42 @@ def _spines_text(result, args) -> str:
     return "\n".join(lines)
 
 
+def cmd_compare_engines(args) -> dict:
+    # Deferred: pydrake (not on the robot's computer), and the [rl] extras.
+    from tqbot_drake.commands.learning import scenario_text
+    from tqbot_drake.experiments.compare_engines import FORWARD_GAITS, run_compare_engines
+    return run_compare_engines(Path(args.out), library_gaits(args.gaits or FORWARD_GAITS),
+                               args.episodes, args.duration, args.amplitude, args.phases,
+                               args.workers, scenario_text(args), progress=not args.json,
+                               backend=args.backend, address=args.address)
+
+
+def _engines_text(result, args) -> str:
+    lines = [f"flat ground, {result['duration_s']:g} s (drake / mujoco):"]
+    for gait, g in result["gaits"].items():
+        d, m = g["drake"], g["mujoco"]
+        lines.append(f"{gait:>8}: net forward {d['net_forward_m']:+.3f} / {m['net_forward_m']:+.3f}"
+                     f" m, distance {d['travel_distance_m']:.3f} / {m['travel_distance_m']:.3f}"
+                     f" m, S {d['stability_value']:.3f} / {m['stability_value']:.3f}, duty "
+                     f"{d['duty_factor']:.2f} / {m['duty_factor']:.2f}, slip "
+                     f"{d['slip_mps']:.3f} / {m['slip_mps']:.3f} m/s, fell {d['fell']} / "
+                     f"{m['fell']}")
+    lines.append(f"rough ±5 cm, {result['episodes']} paired episodes:")
+    for arm, r in result["rough"].items():
+        f = r["mujoco_minus_drake"]["forward_m"]
+        lines.append(f"{arm:>17}: forward {r['drake']['mean_forward_m']:+.3f} / "
+                     f"{r['mujoco']['mean_forward_m']:+.3f} m (mujoco − drake "
+                     f"{f['mean']:+.3f} [{f['ci95'][0]:+.3f}, {f['ci95'][1]:+.3f}]), falls "
+                     f"{r['drake']['falls']} / {r['mujoco']['falls']}")
+    for engine, g in result["grid"].items():
+        lines.append(f"{engine:>8} grid: mean {g['mean_distance_m']:.3f} m, best "
+                     f"{g['best_distance_m']:.3f} m at roll {g['best_roll_phase']:.2f}, yaw "
+                     f"{g['best_yaw_phase']:.2f} rad")
+    lines.append(f"grid correlation (drake vs mujoco): {result['grid_correlation']}; "
+                 f"figure {result['figure']}")
+    return "\n".join(lines)
+
+
 def cmd_turning(args) -> dict:
     # Deferred: pydrake (not on the robot's computer).
     from tqbot_drake.experiments.turning import run_turning
@@ -164,6 +200,17 @@ def register(add) -> None:
                    help="[deg] spine roll and yaw amplitude of the grid")
     p.add_argument("--phases", type=positive_int, default=8, help="grid phases per axis")
     add_study_options(p, "out/compare_spines")
+    p = add("compare-engines", cmd_compare_engines, "Drake and MuJoCo under one controller: "
+            "the forward gaits on flat ground, the trot's rough-ground arms on paired "
+            "episodes, the roll-yaw grid", text=_engines_text)
+    p.add_argument("--gaits", nargs="+", default=None,
+                   help="default: the forward gaits (walk, trot, pace, bound)")
+    p.add_argument("--episodes", type=positive_int, default=20,
+                   help="rough episodes per arm and engine (paired)")
+    p.add_argument("--amplitude", type=positive_float, default=5.0,
+                   help="[deg] spine roll and yaw amplitude of the grid")
+    p.add_argument("--phases", type=positive_int, default=8, help="grid phases per axis")
+    add_study_options(p, "out/compare_engines")
     p = add("turning", cmd_turning, "experiment 5: ground tracks for spine yaw offsets",
             text=_turning_text)
     p.add_argument("--offsets", type=float, nargs="+", default=[-0.3, -0.15, 0.0, 0.15, 0.3],

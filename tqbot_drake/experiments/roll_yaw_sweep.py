@@ -74,15 +74,17 @@ def cell_gait(cell):
     return gait
 
 
-def run_cell(cell, duration: float, scenario_file: str | None) -> dict:
+def run_cell(cell, duration: float, scenario_file: str | None, scenario=None) -> dict:
     """Runs one cell (in a worker process); returns its CSV row. An optional ``spine`` key
     ("cables" or "joints") overrides the scenario's spine model, an optional ``start_xy``
-    [m] the start of the middle segment (default the origin)."""
+    [m] the start of the middle segment (default the origin); ``scenario`` (a `Scenario`)
+    instead of the file."""
 
     # Deferred: pydrake (not on the robot's computer).
     from tqbot_drake.scenario import load_scenario
     from tqbot_drake.walking import run_walk
-    scenario = load_scenario(scenario_file) if scenario_file else load_scenario()
+    if scenario is None:
+        scenario = load_scenario(scenario_file) if scenario_file else load_scenario()
     gait = cell_gait(cell)
     schedule = [(0.0, gait)]
     start = time.perf_counter()

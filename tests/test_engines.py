@@ -1,0 +1,36 @@
+"""`tqbot compare-engines` on a small grid: every part runs on both engines, pairs the rough
+episodes (the same tiles, starts and headings) and prints its text."""
+
+import json
+
+import pytest
+
+pytest.importorskip("mujoco")
+
+from conftest import SMALL_TILE  # noqa: E402
+
+
+def test_compare_engines_small_grid(tmp_path, capsys):
+    from tqbot_drake.cli import main
+    scenario = tmp_path / "small.yaml"
+    scenario.write_text(SMALL_TILE + "\n")
+    out = tmp_path / "ce"
+    rc = main(["compare-engines", "--gaits", "trot", "--episodes", "2", "--duration", "0.5",
+               "--phases", "2", "--workers", "1", "--scenario", str(scenario), "--out",
+               str(out), "--json"])
+    assert rc == 0
+    report = json.loads((out / "compare_engines.json").read_text())
+    trot = report["gaits"]["trot"]
+    assert set(trot) >= {"drake", "mujoco", "differences", "net_forward_ratio"}
+    assert 0.0 < trot["drake"]["duty_factor"] <= 1.0 and trot["mujoco"]["slip_mps"] >= 0.0
+    for arm in ("no_feedback", "constant_offsets", "trot_rough_all"):
+        r = report["rough"][arm]
+        assert r["drake"]["episodes"] == r["mujoco"]["episodes"] == 2
+        assert len(r["mujoco_minus_drake"]["forward_m"]["ci95"]) == 2
+    assert report["grid_correlation"] is not None
+    assert (out / "compare_engines.png").is_file()
+    # The rough arms ran the same episodes on both engines.
+    drake = json.loads((out / "cells" / "rough_trot_rough_all_drake.json").read_text())
+    mujoco = json.loads((out / "cells" / "rough_trot_rough_all_mujoco.json").read_text())
+    for a, b in zip(drake["episodes"], mujoco["episodes"]):
+        assert (a["tile"], a["heading"]) == (b["tile"], b["heading"])
