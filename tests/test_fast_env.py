@@ -109,3 +109,31 @@ def test_swing_actions_move_the_legs_in_swing_only(scenario):
     held = env._latch.feedback
     assert np.abs(held[45 + 15 + 11:45 + 15 + 15]).min() > 0.1  # the swing knee amplitudes
     assert not held[45:45 + 3].any() and not held[60:63].any()  # never the spine's
+
+
+def test_drakes_fast_loop_env_repeats_the_diagram_env_step_for_step():
+    """physics.loop: fast on Drake (the station Diagram alone, the controller's kernels and
+    the policy latch called directly) against the walking Diagram with the PolicySystem: 60
+    steps of random swing actions on the rough tile, with the observation extras and
+    domain randomisation, give equal observations, rewards and summaries."""
+    config = load_config(data=CONFIG)
+    runs = {}
+    for loop in ("fast", "diagram"):
+        scenario = load_scenario(data=SMALL_TILE + f"\nphysics: {{loop: {loop}}}\n"
+                                 "randomization: {enabled: true}")
+        env = make_env("feedback-swing", scenario, config, terrain_seed=2, build_seed=4)
+        assert (type(env).__name__ == "DrakeFastTqbotEnv") == (loop == "fast")
+        obs, _ = env.reset(seed=5)
+        rng = np.random.default_rng(1)
+        trace, rewards = [obs["policy"]], []
+        for _ in range(60):
+            obs, reward, terminated, truncated, info = env.step(
+                0.3 * rng.standard_normal(24))
+            trace.append(obs["policy"])
+            rewards.append(reward)
+            if terminated or truncated:
+                break
+        runs[loop] = (np.array(trace), np.array(rewards), env.episode_summary())
+    np.testing.assert_array_equal(runs["fast"][0], runs["diagram"][0])
+    np.testing.assert_array_equal(runs["fast"][1], runs["diagram"][1])
+    assert runs["fast"][2]["forward_m"] == runs["diagram"][2]["forward_m"]

@@ -301,6 +301,26 @@ class FastWalker:
                               self._scratch_ctrl, r.motor_actuators, self._torques)
         return np.concatenate([d.qpos[r.actuated_qpos], d.qvel[r.actuated_dof], self._torques])
 
+    def trunk_contact(self) -> bool:
+        """Whether a trunk segment touches the ground now (the walking job's fall rule)."""
+        # Deferred: mujoco (the optional [mujoco] extra).
+        import mujoco
+        m, d, r = self.stepper.model, self.stepper.data, self.robot
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_collision(m, d)
+        geoms = d.contact.geom[:d.ncon][d.contact.dist[:d.ncon] < 0.0]
+        return bool(np.isin(geoms, r.trunk_geoms).any())
+
+    def joint_positions(self) -> np.ndarray:
+        """The robot's joint angles in Drake's order (the state's q after the base)."""
+        r = self.robot
+        index = dict(zip(r.joint_names, r.joint_q_drake))
+        return self.state()[np.array(sorted(index.values()))]
+
+    @property
+    def base_q(self) -> int:
+        return self.robot.base_q_drake
+
     # --- time ----------------------------------------------------------------------------
 
     def advance(self, t_end: float, observe=None) -> None:
@@ -373,30 +393,181 @@ class FastWalker:
                 self.held = new_held
 
 
+class _StationImu:
+    """The Drake station's IMU outputs, read like `FastImu`'s."""
+
+    def __init__(self, station, context):
+        self._attitude = station.GetOutputPort("imu.attitude")
+        self._rate = station.GetOutputPort("imu.angular_velocity")
+        self._context = context
+
+    @property
+    def attitude(self) -> np.ndarray:
+        return self._attitude.Eval(self._context)
+
+    @property
+    def angular_velocity(self) -> np.ndarray:
+        return self._rate.Eval(self._context)
+
+
+class DrakeFastWalker(FastWalker):
+    """The fast loop on Drake's physics: the controller and policy latch as plain state (as
+    `FastWalker`), the station — plant, command hold, IMU, measured joint state — as Drake's
+    station Diagram alone, advanced from one controller or policy event to the next with the
+    command fixed on its input. The station's own events (plant steps, the hold's and the
+    IMU's samples) run inside it in Drake's order, and the controller's tick values reach it
+    exactly when the walking Diagram's would (its hold samples the input at the tick), so the
+    walk is the walking Diagram's to the last digit (tests/test_fast_loop.py). The joint
+    spine is not supported here (its servo targets follow the CPG between ticks)."""
+
+    def __init__(self, scenario, schedule, topology="divergent_2", initial_phases=None,
+                 policy: FastPolicyLatch | None = None, policy_rate_hz: float = 50.0,
+                 visual: bool = False):
+        # Deferred: the station module imports this one's neighbours (walking).
+        from pydrake.systems.analysis import Simulator
+
+        from tqbot_drake.station import get_plant, make_station
+        if scenario.robot.spine.model != "cables":
+            raise ValueError("DrakeFastWalker drives the cable spine only (robot.spine.model)")
+        scenario = copy.deepcopy(scenario)
+        scenario.physics.engine = "drake"
+        self.scenario = scenario
+        self.station = make_station(scenario, visual=visual)
+        self.simulator = Simulator(self.station)
+        self.context = self.simulator.get_mutable_context()
+        self.plant = get_plant(self.station)
+        self.plant_context = self.plant.GetMyMutableContextFromRoot(self.context)
+        self._instance = self.plant.GetModelInstanceByName("tqbot")
+        self._default_discrete = self.context.get_discrete_state().Clone()
+        self._command_port = self.station.GetInputPort("tqbot.command")
+        self._state_port = self.station.GetOutputPort("tqbot.state")
+        self._measured_port = self.station.GetOutputPort("tqbot.measured_joint_state")
+        self.controller = FastController(scenario, schedule, topology, initial_phases)
+        self._schedule_args = (schedule, topology, initial_phases)
+        rates = scenario.rates
+        self.h = rates.plant_time_step
+        self.imu = _StationImu(self.station, self.context)
+        self.policy = policy
+        self._streams = {"control": 1.0 / rates.control_rate_hz}
+        if policy is not None:
+            self._streams["policy"] = 1.0 / policy_rate_hz
+        self.feedback = np.zeros(FEEDBACK_SIZE + SWING_FEEDBACK_SIZE)
+        self.time = 0.0
+        self._times, self._horizon, self._group = None, 30.0, 0
+        self.held = np.zeros(5 * NUM_ACTUATORS)
+        self._contacts = None
+
+    def reset(self, x_drake, soft: bool = True) -> None:
+        # Deferred: the station's held-command setter (see __init__).
+        from tqbot_drake.station import set_held_command
+        schedule, topology, phases = self._schedule_args
+        self.controller = FastController(self.scenario, schedule, topology, phases)
+        if soft:
+            self.controller.soft_start()
+        if self.policy is not None:
+            self.policy.reset()
+        self.context.SetTime(0.0)
+        self.context.SetDiscreteState(self._default_discrete)
+        self.plant.SetPositionsAndVelocities(self.plant_context, self._instance, x_drake)
+        first = self.controller.command(0.0, self.current_feedback())
+        set_held_command(self.station, self.context, first)
+        # One fixed value, updated in place at each tick (a new FixValue would allocate).
+        self._fixed_command = self._command_port.FixValue(self.context, first)
+        self.held = first
+        self.simulator.Initialize()
+        self.time = 0.0
+        self._group = 0
+        if self._times is None:
+            self._extend_schedule(self._horizon)
+
+    def state(self) -> np.ndarray:
+        return self._state_port.Eval(self.context)
+
+    def measured_joint_state(self) -> np.ndarray:
+        return self._measured_port.Eval(self.context)
+
+    def trunk_contact(self) -> bool:
+        if self._contacts is None:
+            # Deferred: see __init__.
+            from tqbot_drake.foot_contact import GroundContacts
+            self._contacts = GroundContacts(self.plant)
+            self._query = self.station.GetOutputPort("plant.geometry_query")
+        return self._contacts.classify(self._query.Eval(self.context))[1]
+
+    def joint_positions(self) -> np.ndarray:
+        return self.state()[7:self.plant.num_positions(self._instance)]
+
+    @property
+    def base_q(self) -> int:
+        return 0  # Drake's floating base leads the robot's q
+
+    def advance(self, t_end: float, observe=None) -> None:
+        while True:
+            if self._group >= len(self._times):
+                self._extend_schedule(max(t_end, self._horizon) + 10.0)
+            t = self._times[self._group]
+            if t >= t_end:
+                break
+            self._station_to(t)
+            self._run_group(t, self._masks[self._group], observe)
+            self._group += 1
+        self._station_to(t_end)
+        self.time = t_end
+
+    def _station_to(self, t: float) -> None:
+        if t > self.context.get_time():
+            self.simulator.AdvanceTo(t)
+
+    def _run_group(self, t, mask, observe) -> None:
+        # Every read first (what the walking Diagram's events at t see), then every update;
+        # the new command goes onto the station's input, where its hold samples it at t.
+        self.time = t
+        controller = self.controller
+        feedback = self.current_feedback()
+        new_held = controller.command(t, feedback) if mask & _CONTROL else None
+        learned = None
+        if mask & _POLICY:
+            learned = (self.policy.actor(observe()) if self.policy.actor is not None
+                       else self.policy.learned)
+        if new_held is not None:
+            controller.tick(t, feedback)
+            self._fixed_command.GetMutableData().get_mutable_value().SetFromVector(new_held)
+            self.held = new_held
+        if learned is not None:
+            self.policy.latch(learned)
+
+
 def fast_walk(scenario, gait="trot", duration: float = 20.0, schedule=None,
               initial_phases=None, start_xy=(0.0, 0.0), heading: float = 0.0,
-              stop_on_fall: bool = True, feedback=None, robot=None):
-    """`tqbot_drake.walking.run_walk` on MuJoCo through the fast loop: the same walk, metrics
-    and 50 Hz series (a `WalkResult`), many times faster than the Diagram (no Meshcat, no
-    feedback system: a constant ``feedback`` (45 or 75) instead). The scenario's engine is
-    taken as mujoco."""
-    # Deferred: mujoco (the optional [mujoco] extra).
-    import mujoco
+              stop_on_fall: bool = True, feedback=None, robot=None, walker=None):
+    """`tqbot_drake.walking.run_walk` through the fast loop, on the scenario's engine (MuJoCo:
+    `FastWalker`; Drake: `DrakeFastWalker`, the cable spine): the same walk, metrics and 50 Hz
+    series (a `WalkResult`), repeating the walking Diagram to the last digit, faster (no
+    Meshcat, no feedback system: a constant ``feedback`` (45 or 75) instead). ``walker``: a
+    walker of this scenario and schedule to reuse (a study's worker keeps one)."""
     start_xy = tuple(float(v) for v in start_xy)
     if len(start_xy) != 2 or not np.all(np.isfinite(start_xy)):
         raise ValueError(f"start_xy {start_xy}: two finite values [m]")
     scenario = copy.deepcopy(scenario)
-    scenario.physics.engine = "mujoco"
     schedule = schedule or gait_schedule(gait)
-    walker = FastWalker(scenario, schedule, robot, initial_phases=initial_phases)
+    if walker is None:
+        walker = (FastWalker(scenario, schedule, robot, initial_phases=initial_phases)
+                  if scenario.physics.engine == "mujoco" else
+                  DrakeFastWalker(scenario, schedule, initial_phases=initial_phases))
     if feedback is not None:
         walker.feedback = np.asarray(feedback, dtype=float)
-    r = walker.robot
-    walker.reset(r.standing_state(start_xy, heading))
+    if isinstance(walker, DrakeFastWalker):
+        # Deferred: the station's standing pose (station imports this module's neighbours).
+        from tqbot_drake.station import set_standing_state
+        set_standing_state(walker.plant, walker.context, scenario, xy=start_xy,
+                           heading=heading)
+        x0 = walker.plant.GetPositionsAndVelocities(walker.plant_context, walker._instance)
+        walker.reset(x0)
+    else:
+        walker.reset(walker.robot.standing_state(start_xy, heading))
     period = 1.0 / LOG_RATE_HZ
-    q0 = r.base_q_drake
-    rows, setpoints, stance, trunk, times = [], [], [], [], []
-    m, d = walker.stepper.model, walker.stepper.data
+    q0 = walker.base_q
+    rows, setpoints, stance, trunk, times, joints = [], [], [], [], [], []
     started = time.perf_counter()
 
     def log(t) -> None:
@@ -404,13 +575,11 @@ def fast_walk(scenario, gait="trot", duration: float = 20.0, schedule=None,
         # before t (their publish ends the step that reaches t).
         times.append(t)
         rows.append(walker.state().copy())
+        joints.append(walker.joint_positions().copy())
         fb = walker.current_feedback()
         setpoints.append(walker.controller.setpoints(t, fb).copy())
         stance.append(walker.controller.stance_weight(t).copy())
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_collision(m, d)
-        geoms = d.contact.geom[:d.ncon][d.contact.dist[:d.ncon] < 0.0]
-        trunk.append(bool(np.isin(geoms, r.trunk_geoms).any()))
+        trunk.append(walker.trunk_contact())
     t, k = 0.0, 0
     log(t)
     while t < duration - 1e-9:
@@ -436,8 +605,6 @@ def fast_walk(scenario, gait="trot", duration: float = 20.0, schedule=None,
     simulated = min(t, duration)
     displacement = metrics.net_displacement(xyz, float(rpy[0, 2]))
     name = schedule[0][1].name if len(schedule) == 1 else "+".join(g.name for _, g in schedule)
-    index = dict(zip(r.joint_names, r.joint_q_drake))
-    joints = np.array([index[n] for n in sorted(index, key=index.get)])
     return WalkResult(
         gait=name, duration_s=float(simulated),
         stability_value=metrics.stability_value(rpy[:, 0], rpy[:, 1]),
@@ -447,7 +614,7 @@ def fast_walk(scenario, gait="trot", duration: float = 20.0, schedule=None,
         fall_reason=reason, fall_time_s=fall_time, realtime_factor=float(simulated / wall),
         times=np.array(times), base_positions=xyz, base_roll_pitch_yaw=rpy,
         setpoints=np.array(setpoints), stance_weight=np.array(stance),
-        joint_positions=x[:, joints])
+        joint_positions=np.array(joints))
 
 
 def event_times(period: float, start: float, end: float):
@@ -463,6 +630,7 @@ def event_times(period: float, start: float, end: float):
     return times
 
 
-__all__ = ["FastController", "FastImu", "FastPolicyLatch", "FastWalker", "event_times",
+__all__ = ["FastController", "FastImu", "FastPolicyLatch", "FastWalker", "DrakeFastWalker",
+           "event_times",
            "fast_walk",
            "FEEDBACK_SIZE", "LEG_COMMAND_SIZE"]

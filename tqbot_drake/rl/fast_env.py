@@ -19,11 +19,13 @@ import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RotationMatrix
 
-from tqbot_drake.fast_loop import FastPolicyLatch, FastWalker
-from tqbot_drake.model import ACTUATED_JOINTS
+from tqbot_drake.fast_loop import DrakeFastWalker, FastPolicyLatch, FastWalker
+from tqbot_drake.foot_contact import GroundContacts
+from tqbot_drake.model import ACTUATED_JOINTS, LEG_NAMES
 from tqbot_drake.mujoco_model import make_mujoco_robot
 from tqbot_drake.rl.env import SimulationDiverged, TqbotEnv, _EnvBase
 from tqbot_drake.rl.policy import actor_observation, reference_positions
+from tqbot_drake.station import find_rough_terrain, set_standing_state
 from tqbot_drake.terrain import BLOCK_DEPTH, RoughTerrain
 
 
@@ -113,11 +115,15 @@ class FastTqbotEnv(_EnvBase):
             if extra == "stance_weight":
                 extras.append(w.controller.stance_weight(w.time).copy())
             else:
-                self._collide()
-                extras.append(self._contacts()[0].astype(float))
+                extras.append(self._feet_down().astype(float))
         return actor_observation(w.measured_joint_state(), w.imu.attitude,
                                  w.imu.angular_velocity, w.controller.phases,
                                  self._latch.action, self._command, self._q_reference, extras)
+
+    def _feet_down(self) -> np.ndarray:
+        """Each foot touching the ground now (the station's ``tqbot.foot_contact``)."""
+        self._collide()
+        return self._contacts()[0]
 
     def _collide(self) -> None:
         """Positions and contacts of the current state (the last step computed its own before
@@ -159,12 +165,89 @@ class FastTqbotEnv(_EnvBase):
                     policy=self._actor_observation())
 
 
+class DrakeFastTqbotEnv(FastTqbotEnv):
+    """A learning task on Drake's physics through the fast loop (`DrakeFastWalker`: Drake's
+    station Diagram alone, the controller and policy latch as plain state), repeating
+    `TqbotEnv` — the walking Diagram with the `PolicySystem` — step for step
+    (tests/test_fast_env.py), faster. Measurements, terrain and randomisation as `TqbotEnv`'s
+    (the station's plant and scene graph)."""
+
+    def _build(self, actor) -> None:
+        scenario = self.scenario
+        scenario.physics.engine = "drake"
+        task, config = self.task, self.config
+        self.prior = task.prior_action(config)
+        self._latch = FastPolicyLatch(task.feedback_map(config), self.prior,
+                                      task.held_feedback(config), actor)
+        self.walker = DrakeFastWalker(scenario, task.gait_schedule(), policy=self._latch,
+                                      policy_rate_hz=float(config["env"]["policy_rate_hz"]))
+        w = self.walker
+        self.station, self.context = w.station, w.context
+        self.plant, self.plant_context = w.plant, w.plant_context
+        self._instance = w._instance
+        self._q_reference = reference_positions(scenario)
+        self.terrain = find_rough_terrain(self.station, scenario)
+        self._scene_graph = self.station.GetSubsystemByName("scene_graph")
+        self._query_port = self.station.GetOutputPort("plant.geometry_query")
+        self._middle = self.plant.GetBodyByName("middle", self._instance)
+        self._feet = [self.plant.GetBodyByName(f"{leg}_foot", self._instance)
+                      for leg in LEG_NAMES]
+        self._contacts_of = GroundContacts(self.plant)
+        self._contacts = self._contacts_of  # TqbotEnv's randomisation reads this name
+        self._leg_v = TqbotEnv._leg_velocity_indices(self)
+        self._nominal_mass = self._middle.default_mass()
+        self._command = np.zeros(task.num_commands)
+
+    def _set_heights(self, heights) -> None:
+        TqbotEnv._set_heights(self, heights)
+
+    def _prepare(self, start, heading) -> None:
+        heights = None if self.terrain is None else self.terrain.heights
+        set_standing_state(self.plant, self.context, self.scenario, xy=start, heading=heading,
+                           heights=heights)
+        self.walker.reset(self.plant.GetPositionsAndVelocities(self.plant_context,
+                                                               self._instance))
+
+    def _apply_randomisation(self, friction: float, payload: float) -> None:
+        TqbotEnv._apply_randomisation(self, friction, payload)
+
+    def _advance(self, t: float, action) -> None:
+        if action is not None:
+            self._latch.learned = action
+        try:
+            self.walker.advance(t, self._actor_observation)
+        except RuntimeError as e:
+            episode = self._episode
+            raise SimulationDiverged(
+                f"{self.task.name}: the simulation failed at t = {t:.3f} s "
+                f"(tile {episode['tile']}, heading {episode['heading']:.3f}): {e}") from e
+
+    def _feet_down(self) -> np.ndarray:
+        return self._contacts_of.classify(self._query_port.Eval(self.context))[0]
+
+    def _measure(self) -> dict:
+        plant, pc = self.plant, self.plant_context
+        X = plant.EvalBodyPoseInWorld(pc, self._middle)
+        V = plant.EvalBodySpatialVelocityInWorld(pc, self._middle)
+        feet = np.array([plant.EvalBodyPoseInWorld(pc, b).translation() for b in self._feet])
+        contact, body_contact = self._contacts_of.classify(self._query_port.Eval(self.context))
+        v = plant.GetVelocities(pc, self._instance)
+        return dict(R=X.rotation(), p=X.translation(), v_W=V.translational(),
+                    omega_W=V.rotational(), feet=feet, contact=contact,
+                    body_contact=body_contact, leg_velocity=v[self._leg_v],
+                    measured=self.walker.measured_joint_state(),
+                    policy=self._actor_observation())
+
+
 def make_env(task: str = "feedback-offset", scenario=None, config=None, **kwargs):
-    """The env of the scenario's ``physics.engine``: `TqbotEnv` (drake: the walking Diagram)
-    or `FastTqbotEnv` (mujoco: the fast loop). Arguments as `TqbotEnv`'s."""
+    """The env of the scenario's ``physics.engine`` and ``physics.loop``: on Drake `TqbotEnv`
+    (the walking Diagram, ``loop: diagram``, the default) or `DrakeFastTqbotEnv` (``loop:
+    fast``); on MuJoCo `FastTqbotEnv` (the fast loop). Arguments as `TqbotEnv`'s."""
     if scenario is not None and scenario.physics.engine == "mujoco":
         return FastTqbotEnv(task, scenario, config, **kwargs)
+    if scenario is not None and scenario.physics.loop == "fast":
+        return DrakeFastTqbotEnv(task, scenario, config, **kwargs)
     return TqbotEnv(task, scenario, config, **kwargs)
 
 
-__all__ = ["FastTqbotEnv", "make_env"]
+__all__ = ["FastTqbotEnv", "DrakeFastTqbotEnv", "make_env"]
