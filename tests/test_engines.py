@@ -34,3 +34,26 @@ def test_compare_engines_small_grid(tmp_path, capsys):
     mujoco = json.loads((out / "cells" / "rough_trot_rough_all_mujoco.json").read_text())
     for a, b in zip(drake["episodes"], mujoco["episodes"]):
         assert (a["tile"], a["heading"]) == (b["tile"], b["heading"])
+
+
+def test_terrain_sweep_small_grid(tmp_path):
+    """`tqbot terrain-sweep` on two heights, one episode each, both engines, a constant arm
+    and a shipped policy: every cell ran its episode at its own height."""
+    from tqbot_drake.cli import main
+    out = tmp_path / "ts"
+    rc = main(["terrain-sweep", "--heights", "1", "5", "--episodes", "1", "--duration", "0.4",
+               "--workers", "1", "--policies", "feedback_offset", "--out", str(out),
+               "--json"])
+    assert rc == 0
+    report = json.loads((out / "terrain_sweep.json").read_text())
+    for engine in ("drake", "mujoco"):
+        arms = report["arms"][engine]
+        assert set(arms) == {"no_feedback", "constant_offsets", "trot_rough_all",
+                             "feedback_offset"}
+        for r in arms.values():
+            assert r["heights_cm"] == [1.0, 5.0] and len(r["mean_forward_m"]) == 2
+            assert r["stops_at_cm"] in (None, 1.0, 5.0)
+    low = json.loads((out / "cells" / "no_feedback_mujoco_1.0cm.json").read_text())
+    high = json.loads((out / "cells" / "no_feedback_mujoco_5.0cm.json").read_text())
+    assert low["height_cm"] == 1.0 and high["height_cm"] == 5.0
+    assert (out / "terrain_sweep.png").is_file()

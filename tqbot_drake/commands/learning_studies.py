@@ -3,7 +3,13 @@
 
 from pathlib import Path
 
-from tqbot_drake.commands.common import aligned, engine_option, positive_float, positive_int
+from tqbot_drake.commands.common import (
+    add_study_options,
+    aligned,
+    engine_option,
+    positive_float,
+    positive_int,
+)
 from tqbot_drake.commands.learning import engine_scenario_text, scenario_text
 from tqbot_drake.errors import UserError
 
@@ -109,6 +115,29 @@ def cmd_step_check(args) -> dict:
     return run_step_check(args.out, {"no_feedback": None, args.prior: prior_constant(args.prior)},
                           [1.0 / n for n in args.steps], args.episodes, args.duration,
                           args.shift, args.workers, progress=not args.json)
+
+
+def cmd_terrain_sweep(args) -> dict:
+    # Deferred: pydrake (not on the robot's computer), and the [rl] extras.
+    from tqbot_drake.experiments.terrain_sweep import default_arms, run_terrain_sweep
+    return run_terrain_sweep(args.out, default_arms(args.policies), args.engines,
+                             args.heights, args.episodes, args.duration, args.workers,
+                             scenario_text(args), progress=not args.json,
+                             backend=args.backend, address=args.address)
+
+
+def _terrain_sweep_text(report, args) -> str:
+    lines = []
+    for engine, arms in report["arms"].items():
+        lines.append(f"{engine}: mean net forward [m] at ± {arms[next(iter(arms))]['heights_cm']}"
+                     f" cm (falls), stops at")
+        for arm, r in arms.items():
+            cells = ", ".join(f"{f:+.2f} ({n})" for f, n in zip(r["mean_forward_m"],
+                                                                  r["falls"]))
+            stop = f"±{r['stops_at_cm']:g} cm" if r["stops_at_cm"] is not None else "never"
+            lines.append(f"{arm:>20}: {cells}; stops at {stop}")
+    lines.append(f"figure: {report['figure']}")
+    return "\n".join(lines)
 
 
 def cmd_stall_analysis(args) -> dict:
@@ -219,6 +248,18 @@ def register(add) -> None:
                    "swing_amplitude) instead of the built-in grid")
     engine_option(p)
     _constant_search_options(p, "out/feedback_probe", "the best candidate")
+    p = add("terrain-sweep", cmd_terrain_sweep, "where the limit is: net forward, falls, "
+            "swing clearance and block-face contacts of each arm against block height, on "
+            "both engines", text=_terrain_sweep_text)
+    p.add_argument("--heights", type=positive_float, nargs="+", default=[1, 2, 3, 4, 5],
+                   help="[cm] block heights ± (the tile scaled)")
+    p.add_argument("--engines", nargs="+", choices=("drake", "mujoco"),
+                   default=["drake", "mujoco"])
+    p.add_argument("--policies", nargs="+", default=None,
+                   help="policy folders (default: every policies/feedback_*)")
+    p.add_argument("--episodes", type=positive_int, default=20,
+                   help="episodes per arm, engine and height (the same starts)")
+    add_study_options(p, "out/terrain_sweep")
     p = add("stall-analysis", cmd_stall_analysis, "why the trot stalls on the blocks: swing "
             "clearance against the steps between blocks, block-face contacts, slip",
             text=_stall_text)

@@ -24,43 +24,25 @@ from pathlib import Path
 import numpy as np
 
 from tqbot_drake.atomic import write_text_atomic
-from tqbot_drake.rl.env import TqbotEnv
 from tqbot_drake.rl.evaluate import EVAL_TERRAIN_SEED, episode_reset
+from tqbot_drake.rl.fast_env import make_env
 from tqbot_drake.rl.tasks import load_config
 from tqbot_drake.scenario import load_scenario
 
 
 def _episode(env, reset_seed, options, constant):
-    """One episode's per-step foot measurements."""
+    """One episode's per-step foot measurements (``env.foot_probe``: any engine)."""
     env.reset(seed=reset_seed, options=options)
-    plant, pc = env.plant, env.plant_context
-    controller = env.parts["controller"]
-    stance_port = controller.GetOutputPort("stance_weight")
-    controller_context = controller.GetMyContextFromRoot(env.context)
     radius = env.scenario.robot.leg.foot_radius
-    roles = env._contacts.roles
     rows = []
     while True:
         _, _, terminated, truncated, info = env.step(constant)
-        feet = np.array([plant.EvalBodyPoseInWorld(pc, b).translation() for b in env._feet])
-        v = np.array([plant.EvalBodySpatialVelocityInWorld(pc, b).translational()
-                      for b in env._feet])
+        probe = env.foot_probe()
+        feet = probe["position"]
         ground = env.terrain.height_at(feet[:, :2])
-        stance = stance_port.Eval(controller_context) > 0.5
-        top, face = np.zeros(4, bool), np.zeros(4, bool)
-        for pair in env._query_port.Eval(pc).ComputePointPairPenetration():
-            a, b = roles.get(pair.id_A), roles.get(pair.id_B)
-            if (a is None) == (b is None):
-                continue
-            role = b if a is None else a
-            if isinstance(role, str):
-                continue
-            if abs(pair.nhat_BA_W[2]) >= np.cos(np.pi / 4):
-                top[role] = True
-            else:
-                face[role] = True
-        rows.append(dict(clearance=feet[:, 2] - radius - ground, ground=ground, stance=stance,
-                         top=top, face=face, speed=np.linalg.norm(v[:, :2], axis=1)))
+        rows.append(dict(clearance=feet[:, 2] - radius - ground, ground=ground,
+                         stance=env.stance(), top=probe["top"], face=probe["face"],
+                         speed=probe["speed"]))
         if terminated or truncated:
             return rows, info["episode"]
 
@@ -95,6 +77,38 @@ def neighbour_steps(heights) -> np.ndarray:
                            np.abs(np.diff(h, axis=1)).ravel()])
 
 
+def swing_summary(sw, rows, summaries) -> dict:
+    """One arm's swing and contact statistics (module docstring) from its swings ((n, 3):
+    max clearance, rise, face contacts), per-step rows and episode summaries."""
+    stance = np.array([r["stance"] for r in rows])
+    top = np.array([r["top"] for r in rows])
+    face = np.array([r["face"] for r in rows])
+    speed = np.array([r["speed"] for r in rows])
+    touching = (top | face) & stance
+    rising = sw[:, 1] > 0.01 if len(sw) else np.zeros(0, bool)
+    return dict(
+        swings=len(sw),
+        clearance_median_m=float(np.median(sw[:, 0])) if len(sw) else None,
+        clearance_p90_m=float(np.percentile(sw[:, 0], 90)) if len(sw) else None,
+        rise_median_m=float(np.median(sw[:, 1])) if len(sw) else None,
+        rise_p90_m=float(np.percentile(sw[:, 1], 90)) if len(sw) else None,
+        swings_with_rise_over_1cm=int(rising.sum()),
+        swings_clearing_their_rise=float(np.mean(sw[rising, 0] > sw[rising, 1]))
+        if rising.any() else None,
+        swings_with_face_contact=float(np.mean(sw[:, 2] > 0)) if len(sw) else None,
+        face_share_of_contacts_swing=float(face[~stance].sum()
+                                           / max((top | face)[~stance].sum(), 1)),
+        face_share_of_contacts_stance=float(face[stance].sum()
+                                            / max((top | face)[stance].sum(), 1)),
+        stance_slip_speed_median_mps=float(np.median(speed[touching]))
+        if touching.any() else None,
+        stance_slip_speed_p90_mps=float(np.percentile(speed[touching], 90))
+        if touching.any() else None,
+        falls=int(sum(s["fell"] for s in summaries)),
+        mean_forward_m=float(np.mean([s["forward_m"] for s in summaries])),
+        mean_distance_m=float(np.mean([s["distance_m"] for s in summaries])))
+
+
 def run_stall_analysis(out, arms: dict, episodes: int = 10, duration: float = 20.0,
                        seed: int = 0, scenario_yaml: str | None = None) -> dict:
     """The measurements of the module docstring for each arm (name → constant action of the
@@ -104,7 +118,7 @@ def run_stall_analysis(out, arms: dict, episodes: int = 10, duration: float = 20
     config = load_config()
     config["env"]["episode_s"] = float(duration)
     scenario = load_scenario(data=scenario_yaml) if scenario_yaml else None
-    env = TqbotEnv("feedback-all", scenario, config, terrain_seed=EVAL_TERRAIN_SEED + seed)
+    env = make_env("feedback-all", scenario, config, terrain_seed=EVAL_TERRAIN_SEED + seed)
     report, samples = dict(episodes=episodes, duration_s=duration, arms={}), {}
     steps = []
     for name, constant in arms.items():
@@ -120,33 +134,7 @@ def run_stall_analysis(out, arms: dict, episodes: int = 10, duration: float = 20
             rows_all += rows
             summaries.append(summary)
         sw = np.array(swings) if swings else np.zeros((0, 3))
-        stance = np.array([r["stance"] for r in rows_all])
-        top = np.array([r["top"] for r in rows_all])
-        face = np.array([r["face"] for r in rows_all])
-        speed = np.array([r["speed"] for r in rows_all])
-        touching = (top | face) & stance
-        report["arms"][name] = dict(
-            swings=len(sw),
-            clearance_median_m=float(np.median(sw[:, 0])) if len(sw) else None,
-            clearance_p90_m=float(np.percentile(sw[:, 0], 90)) if len(sw) else None,
-            rise_median_m=float(np.median(sw[:, 1])) if len(sw) else None,
-            rise_p90_m=float(np.percentile(sw[:, 1], 90)) if len(sw) else None,
-            swings_with_rise_over_1cm=int((sw[:, 1] > 0.01).sum()),
-            swings_clearing_their_rise=float(np.mean(sw[sw[:, 1] > 0.01, 0]
-                                                     > sw[sw[:, 1] > 0.01, 1]))
-            if (sw[:, 1] > 0.01).any() else None,
-            swings_with_face_contact=float(np.mean(sw[:, 2] > 0)) if len(sw) else None,
-            face_share_of_contacts_swing=float(face[~stance].sum()
-                                               / max((top | face)[~stance].sum(), 1)),
-            face_share_of_contacts_stance=float(face[stance].sum()
-                                                / max((top | face)[stance].sum(), 1)),
-            stance_slip_speed_median_mps=float(np.median(speed[touching]))
-            if touching.any() else None,
-            stance_slip_speed_p90_mps=float(np.percentile(speed[touching], 90))
-            if touching.any() else None,
-            falls=int(sum(s["fell"] for s in summaries)),
-            mean_forward_m=float(np.mean([s["forward_m"] for s in summaries])),
-            mean_distance_m=float(np.mean([s["distance_m"] for s in summaries])))
+        report["arms"][name] = swing_summary(sw, rows_all, summaries)
         samples[name] = sw
     all_steps = np.concatenate(steps)
     report["neighbour_step_median_m"] = float(np.median(all_steps))
@@ -186,4 +174,4 @@ def _plot(samples, steps, path: Path) -> None:
     plt.close(fig)
 
 
-__all__ = ["run_stall_analysis", "neighbour_steps"]
+__all__ = ["run_stall_analysis", "neighbour_steps", "swing_summary"]

@@ -453,6 +453,41 @@ class TqbotEnv(_EnvBase):
     def _latched_action(self) -> np.ndarray:
         return self._action_state.Eval(self.policy_context).copy()
 
+    def foot_probe(self) -> dict:
+        """The feet now (the stall analysis and the terrain sweep read it at every step):
+        ``position`` (4 × 3) and horizontal ``speed`` (4) of each foot's centre [m, m/s], and
+        which feet touch the ground on a block's ``top`` (contact normal within 45° of
+        vertical) or on a ``face`` (a toe against a block's side), (4,) each."""
+        plant, pc = self.plant, self.plant_context
+        feet = np.array([plant.EvalBodyPoseInWorld(pc, b).translation() for b in self._feet])
+        v = np.array([plant.EvalBodySpatialVelocityInWorld(pc, b).translational()
+                      for b in self._feet])
+        top, face = np.zeros(4, bool), np.zeros(4, bool)
+        roles = self._contacts.roles
+        for pair in self._query().ComputePointPairPenetration():
+            a, b = roles.get(pair.id_A), roles.get(pair.id_B)
+            if (a is None) == (b is None):
+                continue
+            role = b if a is None else a
+            if isinstance(role, str):
+                continue
+            if abs(pair.nhat_BA_W[2]) >= np.cos(np.pi / 4):
+                top[role] = True
+            else:
+                face[role] = True
+        return dict(position=feet, speed=np.linalg.norm(v[:, :2], axis=1), top=top,
+                    face=face)
+
+    def _query(self):
+        """The scene graph's query object now."""
+        return self._query_port.Eval(self.plant_context)
+
+    def stance(self) -> np.ndarray:
+        """Each leg in stance (the CPG's stance weight above ½), (4,) bool."""
+        controller = self.parts["controller"]
+        return controller.GetOutputPort("stance_weight").Eval(
+            controller.GetMyContextFromRoot(self.context)) > 0.5
+
     def _measure(self) -> dict:
         plant, pc = self.plant, self.plant_context
         X = plant.EvalBodyPoseInWorld(pc, self._middle)

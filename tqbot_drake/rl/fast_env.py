@@ -125,6 +125,38 @@ class FastTqbotEnv(_EnvBase):
         self._collide()
         return self._contacts()[0]
 
+    def stance(self) -> np.ndarray:
+        """Each leg in stance (the CPG's stance weight above ½), (4,) bool."""
+        return self.walker.controller.stance_weight(self.walker.time) > 0.5
+
+    def foot_probe(self) -> dict:
+        """As `TqbotEnv.foot_probe`: the feet's centres, horizontal speeds, and top or face
+        contacts (the contact normal within 45° of vertical, or not)."""
+        d, r = self.data, self.robot
+        self._collide()
+        self._mujoco.mj_comPos(self.model, d)
+        self._mujoco.mj_comVel(self.model, d)
+        top, face = np.zeros(4, bool), np.zeros(4, bool)
+        for c in range(d.ncon):
+            contact = d.contact[c]
+            if contact.dist >= 0.0:
+                continue
+            roles = self._role[contact.geom]
+            if min(roles) != -3 or max(roles) < 0:
+                continue
+            foot = int(max(roles))
+            if abs(contact.frame[2]) >= np.cos(np.pi / 4):
+                top[foot] = True
+            else:
+                face[foot] = True
+        velocity = np.zeros(6)
+        speed = np.zeros(4)
+        for k, body in enumerate(r.foot_bodies):
+            self._mujoco.mj_objectVelocity(self.model, d, self._mujoco.mjtObj.mjOBJ_BODY,
+                                           int(body), velocity, 0)
+            speed[k] = np.linalg.norm(velocity[3:5])
+        return dict(position=d.xpos[r.foot_bodies].copy(), speed=speed, top=top, face=face)
+
     def _collide(self) -> None:
         """Positions and contacts of the current state (the last step computed its own before
         it integrated)."""
@@ -224,6 +256,12 @@ class DrakeFastTqbotEnv(FastTqbotEnv):
 
     def _feet_down(self) -> np.ndarray:
         return self._contacts_of.classify(self._query_port.Eval(self.context))[0]
+
+    def _query(self):
+        return self._query_port.Eval(self.context)
+
+    def foot_probe(self) -> dict:
+        return TqbotEnv.foot_probe(self)
 
     def _measure(self) -> dict:
         plant, pc = self.plant, self.plant_context
