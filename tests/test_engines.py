@@ -41,9 +41,11 @@ def test_terrain_sweep_small_grid(tmp_path):
     and a shipped policy: every cell ran its episode at its own height."""
     from tqbot_drake.cli import main
     out = tmp_path / "ts"
+    scenario = tmp_path / "tile.yaml"  # 32 x 32 blocks of 0.25 m: every ±3 m start is on it
+    scenario.write_text("terrain: {blocks_per_side: 32, tile_size: 8.0}\n")
     rc = main(["terrain-sweep", "--heights", "1", "5", "--episodes", "1", "--duration", "0.4",
-               "--workers", "1", "--policies", "feedback_offset", "--out", str(out),
-               "--json"])
+               "--workers", "1", "--policies", "feedback_offset", "--scenario", str(scenario),
+               "--out", str(out), "--json"])
     assert rc == 0
     report = json.loads((out / "terrain_sweep.json").read_text())
     for engine in ("drake", "mujoco"):

@@ -23,7 +23,7 @@ same `MujocoStepper` as the fast loop.
 """
 
 import numpy as np
-from pydrake.geometry import SceneGraph
+from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector, DiagramBuilder, EventStatus, LeafSystem
 from pydrake.systems.primitives import (
@@ -33,7 +33,6 @@ from pydrake.systems.primitives import (
     ZeroOrderHold,
 )
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
-from pydrake.visualization import ApplyVisualizationConfig, VisualizationConfig
 
 from tqbot_drake.actuators import (
     COMMAND_SIZE,
@@ -50,6 +49,9 @@ from tqbot_drake.terrain import add_ground
 
 COMMAND_HOLD = "command_hold"
 MUJOCO_SYSTEM = "mujoco"
+# Meshcat's camera as the Drake station's (tqbot_drake.station; assumed framing).
+CAMERA_POSITION = np.array([1.4, 1.2, 0.9])
+CAMERA_TARGET = np.array([0.0, 0.0, 0.3])
 
 
 class MujocoPlant(LeafSystem):
@@ -274,10 +276,14 @@ def make_mujoco_station(scenario, meshcat=None, builder: DiagramBuilder | None =
                     scene_graph.get_source_pose_port(plant.get_source_id()))
     builder.ExportOutput(scene_graph.get_query_output_port(), "plant.geometry_query")
     if meshcat is not None:
-        ApplyVisualizationConfig(VisualizationConfig(
-            publish_period=1.0 / scenario.rates.visualization_rate_hz, publish_contacts=False,
-            publish_proximity=scenario.terrain.kind != "rough",
-            enable_alpha_sliders=False), builder=builder, meshcat=meshcat)
+        # The model's illustration geometry, posed from the MuJoCo state (Drake's
+        # visualization config looks for a MultibodyPlant in the diagram: there is none).
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(
+                publish_period=1.0 / scenario.rates.visualization_rate_hz,
+                role=Role.kIllustration, prefix="illustration"))
+        visualizer.set_name("meshcat_visualizer(illustration)")
+        meshcat.SetCameraPose(CAMERA_POSITION, CAMERA_TARGET)
     if not own_builder:
         return None
     diagram = builder.Build()
