@@ -47,6 +47,34 @@ def scenario(args):
     return s
 
 
+def study_scenario_file(args):
+    """The scenario file a cell study's workers load: ``--scenario``'s, or with ``--engine`` a
+    copy of it with ``physics.engine`` set, written beside the study's results
+    (``OUT/scenario_ENGINE.yaml``), so the study records what it ran."""
+    engine = getattr(args, "engine", None)
+    if not engine:
+        return args.scenario
+    # Deferred: yaml (the Drake-free bridge's commands do not need it).
+    import yaml
+    path = scenario_path(args)
+    tree = {}
+    if path is not None:
+        if not Path(path).is_file():
+            raise UserError(f"--scenario {args.scenario!r}: no such file or preset")
+        tree = yaml.safe_load(Path(path).read_text()) or {}
+        if not isinstance(tree, dict):
+            raise UserError(f"--scenario {args.scenario!r} must hold a mapping")
+    physics = tree.setdefault("physics", {})
+    if not isinstance(physics, dict):
+        raise UserError(f"--scenario {args.scenario!r}: physics must be a mapping")
+    physics["engine"] = engine
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    target = out / f"scenario_{engine}.yaml"
+    target.write_text(yaml.safe_dump(tree, sort_keys=False))
+    return str(target)
+
+
 def engine_option(p) -> None:
     """``--engine drake|mujoco``: the physics engine (default: the scenario's
     ``physics.engine``, drake unless it says otherwise)."""
@@ -130,4 +158,4 @@ class Outcome:
 
 __all__ = ["number", "positive_float", "positive_int", "nonnegative_int", "finite_float",
            "scenario", "scenario_path", "aligned", "format_value", "add_study_options",
-           "library_gaits", "Outcome", "engine_option"]
+           "library_gaits", "Outcome", "engine_option", "study_scenario_file"]

@@ -6,12 +6,14 @@ from pathlib import Path
 
 from tqbot_drake.commands.common import (
     add_study_options,
+    engine_option,
     finite_float,
     library_gaits,
     nonnegative_int,
     positive_float,
     positive_int,
     scenario,
+    study_scenario_file,
 )
 from tqbot_drake.errors import UserError
 from tqbot_drake.experiments.compare_spines import run_compare_spines
@@ -28,7 +30,8 @@ def cmd_sweep_roll_yaw(args) -> dict:
     cells = sweep_cells(args.study_amplitudes, args.amplitudes, args.phases, args.repeats)
     if args.start_xy is not None:
         cells = [dict(c, start_xy=list(args.start_xy)) for c in cells]
-    return run_sweep(Path(args.out), cells, args.duration, args.workers, args.scenario,
+    return run_sweep(Path(args.out), cells, args.duration, args.workers,
+                     study_scenario_file(args),
                      progress=not args.json, backend=args.backend, address=args.address)
 
 
@@ -71,7 +74,8 @@ def _compare_text(report, args) -> str:
 
 def cmd_convergence(args) -> dict:
     return run_convergence(Path(args.out), library_gaits(args.gaits), args.steps_ms,
-                           args.duration, args.workers, args.scenario, args.tolerance,
+                           args.duration, args.workers, study_scenario_file(args),
+                           args.tolerance,
                            progress=not args.json, backend=args.backend, address=args.address)
 
 
@@ -91,7 +95,8 @@ def _convergence_text(result, args) -> str:
 
 def cmd_compare_spines(args) -> dict:
     return run_compare_spines(Path(args.out), library_gaits(args.gaits), args.amplitude,
-                              args.phases, args.duration, args.workers, args.scenario,
+                              args.phases, args.duration, args.workers,
+                              study_scenario_file(args),
                               progress=not args.json, backend=args.backend,
                               address=args.address)
 
@@ -179,6 +184,7 @@ def register(add) -> None:
                    "same physics; a sweep a millimetre away shows how sensitive the cells are "
                    "to their start, see compare-sweeps)")
     add_study_options(p, "out/sweep_roll_yaw")
+    engine_option(p)
     p = add("compare-sweeps", cmd_compare_sweeps, "how far finished roll-yaw sweeps (e.g. at "
             "coarser plant steps) agree with a reference sweep, cell by cell",
             text=_compare_text)
@@ -193,6 +199,7 @@ def register(add) -> None:
     p.add_argument("--tolerance", type=positive_float, default=0.1,
                    help="relative tolerance on distance and stability against the finest step")
     add_study_options(p, "out/convergence")
+    engine_option(p)
     p = add("compare-spines", cmd_compare_spines, "every gait and the trot's roll-yaw grid "
             "on the cable spine and the joint spine", text=_spines_text)
     p.add_argument("--gaits", nargs="+", default=None, help="default: the whole library")
@@ -200,6 +207,7 @@ def register(add) -> None:
                    help="[deg] spine roll and yaw amplitude of the grid")
     p.add_argument("--phases", type=positive_int, default=8, help="grid phases per axis")
     add_study_options(p, "out/compare_spines")
+    engine_option(p)
     p = add("compare-engines", cmd_compare_engines, "Drake and MuJoCo under one controller: "
             "the forward gaits on flat ground, the trot's rough-ground arms on paired "
             "episodes, the roll-yaw grid", text=_engines_text)
@@ -216,6 +224,7 @@ def register(add) -> None:
     p.add_argument("--offsets", type=float, nargs="+", default=[-0.3, -0.15, 0.0, 0.15, 0.3],
                    help="[rad] spine yaw offsets (negative turns left)")
     add_study_options(p, "out/turning", duration=50.0)
+    engine_option(p)
 
 
 __all__ = ["register"]
