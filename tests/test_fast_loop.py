@@ -97,3 +97,23 @@ def test_fast_walk_is_the_mujoco_walking_diagram_to_the_last_digit(gait):
         if key != "realtime_factor":
             assert fast.summary()[key] == pytest.approx(value, abs=1e-12), key
     assert diagram.travel_distance_m > 0.1
+
+
+@pytest.mark.parametrize("spine", ["cables", "joints"])
+def test_fused_control_tick_is_command_then_tick(spine):
+    """`command_and_tick` (one compiled call) gives the command and the state of `command`
+    followed by `tick`, exactly."""
+    scenario = load_scenario(data=f"robot: {{spine: {{model: {spine}}}}}")
+    schedule = [(0.0, load_gait("walk")), (0.5, load_gait("trot"))]
+    a, b = FastController(scenario, schedule), FastController(scenario, schedule)
+    a.soft_start(), b.soft_start()
+    rng = np.random.default_rng(2)
+    for k in range(300):
+        t = k / 300
+        feedback = 0.05 * rng.standard_normal(75)
+        expected = a.command(t, feedback).copy()
+        a.tick(t, feedback)
+        np.testing.assert_array_equal(b.command_and_tick(t, feedback), expected)
+        np.testing.assert_array_equal(b.cpg, a.cpg)
+        if spine == "cables":
+            np.testing.assert_array_equal(b.statics, a.statics)

@@ -20,6 +20,7 @@ import bisect
 import copy
 import time
 
+import numba
 import numpy as np
 
 from tqbot_drake import metrics
@@ -142,9 +143,46 @@ class FastController:
                                             self._statics_params):
             raise ValueError(f"FastController: desired spine posture {desired} is not finite")
 
+    def command_and_tick(self, time: float, feedback) -> np.ndarray:
+        """`command` then `tick` in one compiled call: the command output before the tick,
+        and the state advanced (the fast loop's per-tick path)."""
+        swing = feedback[FEEDBACK_SIZE:] if len(feedback) > FEEDBACK_SIZE else self._no_swing
+        entry = self.entry(time)
+        out = np.empty(5 * NUM_ACTUATORS)
+        cables = self.cables
+        if not _control_tick(self.cpg, self._gaits[entry], self._offsets[entry],
+                             np.ascontiguousarray(feedback[:FEEDBACK_SIZE]), swing, self._A,
+                             self._b, self.winch, self.statics if cables else self._set,
+                             self._points if cables else self._A,
+                             self._statics_params if cables else self._b, self._edges,
+                             self._params, cables, SPINE_ROLL_SIGN, out, self._lam,
+                             self._set):
+            raise ValueError("FastController: the desired spine posture is not finite")
+        return out
+
     @property
     def phases(self) -> np.ndarray:
         return self.cpg[_PHASES]
+
+
+@numba.njit(cache=True)
+def _control_tick(cpg, gait, mu, feedback, swing, A, b, winch, statics, points, sparams,
+                  edges, cparams, cables, roll_sign, out, lam, setpoints) -> bool:
+    """`FastController.command` and `.tick` fused (the same kernels, the same order)."""
+    _stance_weight_kernel(cpg[0:16], cpg[72:76], mu, lam)  # the hips' rates: 64 + 8..11
+    _setpoints_kernel(cpg, lam, feedback, swing, setpoints)
+    leg = A @ setpoints + b
+    for field in range(5):
+        for i in range(12):
+            out[16 * field + i] = leg[12 * field + i]
+        for i in range(4):
+            out[16 * field + 12 + i] = winch[4 * field + i]
+    desired = np.empty(3)
+    desired[0], desired[1], desired[2] = roll_sign * setpoints[0], setpoints[1], setpoints[2]
+    _update_kernel(cpg, gait, lam.copy(), edges, cparams)
+    if cables:
+        return _tick_kernel(statics, winch, desired, points, sparams)
+    return True
 
 
 class FastImu:
@@ -369,7 +407,6 @@ class FastWalker:
         controller = self.controller
         feedback = self.current_feedback()
         control, plant = mask & _CONTROL, mask & _PLANT
-        new_held = controller.command(t, feedback) if control else None
         if plant and not controller.cables:
             self.stepper.servo_command[:] = controller.spine_joint_command(t, feedback)
         motion = self.motion() if mask & _IMU else None
@@ -377,8 +414,8 @@ class FastWalker:
         if mask & _POLICY:
             learned = (self.policy.actor(observe()) if self.policy.actor is not None
                        else self.policy.learned)
-        if control:
-            controller.tick(t, feedback)
+        # The command before the tick, then the tick (both read the state before it).
+        new_held = controller.command_and_tick(t, feedback) if control else None
         if motion is not None:
             self.imu.sample(motion, t)
         if learned is not None:
@@ -524,13 +561,12 @@ class DrakeFastWalker(FastWalker):
         self.time = t
         controller = self.controller
         feedback = self.current_feedback()
-        new_held = controller.command(t, feedback) if mask & _CONTROL else None
         learned = None
         if mask & _POLICY:
             learned = (self.policy.actor(observe()) if self.policy.actor is not None
                        else self.policy.learned)
+        new_held = controller.command_and_tick(t, feedback) if mask & _CONTROL else None
         if new_held is not None:
-            controller.tick(t, feedback)
             self._fixed_command.GetMutableData().get_mutable_value().SetFromVector(new_held)
             self.held = new_held
         if learned is not None:
