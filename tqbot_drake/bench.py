@@ -11,8 +11,7 @@ import time
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
-from pydrake.trajectories import PiecewisePolynomial
+from pydrake.systems.primitives import ConstantVectorSource
 
 from tqbot_drake.actuators import unpack_command
 from tqbot_drake.allocator import active
@@ -22,12 +21,16 @@ from tqbot_drake.experiments.cpg_topologies import END_TIME, SEQUENCE
 from tqbot_drake.stand import build_standing_diagram
 from tqbot_drake.station import (
     add_plant,
-    make_station,
-    set_held_command,
     set_standing_state,
     standing_command,
 )
-from tqbot_drake.walking import gait_schedule, make_walking_diagram, prepare_walk, run_walk
+from tqbot_drake.walking import (
+    gait_schedule,
+    make_walking_diagram,
+    prepare_walk,
+    run_walk,
+    walking_replay,
+)
 
 
 def build_bare_plant(scenario):
@@ -75,40 +78,6 @@ def _walking(scenario):
     return diagram, lambda context: prepare_walk(parts, context, scenario)
 
 
-def _walking_replay(scenario, duration: float):
-    """The station alone (cable spine, no controller) replaying the commands a trot sent over
-    `duration` — read at every control tick of one walking run, fed back through a C++
-    zero-order-hold trajectory: what the walking diagram costs without its controller, the
-    physics floor of walking."""
-
-    walking, parts = make_walking_diagram(scenario, gait_schedule("trot"), loggers=False)
-    simulator = Simulator(walking)
-    context = simulator.get_mutable_context()
-    prepare_walk(parts, context, scenario)
-    simulator.Initialize()
-    controller = parts["controller"]
-    command = controller.GetOutputPort("tqbot.command")
-    period = 1.0 / scenario.rates.control_rate_hz
-    ticks = np.arange(int(np.ceil(duration / period)) + 1) * period
-    commands = []
-    for t in ticks:  # the command the hold samples at t (the state before the tick's update)
-        simulator.AdvanceTo(t)
-        commands.append(command.Eval(controller.GetMyContextFromRoot(context)).copy())
-    commands = np.array(commands).T
-    source = PiecewisePolynomial.ZeroOrderHold(np.append(ticks, ticks[-1] + period),
-                                               np.column_stack([commands, commands[:, -1]]))
-    builder = DiagramBuilder()
-    station = builder.AddNamedSystem("station", make_station(scenario))
-    feed = builder.AddSystem(TrajectorySource(source))
-    builder.Connect(feed.get_output_port(), station.GetInputPort("tqbot.command"))
-    diagram = builder.Build()
-
-    def prepare(context):
-        set_standing_state(station, context, scenario)
-        set_held_command(station, context, commands[:, 0])
-    return diagram, prepare
-
-
 WALKING_CASES = ("walking", "replay")  # timed over walk_duration (the jobs' 20 s)
 
 
@@ -124,7 +93,7 @@ def _timed_cases(scenario, duration: float, repeats: int, names,
              "station": lambda: _standing_station(scenario),
              "station_joints": lambda: _standing_station(joints),
              "walking": lambda: _walking(scenario),
-             "replay": lambda: _walking_replay(scenario, walk_duration)}
+             "replay": lambda: walking_replay(scenario, walk_duration)}
     cases = {name: build[name]() for name in names}
     walls = {name: [] for name in cases}
     for _ in range(repeats):

@@ -22,6 +22,7 @@ import time
 
 import numba
 import numpy as np
+from pydrake.systems.analysis import Simulator
 
 from tqbot_drake import metrics
 from tqbot_drake.actuators import NUM_ACTUATORS, default_gains
@@ -43,11 +44,13 @@ from tqbot_drake.cpg import (
     cpg_kernel_parameters,
     soft_start,
 )
+from tqbot_drake.foot_contact import GroundContacts
 from tqbot_drake.imu import ImuNoise, _sample_kernel, imu_initial_state, imu_parameters
+from tqbot_drake.metrics import LOG_RATE_HZ, WalkResult
 from tqbot_drake.mujoco_model import MujocoStepper, a1_controls, make_mujoco_robot, pd_torques
 from tqbot_drake.spine_drive import LEG_COMMAND_SIZE
 from tqbot_drake.spine_statics import _tick_kernel, statics_tick_setup
-from tqbot_drake.walking import LOG_RATE_HZ, WalkResult
+from tqbot_drake.station import get_plant, make_station, set_held_command, set_standing_state
 
 _PHASES, _RATES = slice(0, 16), slice(64, 80)
 _PLANT, _CONTROL, _IMU, _POLICY = 1, 2, 4, 8  # the event streams' bits in a group's mask
@@ -460,10 +463,6 @@ class DrakeFastWalker(FastWalker):
     def __init__(self, scenario, schedule, topology="divergent_2", initial_phases=None,
                  policy: FastPolicyLatch | None = None, policy_rate_hz: float = 50.0,
                  visual: bool = False):
-        # Deferred: the station module imports this one's neighbours (walking).
-        from pydrake.systems.analysis import Simulator
-
-        from tqbot_drake.station import get_plant, make_station
         if scenario.robot.spine.model != "cables":
             raise ValueError("DrakeFastWalker drives the cable spine only (robot.spine.model)")
         scenario = copy.deepcopy(scenario)
@@ -495,8 +494,6 @@ class DrakeFastWalker(FastWalker):
         self._contacts = None
 
     def reset(self, x_drake, soft: bool = True) -> None:
-        # Deferred: the station's held-command setter (see __init__).
-        from tqbot_drake.station import set_held_command
         schedule, topology, phases = self._schedule_args
         self.controller = FastController(self.scenario, schedule, topology, phases)
         if soft:
@@ -525,8 +522,6 @@ class DrakeFastWalker(FastWalker):
 
     def trunk_contact(self) -> bool:
         if self._contacts is None:
-            # Deferred: see __init__.
-            from tqbot_drake.foot_contact import GroundContacts
             self._contacts = GroundContacts(self.plant)
             self._query = self.station.GetOutputPort("plant.geometry_query")
         return self._contacts.classify(self._query.Eval(self.context))[1]
@@ -593,8 +588,6 @@ def fast_walk(scenario, gait="trot", duration: float = 20.0, schedule=None,
     if feedback is not None:
         walker.feedback = np.asarray(feedback, dtype=float)
     if isinstance(walker, DrakeFastWalker):
-        # Deferred: the station's standing pose (station imports this module's neighbours).
-        from tqbot_drake.station import set_standing_state
         set_standing_state(walker.plant, walker.context, scenario, xy=start_xy,
                            heading=heading)
         x0 = walker.plant.GetPositionsAndVelocities(walker.plant_context, walker._instance)

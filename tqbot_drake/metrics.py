@@ -4,8 +4,11 @@ All take time series sampled at a fixed rate from the middle segment (roll α, p
 position x, y [m] in the ground plane).
 """
 
+import dataclasses
+
 import numpy as np
 
+LOG_RATE_HZ = 50.0  # [Hz] walks' metrics and plots are computed from samples at this rate
 FALL_TILT = 0.5  # [rad] middle-segment tilt that counts as a fall (SPEC / issue)
 
 
@@ -84,5 +87,37 @@ def roll_pitch_yaw(quaternion_wxyz) -> np.ndarray:
     return np.stack([roll, pitch, yaw], axis=-1)
 
 
-__all__ = ["roll_pitch_yaw", "stability_value", "travel_distance", "net_displacement",
-           "mean_forward_speed", "tilt", "detect_fall", "turning_radius", "FALL_TILT"]
+@dataclasses.dataclass
+class WalkResult:
+    """One walking run: its metrics and the series they came from (sampled at LOG_RATE_HZ)."""
+
+    gait: str
+    duration_s: float
+    stability_value: float
+    travel_distance_m: float
+    net_displacement_m: tuple  # (forward x, left y) in the start heading's frame
+    mean_speed_mps: float
+    fell: bool
+    fall_reason: str | None
+    fall_time_s: float | None
+    realtime_factor: float
+    times: np.ndarray
+    base_positions: np.ndarray  # (N, 3) middle segment in World [m]
+    base_roll_pitch_yaw: np.ndarray  # (N, 3) [rad]
+    setpoints: np.ndarray  # (N, 15) CPG set-points [rad]
+    stance_weight: np.ndarray  # (N, 4) λ per leg
+    joint_positions: np.ndarray  # (N, nq − 7) the robot's joint angles [rad]
+
+    def summary(self) -> dict:
+        """The JSON object of `tqbot walk --json`."""
+        return dict(gait=self.gait, duration_s=self.duration_s,
+                    stability_value=self.stability_value,
+                    travel_distance_m=self.travel_distance_m,
+                    net_displacement_m=list(self.net_displacement_m),
+                    mean_speed_mps=self.mean_speed_mps, fell=self.fell,
+                    fall_reason=self.fall_reason, realtime_factor=self.realtime_factor)
+
+
+__all__ = ["WalkResult", "LOG_RATE_HZ", "roll_pitch_yaw", "stability_value", "travel_distance",
+           "net_displacement", "mean_forward_speed", "tilt", "detect_fall", "turning_radius",
+           "FALL_TILT"]

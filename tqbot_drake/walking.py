@@ -6,7 +6,6 @@ computes the metrics of `tqbot_drake.metrics` from the middle segment's logged s
 """
 
 import copy
-import dataclasses
 import time
 
 import numpy as np
@@ -14,7 +13,8 @@ from pydrake.math import RollPitchYaw
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import VectorLogSink
+from pydrake.systems.primitives import TrajectorySource, VectorLogSink
+from pydrake.trajectories import PiecewisePolynomial
 
 from tqbot_drake import metrics
 from tqbot_drake.controller import (  # the controller's wiring, used here and on the robot
@@ -22,8 +22,9 @@ from tqbot_drake.controller import (  # the controller's wiring, used here and o
     add_controller,
     gait_schedule,
 )
+from tqbot_drake.fast_loop import fast_walk
 from tqbot_drake.foot_contact import GroundContacts
-from tqbot_drake.metrics import roll_pitch_yaw
+from tqbot_drake.metrics import LOG_RATE_HZ, WalkResult, roll_pitch_yaw
 from tqbot_drake.model import LEG_NAMES, MODEL_NAME, add_tqbot
 from tqbot_drake.station import (
     frame_path,
@@ -33,8 +34,6 @@ from tqbot_drake.station import (
     set_held_command,
     set_standing_state,
 )
-
-LOG_RATE_HZ = 50.0  # [Hz] metrics and plots are computed from samples at this rate
 
 
 class BodyContactMonitor(LeafSystem):
@@ -118,37 +117,6 @@ def _add_loggers(builder, station, controller) -> dict:
     return parts
 
 
-@dataclasses.dataclass
-class WalkResult:
-    """One walking run: its metrics and the series they came from (sampled at LOG_RATE_HZ)."""
-
-    gait: str
-    duration_s: float
-    stability_value: float
-    travel_distance_m: float
-    net_displacement_m: tuple  # (forward x, left y) in the start heading's frame
-    mean_speed_mps: float
-    fell: bool
-    fall_reason: str | None
-    fall_time_s: float | None
-    realtime_factor: float
-    times: np.ndarray
-    base_positions: np.ndarray  # (N, 3) middle segment in World [m]
-    base_roll_pitch_yaw: np.ndarray  # (N, 3) [rad]
-    setpoints: np.ndarray  # (N, 15) CPG set-points [rad]
-    stance_weight: np.ndarray  # (N, 4) λ per leg
-    joint_positions: np.ndarray  # (N, nq − 7) the robot's joint angles [rad]
-
-    def summary(self) -> dict:
-        """The JSON object of `tqbot walk --json`."""
-        return dict(gait=self.gait, duration_s=self.duration_s,
-                    stability_value=self.stability_value,
-                    travel_distance_m=self.travel_distance_m,
-                    net_displacement_m=list(self.net_displacement_m),
-                    mean_speed_mps=self.mean_speed_mps, fell=self.fell,
-                    fall_reason=self.fall_reason, realtime_factor=self.realtime_factor)
-
-
 def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
              yaw_offset: float | None = None, spine_model: str | None = None,
              configuration: int | None = None, stop_on_fall: bool = True,
@@ -190,8 +158,6 @@ def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
     if scenario.physics.engine == "mujoco" and meshcat is None and feedback is None:
         # The same walk through the fast loop: identical to this Diagram on MuJoCo, to the
         # last digit (tests/test_fast_loop.py), several times faster.
-        # Deferred: fast_loop imports this module (WalkResult, LOG_RATE_HZ).
-        from tqbot_drake.fast_loop import fast_walk
         return fast_walk(scenario, duration=duration, schedule=schedule,
                          initial_phases=initial_phases, start_xy=start_xy,
                          stop_on_fall=stop_on_fall)
@@ -272,6 +238,40 @@ def _result(scenario, schedule, parts, context, simulated, wall) -> WalkResult:
         joint_positions=x[:, 7:nq])
 
 
+def walking_replay(scenario, duration: float):
+    """The station alone (cable spine, no controller) replaying the commands a trot sent over
+    `duration` — read at every control tick of one walking run, fed back through a C++
+    zero-order-hold trajectory: what the walking diagram costs without its controller, the
+    physics floor of walking."""
+
+    walking, parts = make_walking_diagram(scenario, gait_schedule("trot"), loggers=False)
+    simulator = Simulator(walking)
+    context = simulator.get_mutable_context()
+    prepare_walk(parts, context, scenario)
+    simulator.Initialize()
+    controller = parts["controller"]
+    command = controller.GetOutputPort("tqbot.command")
+    period = 1.0 / scenario.rates.control_rate_hz
+    ticks = np.arange(int(np.ceil(duration / period)) + 1) * period
+    commands = []
+    for t in ticks:  # the command the hold samples at t (the state before the tick's update)
+        simulator.AdvanceTo(t)
+        commands.append(command.Eval(controller.GetMyContextFromRoot(context)).copy())
+    commands = np.array(commands).T
+    source = PiecewisePolynomial.ZeroOrderHold(np.append(ticks, ticks[-1] + period),
+                                               np.column_stack([commands, commands[:, -1]]))
+    builder = DiagramBuilder()
+    station = builder.AddNamedSystem("station", make_station(scenario))
+    feed = builder.AddSystem(TrajectorySource(source))
+    builder.Connect(feed.get_output_port(), station.GetInputPort("tqbot.command"))
+    diagram = builder.Build()
+
+    def prepare(context):
+        set_standing_state(station, context, scenario)
+        set_held_command(station, context, commands[:, 0])
+    return diagram, prepare
+
+
 def gait_metrics(scenario, result, contact_tolerance: float = 0.002) -> dict:
     """Duty factor and foot slip of a walk on flat ground, from its 50 Hz states: each foot's
     centre from the model's kinematics; a foot is down while its centre is within
@@ -301,5 +301,6 @@ def gait_metrics(scenario, result, contact_tolerance: float = 0.002) -> dict:
 
 
 __all__ = ["run_walk", "make_walking_diagram", "add_controller", "prepare_walk", "gait_metrics",
+           "walking_replay",
            "gait_schedule", "FEEDBACK_SIGNALS",
            "WalkResult", "BodyContactMonitor", "GroundContacts", "LOG_RATE_HZ"]

@@ -9,6 +9,8 @@ import math
 import numbers
 from pathlib import Path
 
+import yaml
+
 from tqbot_drake.errors import UserError
 
 PRESETS_DIR = Path(__file__).resolve().parent.parent / "scenarios"
@@ -54,8 +56,6 @@ def study_scenario_file(args):
     engine = getattr(args, "engine", None)
     if not engine:
         return args.scenario
-    # Deferred: yaml (the Drake-free bridge's commands do not need it).
-    import yaml
     path = scenario_path(args)
     tree = {}
     if path is not None:

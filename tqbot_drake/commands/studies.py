@@ -15,6 +15,7 @@ from tqbot_drake.commands.common import (
     scenario,
     study_scenario_file,
 )
+from tqbot_drake.commands.learning import scenario_text
 from tqbot_drake.errors import UserError
 from tqbot_drake.experiments.compare_spines import run_compare_spines
 from tqbot_drake.experiments.convergence import run_convergence
@@ -115,7 +116,6 @@ def _spines_text(result, args) -> str:
 
 def cmd_compare_engines(args) -> dict:
     # Deferred: pydrake (not on the robot's computer), and the [rl] extras.
-    from tqbot_drake.commands.learning import scenario_text
     from tqbot_drake.experiments.compare_engines import FORWARD_GAITS, run_compare_engines
     return run_compare_engines(Path(args.out), library_gaits(args.gaits or FORWARD_GAITS),
                                args.episodes, args.duration, args.amplitude, args.phases,

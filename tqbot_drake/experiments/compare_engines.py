@@ -29,6 +29,8 @@ from tqbot_drake.cells import run_study
 from tqbot_drake.experiments.learning import EVAL_TERRAIN_SEED, prior_constant, run_episodes
 from tqbot_drake.experiments.roll_yaw_sweep import run_cell
 from tqbot_drake.rl.evaluate import paired_difference
+from tqbot_drake.scenario import load_scenario
+from tqbot_drake.walking import gait_metrics, run_walk
 
 ENGINES = ("drake", "mujoco")
 FORWARD_GAITS = ("walk", "trot", "pace", "bound")
@@ -71,9 +73,6 @@ def study_cells(gaits, episodes: int, duration: float, amplitude_deg: float, pha
 
 def run_compare_cell(cell, duration: float) -> dict:
     """One cell (in a worker): a flat-ground gait, a rough arm's episodes, or a grid cell."""
-    # Deferred: pydrake (not on the robot's computer).
-    from tqbot_drake.scenario import load_scenario
-    from tqbot_drake.walking import gait_metrics, run_walk
     scenario = load_scenario(data=cell["scenario"])
     if cell["part"] == "rough":
         return run_episodes(cell)

@@ -25,6 +25,10 @@ from tqbot_drake.errors import UserError
 from tqbot_drake.experiments.learning import POLICIES, _checkpoint_id, prior_constant
 from tqbot_drake.experiments.stall import _swings, swing_summary
 from tqbot_drake.rl.evaluate import EVAL_TERRAIN_SEED, episode_reset
+from tqbot_drake.rl.fast_env import make_env
+from tqbot_drake.rl.policy import TorchActor
+from tqbot_drake.rl.tasks import load_config
+from tqbot_drake.scenario import load_scenario
 
 HEIGHTS_CM = (1, 2, 3, 4, 5)
 CONSTANT_ARMS = ("no_feedback", "constant_offsets", "trot_rough_all")
@@ -36,11 +40,6 @@ _ENVS = {}  # per worker: (arm, engine, duration, scenario) → env
 
 
 def _env(cell):
-    # Deferred: gymnasium (the optional [rl] extras); pydrake (not on the robot's computer).
-    from tqbot_drake.rl.fast_env import make_env
-    from tqbot_drake.rl.policy import TorchActor
-    from tqbot_drake.rl.tasks import load_config
-    from tqbot_drake.scenario import load_scenario
     key = (cell["arm"], cell.get("policy"), cell["engine"], cell["duration"], cell["scenario"])
     if key not in _ENVS:
         scenario = load_scenario(data=cell["scenario"])

@@ -1,12 +1,15 @@
 """Learning benchmarks for `tqbot bench` (ratios measured in one run, interleaved)."""
 
 import copy
+import cProfile
+import pstats
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 import yaml
+from pydrake.systems.analysis import Simulator
 
 from tqbot_drake.cells import worker_pool
 from tqbot_drake.rl.env import PRIVILEGED_SIZE, TqbotEnv
@@ -14,6 +17,7 @@ from tqbot_drake.rl.envgroup import build_model, make_models_cfg
 from tqbot_drake.rl.es import FeatureSpec, generation_episodes, generation_results
 from tqbot_drake.rl.policy import TorchActor, actor_observation_size
 from tqbot_drake.rl.tasks import load_config, make_task
+from tqbot_drake.walking import walking_replay
 
 
 def _env_steps(env, steps: int, seed: int) -> float:
@@ -169,6 +173,82 @@ def bench_es_generation(scenario, population: int = 8, episodes: int = 2,
                 es_generation_repeats=int(repeats))
 
 
+# Where each profiled Python function's time goes (module, function name) → part.
+_PARTS = {
+    ("cpg.py", "_Update"): "controller", ("cpg.py", "CalcSetpoints"): "controller",
+    ("cpg.py", "CalcStanceWeight"): "controller", ("cpg.py", "CalcPhases"): "controller",
+    ("spine_statics.py", "_update"): "controller",
+    ("controller.py", "CalcRollPitchYaw"): "controller",
+    ("actuators.py", "CalcOutput"): "station", ("actuators.py", "_calc"): "station",
+    ("imu.py", "_Sample"): "station", ("foot_contact.py", "_calc"): "station",
+    ("cables.py", "_CalcGeneralizedForces"): "wires", ("cables.py", "_calc_joints"): "wires",
+    ("walking.py", "_record"): "loggers",
+    ("policy.py", "_update"): "policy",
+    ("env.py", "_observe"): "observation_reward", ("rewards.py", "step_reward"):
+    "observation_reward",
+}
+
+
+def _profile_parts(function) -> tuple[float, dict]:
+    """(wall [s], {part: inclusive seconds}) of ``function()`` under cProfile: each Python
+    function of `_PARTS` counted with what it calls (cumulative time), the rest left to the
+    caller to attribute (C++ physics, the simulator's own event handling)."""
+    profile = cProfile.Profile()
+    start = time.perf_counter()
+    profile.enable()
+    function()
+    profile.disable()
+    wall = time.perf_counter() - start
+    parts = {}
+    for (filename, _, name), (_, _, _, cumulative, _) in pstats.Stats(profile).stats.items():
+        part = _PARTS.get((Path(filename).name, name))
+        if part is not None:
+            parts[part] = parts.get(part, 0.0) + cumulative
+    return wall, parts
+
+
+def profile_env_step(scenario, steps: int = 250) -> dict:
+    """Where one learning-env step's time goes (Drake, the walking Diagram with the
+    PolicySystem, the rough trot without feedback), in ms per 20 ms of simulated time (one
+    policy step): ``physics`` (the station replaying the same walk's commands without its
+    Python systems: the plant's contact solve and integration), ``wires`` (the cable forces'
+    Python call every plant step), ``station`` (command validator, IMU, foot contact),
+    ``controller`` (CPG, internal feedback, spine statics, attitude), ``policy`` (the
+    PolicySystem's latch and observation), ``observation_reward`` (the env's own measurements
+    and reward terms), and ``simulator_events`` (the rest: the simulator's event handling and
+    the C++ systems' calls). cProfile adds a few µs per profiled call: the Python parts are
+    upper bounds, measured in one run."""
+    env = TqbotEnv("feedback-offset", scenario)
+    zero = np.zeros(env.task.num_actions)
+
+    def run():
+        env.reset(seed=0)
+        for _ in range(steps):
+            _, _, terminated, truncated, _ = env.step(zero)
+            if terminated or truncated:
+                env.reset()
+    run()  # warm: first calls, compilation
+    wall, parts = _profile_parts(run)
+    # The physics floor: the station alone replaying the same period's commands (its own
+    # Python systems profiled and taken out).
+    duration = steps * env.dt
+    replay, prepare = walking_replay(scenario, duration)
+
+    def replay_run():
+        simulator = Simulator(replay)
+        prepare(simulator.get_mutable_context())
+        simulator.Initialize()
+        simulator.AdvanceTo(duration)
+    replay_wall, replay_parts = _profile_parts(replay_run)
+    physics = replay_wall - sum(replay_parts.values())
+    per = 1e3 / steps  # [ms] per policy step of 20 ms
+    table = {name: value * per for name, value in parts.items()}
+    table["physics"] = physics * per
+    table["simulator_events"] = max(0.0, wall * per - sum(table.values()))
+    table["total"] = wall * per
+    return dict(env_step_ms_by_part=table, env_step_profile_steps=steps)
+
+
 def run_rl_benchmarks(scenario, repeats: int = 3, duration: float = 2.0) -> dict:
     """Every learning benchmark; the env timings run `duration` simulated seconds (50 policy
     steps a second, at least 10)."""
@@ -183,5 +263,5 @@ def run_rl_benchmarks(scenario, repeats: int = 3, duration: float = 2.0) -> dict
     return results
 
 
-__all__ = ["run_rl_benchmarks", "bench_env", "bench_env_steps", "bench_vector",
+__all__ = ["run_rl_benchmarks", "bench_env", "profile_env_step", "bench_env_steps", "bench_vector",
            "bench_es_generation", "bench_policy_tick", "STEPS_PER_S"]
