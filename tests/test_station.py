@@ -95,6 +95,19 @@ def test_bench_json_carries_every_key(capsys, tmp_path):
         assert key in results
     low, high = results["es_generation_scaling_spread"]
     assert low <= high
+    parts = results["env_step_ms_by_part"]
+    assert {"physics", "controller", "policy", "observation_reward", "simulator_events",
+            "total"} <= set(parts) and parts["physics"] > 0
+    for engine in ("drake", "mujoco"):
+        for step in ("1/1000 s", "1/600 s", "1/300 s"):
+            row = results["engines"][engine][step]
+            assert row["fast_loop_env_steps_per_s"] > 0 and row["policy_rate_hz"] == 50.0
+            assert row["walking_replay_realtime_factor"] > 0
+            assert (row["env_steps_per_s"] is None) == (engine == "mujoco")
+        assert results["engines"][engine]["1/1000 s"]["two_worker_env_steps_per_s"] > 0
+    assert set(results["engine_goals"]) == {"drake_fastest_over_floor",
+                                            "mujoco_fastest_over_drake_diagram_1ms",
+                                            "mujoco_fastest_over_drake_fastest"}
     assert set(results["rl_env_steps_per_s_at"]) == {"1/1000 s", "1/600 s", "1/500 s",
                                                      "1/300 s"}
 

@@ -9,63 +9,26 @@ import importlib.util
 import time
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
 
-from tqbot_drake.actuators import unpack_command
 from tqbot_drake.allocator import active
 from tqbot_drake.controller import make_controller
 from tqbot_drake.cpg import add_cpg, load_gait
 from tqbot_drake.experiments.cpg_topologies import END_TIME, SEQUENCE
 from tqbot_drake.stand import build_standing_diagram
 from tqbot_drake.station import (
-    add_plant,
     set_standing_state,
-    standing_command,
 )
 from tqbot_drake.walking import (
+    build_bare_plant,
     gait_schedule,
     make_walking_diagram,
     prepare_walk,
     run_walk,
+    standing_bare,
+    time_simulation,
     walking_replay,
 )
-
-
-def build_bare_plant(scenario):
-    """The same robot with only C++ systems: built-in PD motors fed by constant sources, and the
-    spine held straight by the built-in PD servos of the "joints" spine model (no cables)."""
-    scenario = copy.deepcopy(scenario)
-    scenario.actuators.driver = "builtin_pd"
-    scenario.robot.spine.model = "joints"
-    builder = DiagramBuilder()
-    plant, _, instance = add_plant(builder, scenario)
-    mass = plant.CalcTotalMass(plant.CreateDefaultContext(), [instance])
-    blocks = unpack_command(standing_command(scenario, mass))
-    servos = plant.num_actuators(instance) - blocks.shape[1]
-    desired_state = np.concatenate([blocks[0], np.zeros(servos), blocks[1], np.zeros(servos)])
-    desired = builder.AddSystem(ConstantVectorSource(desired_state))
-    feedforward = builder.AddSystem(ConstantVectorSource(np.concatenate([blocks[4],
-                                                                          np.zeros(servos)])))
-    builder.Connect(desired.get_output_port(), plant.get_desired_state_input_port(instance))
-    builder.Connect(feedforward.get_output_port(), plant.get_actuation_input_port(instance))
-    return builder.Build(), plant
-
-
-def _time_simulation(diagram, prepare, duration):
-    simulator = Simulator(diagram)
-    prepare(simulator.get_mutable_context())
-    simulator.Initialize()
-    start = time.perf_counter()
-    simulator.AdvanceTo(duration)
-    return time.perf_counter() - start
-
-
-def _standing_bare(scenario):
-    diagram, plant = build_bare_plant(scenario)
-
-    return diagram, lambda context: set_standing_state(plant, context, scenario)
 
 
 def _standing_station(scenario):
@@ -89,7 +52,7 @@ def _timed_cases(scenario, duration: float, repeats: int, names,
     walk_duration = duration if walk_duration is None else walk_duration
     joints = copy.deepcopy(scenario)
     joints.robot.spine.model = "joints"
-    build = {"bare": lambda: _standing_bare(scenario),
+    build = {"bare": lambda: standing_bare(scenario),
              "station": lambda: _standing_station(scenario),
              "station_joints": lambda: _standing_station(joints),
              "walking": lambda: _walking(scenario),
@@ -98,7 +61,7 @@ def _timed_cases(scenario, duration: float, repeats: int, names,
     walls = {name: [] for name in cases}
     for _ in range(repeats):
         for name, (diagram, prepare) in cases.items():
-            walls[name].append(_time_simulation(
+            walls[name].append(time_simulation(
                 diagram, prepare, walk_duration if name in WALKING_CASES else duration))
     return {name: float(np.median(w)) for name, w in walls.items()}, cases
 
@@ -152,7 +115,7 @@ def bench_run_walk(scenario, duration: float = 20.0, repeats: int = 3) -> dict:
     walls = dict(job=[], diagram=[])
     for _ in range(repeats):
         diagram, parts = make_walking_diagram(scenario, gait_schedule("trot"))
-        walls["diagram"].append(_time_simulation(
+        walls["diagram"].append(time_simulation(
             diagram, lambda context: prepare_walk(parts, context, scenario), duration))
         result = run_walk(scenario, "trot", duration)
         walls["job"].append(result.duration_s / result.realtime_factor)
@@ -204,7 +167,7 @@ def bench_cpg(scenario, repeats: int = 3) -> dict:
     for _ in range(repeats):
         builder = DiagramBuilder()
         add_cpg(builder, schedule, rate_hz=rate)
-        walls.append(_time_simulation(builder.Build(), lambda context: None, END_TIME))
+        walls.append(time_simulation(builder.Build(), lambda context: None, END_TIME))
     wall = float(np.median(walls))
     return dict(cpg_update_us=wall / (END_TIME * rate) * 1e6, cpg_alone_23s_wall_s=wall)
 
@@ -224,7 +187,7 @@ def bench_controller(scenario, duration: float = 10.0, repeats: int = 3) -> dict
             controller.GetInputPort("imu.angular_velocity").FixValue(context, np.zeros(3))
             controller.GetOutputPort("tqbot.command").Eval(context)
 
-        walls.append(_time_simulation(controller, prepare, duration))
+        walls.append(time_simulation(controller, prepare, duration))
     return dict(controller_tick_us=float(np.median(walls)) / (duration * rate) * 1e6)
 
 

@@ -13,10 +13,11 @@ from pydrake.math import RollPitchYaw
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import TrajectorySource, VectorLogSink
+from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource, VectorLogSink
 from pydrake.trajectories import PiecewisePolynomial
 
 from tqbot_drake import metrics
+from tqbot_drake.actuators import unpack_command
 from tqbot_drake.controller import (  # the controller's wiring, used here and on the robot
     FEEDBACK_SIGNALS,
     add_controller,
@@ -27,12 +28,14 @@ from tqbot_drake.foot_contact import GroundContacts
 from tqbot_drake.metrics import LOG_RATE_HZ, WalkResult, roll_pitch_yaw
 from tqbot_drake.model import LEG_NAMES, MODEL_NAME, add_tqbot
 from tqbot_drake.station import (
+    add_plant,
     frame_path,
     get_plant,
     make_station,
     meshcat_recording,
     set_held_command,
     set_standing_state,
+    standing_command,
 )
 
 
@@ -238,6 +241,44 @@ def _result(scenario, schedule, parts, context, simulated, wall) -> WalkResult:
         joint_positions=x[:, 7:nq])
 
 
+def build_bare_plant(scenario):
+    """The same robot with only C++ systems: built-in PD motors fed by constant sources, and the
+    spine held straight by the built-in PD servos of the "joints" spine model (no cables)."""
+    scenario = copy.deepcopy(scenario)
+    scenario.actuators.driver = "builtin_pd"
+    scenario.robot.spine.model = "joints"
+    builder = DiagramBuilder()
+    plant, _, instance = add_plant(builder, scenario)
+    mass = plant.CalcTotalMass(plant.CreateDefaultContext(), [instance])
+    blocks = unpack_command(standing_command(scenario, mass))
+    servos = plant.num_actuators(instance) - blocks.shape[1]
+    desired_state = np.concatenate([blocks[0], np.zeros(servos), blocks[1], np.zeros(servos)])
+    desired = builder.AddSystem(ConstantVectorSource(desired_state))
+    feedforward = builder.AddSystem(ConstantVectorSource(np.concatenate([blocks[4],
+                                                                          np.zeros(servos)])))
+    builder.Connect(desired.get_output_port(), plant.get_desired_state_input_port(instance))
+    builder.Connect(feedforward.get_output_port(), plant.get_actuation_input_port(instance))
+    return builder.Build(), plant
+
+
+def time_simulation(diagram, prepare, duration):
+    """[s] Wall time of advancing ``diagram`` by ``duration`` from ``prepare(context)``
+    (a fresh Simulator, initialised; the build and initialisation not timed)."""
+    simulator = Simulator(diagram)
+    prepare(simulator.get_mutable_context())
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    return time.perf_counter() - start
+
+
+def standing_bare(scenario):
+    """(bare plant, its standing pose's prepare) for `time_simulation`."""
+    diagram, plant = build_bare_plant(scenario)
+
+    return diagram, lambda context: set_standing_state(plant, context, scenario)
+
+
 def walking_replay(scenario, duration: float):
     """The station alone (cable spine, no controller) replaying the commands a trot sent over
     `duration` — read at every control tick of one walking run, fed back through a C++
@@ -301,6 +342,6 @@ def gait_metrics(scenario, result, contact_tolerance: float = 0.002) -> dict:
 
 
 __all__ = ["run_walk", "make_walking_diagram", "add_controller", "prepare_walk", "gait_metrics",
-           "walking_replay",
+           "walking_replay", "build_bare_plant", "standing_bare", "time_simulation",
            "gait_schedule", "FEEDBACK_SIGNALS",
            "WalkResult", "BodyContactMonitor", "GroundContacts", "LOG_RATE_HZ"]

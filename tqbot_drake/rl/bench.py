@@ -2,6 +2,7 @@
 
 import copy
 import cProfile
+import importlib.util
 import pstats
 import tempfile
 import time
@@ -12,12 +13,17 @@ import yaml
 from pydrake.systems.analysis import Simulator
 
 from tqbot_drake.cells import worker_pool
+from tqbot_drake.fast_loop import FastWalker, event_times
+from tqbot_drake.mujoco_model import MujocoStepper, make_mujoco_robot
 from tqbot_drake.rl.env import PRIVILEGED_SIZE, TqbotEnv
 from tqbot_drake.rl.envgroup import build_model, make_models_cfg
 from tqbot_drake.rl.es import FeatureSpec, generation_episodes, generation_results
+from tqbot_drake.rl.fast_env import make_env
 from tqbot_drake.rl.policy import TorchActor, actor_observation_size
 from tqbot_drake.rl.tasks import load_config, make_task
-from tqbot_drake.walking import walking_replay
+from tqbot_drake.scenario import load_scenario
+from tqbot_drake.station import standing_command
+from tqbot_drake.walking import gait_schedule, standing_bare, time_simulation, walking_replay
 
 
 def _env_steps(env, steps: int, seed: int) -> float:
@@ -249,6 +255,145 @@ def profile_env_step(scenario, steps: int = 250) -> dict:
     return dict(env_step_ms_by_part=table, env_step_profile_steps=steps)
 
 
+ENGINE_STEPS = (("1/1000 s", 1e-3), ("1/600 s", 1.0 / 600), ("1/300 s", 1.0 / 300))
+
+
+def _engine_scenario(scenario, engine: str, step: float, loop: str = "diagram"):
+    s = copy.deepcopy(scenario)
+    s.physics.engine, s.physics.loop = engine, loop
+    s.rates.plant_time_step = s.plant.time_step = step
+    return s
+
+
+def _mujoco_bare_rtf(scenario, duration: float) -> float:
+    """MuJoCo's robot physics alone, standing (the joint spine's servos, the built-in PD
+    motors: Drake's bare plant's set-up), real-time factor."""
+    s = copy.deepcopy(scenario)
+    s.robot.spine.model, s.actuators.driver = "joints", "builtin_pd"
+    robot = make_mujoco_robot(s)
+    stepper = MujocoStepper(robot)
+    robot.set_drake_state(stepper.data, robot.standing_state())
+    stepper.refresh()
+    command = standing_command(s, float(robot.model.body_mass.sum()))
+    steps = int(round(duration / s.rates.plant_time_step))
+    stepper.step(command, 10)
+    start = time.perf_counter()
+    stepper.step(command, steps)
+    return duration / (time.perf_counter() - start)
+
+
+def _mujoco_replay_rtf(scenario, duration: float) -> float:
+    """MuJoCo's station physics replaying a trot's commands (the walking-physics floor): the
+    commands of one fast-loop walk at each control tick, held between ticks, the plant steps
+    in between in the fast loop's schedule."""
+    walker = FastWalker(scenario, gait_schedule("trot"))
+    x0 = walker.robot.standing_state()
+    walker.reset(x0)
+    period = 1.0 / scenario.rates.control_rate_hz
+    ticks = event_times(period, 0.0, duration)
+    commands = []
+    for t in ticks:
+        walker.advance(t)
+        commands.append(walker.held.copy())
+    h = scenario.rates.plant_time_step
+    plant = event_times(h, 0.0, duration)
+    replay = FastWalker(scenario, gait_schedule("trot"), walker.robot)
+    replay.reset(x0)
+    stepper = replay.stepper
+    start = time.perf_counter()
+    k, held = 0, commands[0]
+    for t in plant:  # the command held at t: the last tick at or before t (its hold latched)
+        while k + 1 < len(ticks) and ticks[k + 1] <= t:
+            k += 1
+            held = commands[k]
+        stepper.step(held)
+    return duration / (time.perf_counter() - start)
+
+
+def _env_rate(env, steps: int, repeats: int) -> float:
+    walls = [_env_steps(env, steps, k) for k in range(repeats)]
+    return steps / float(np.median(walls))
+
+
+def _two_worker_job(args):
+    """One worker's env steps (for ``two_worker_env_steps_per_s``): (steps, wall)."""
+    scenario_yaml, steps = args
+    env = make_env("feedback-offset", load_scenario(data=scenario_yaml))
+    _env_steps(env, 10, 99)  # first calls, compilation
+    return steps, _env_steps(env, steps, 7)
+
+
+def _scenario_yaml(s) -> str:
+    return yaml.safe_dump(dict(
+        physics=dict(engine=s.physics.engine, loop=s.physics.loop),
+        rates=dict(plant_time_step=float(s.rates.plant_time_step))))
+
+
+def bench_engines(scenario, steps: int = 100, repeats: int = 3, duration: float = 2.0) -> dict:
+    """``engines``: for Drake and MuJoCo at plant steps 1/1000, 1/600 and 1/300 s —
+    ``env_steps_per_s`` (the learning env through the walking Diagram: Drake's `TqbotEnv`;
+    null for MuJoCo, whose env is the fast loop), ``fast_loop_env_steps_per_s`` (the fast loop:
+    `DrakeFastTqbotEnv`, `FastTqbotEnv`), ``bare_plant_realtime_factor`` (the robot's physics
+    alone, standing), ``walking_replay_realtime_factor`` (the station replaying a trot's
+    commands: the walking-physics floor, over ``duration`` × 5), ``policy_rate_hz``,
+    ``floor_ratio`` (the fastest env's steps/s ÷ policy rate ÷ the floor) and, at 1/1000 s,
+    ``two_worker_env_steps_per_s`` (the fast loop on 2 worker processes at once); plus the
+    goals' ratios. The rough feedback-offset env without feedback (it falls and restarts, as in
+    training), one core each, medians of interleaved repeats."""
+    config = load_config()
+    rate = float(config["env"]["policy_rate_hz"])
+    walk = 5.0 * duration
+    results = {}
+    for engine in ("drake", "mujoco"):
+        results[engine] = {}
+        for label, step in ENGINE_STEPS:
+            s = _engine_scenario(scenario, engine, step)
+            fast_s = _engine_scenario(scenario, engine, step, "fast")
+            diagram = TqbotEnv("feedback-offset", s) if engine == "drake" else None
+            fast = make_env("feedback-offset", fast_s)
+            rates = {"diagram": [], "fast": []}
+            for k in range(repeats):
+                if diagram is not None:
+                    rates["diagram"].append(steps / _env_steps(diagram, steps, k))
+                rates["fast"].append(steps / _env_steps(fast, steps, k))
+            env_rate = float(np.median(rates["diagram"])) if diagram is not None else None
+            fast_rate = float(np.median(rates["fast"]))
+            if engine == "drake":
+                bare = duration / time_simulation(*standing_bare(s), duration)
+                replay, prepare = walking_replay(s, walk)
+                floor = walk / time_simulation(replay, prepare, walk)
+            else:
+                bare = _mujoco_bare_rtf(s, duration)
+                floor = _mujoco_replay_rtf(s, walk)
+            fastest = max(r for r in (env_rate, fast_rate) if r is not None)
+            results[engine][label] = dict(
+                env_steps_per_s=env_rate, fast_loop_env_steps_per_s=fast_rate,
+                bare_plant_realtime_factor=bare, walking_replay_realtime_factor=floor,
+                policy_rate_hz=rate, floor_ratio=fastest / rate / floor,
+                two_worker_env_steps_per_s=None)
+    # The fastest path (the fast loop) on 2 worker processes at 1 ms, each engine: both
+    # workers step at once; the rate is their steps over the slower one's wall.
+    with worker_pool(2) as pool:
+        for engine in ("drake", "mujoco"):
+            yaml_text = _scenario_yaml(_engine_scenario(scenario, engine, 1e-3, "fast"))
+            jobs = [pool.submit(_two_worker_job, (yaml_text, steps)) for _ in range(2)]
+            done = [j.result() for j in jobs]
+            results[engine]["1/1000 s"]["two_worker_env_steps_per_s"] = (
+                sum(n for n, _ in done) / max(w for _, w in done))
+    d, m = results["drake"], results["mujoco"]
+
+    def fastest(row):
+        return max(v for v in (row["env_steps_per_s"], row["fast_loop_env_steps_per_s"])
+                   if v is not None)
+    goals = dict(
+        drake_fastest_over_floor={label: d[label]["floor_ratio"] for label, _ in ENGINE_STEPS},
+        mujoco_fastest_over_drake_diagram_1ms=fastest(m["1/1000 s"])
+        / d["1/1000 s"]["env_steps_per_s"],
+        mujoco_fastest_over_drake_fastest={label: fastest(m[label]) / fastest(d[label])
+                                           for label, _ in ENGINE_STEPS})
+    return dict(engines=results, engine_goals=goals)
+
+
 def run_rl_benchmarks(scenario, repeats: int = 3, duration: float = 2.0) -> dict:
     """Every learning benchmark; the env timings run `duration` simulated seconds (50 policy
     steps a second, at least 10)."""
@@ -260,8 +405,14 @@ def run_rl_benchmarks(scenario, repeats: int = 3, duration: float = 2.0) -> dict
     # 2 episodes of duration/2 per candidate: a candidate simulates `duration` in all.
     results.update(bench_es_generation(scenario, episodes=2, episode_s=duration / 2,
                                        repeats=repeats))
+    results.update(profile_env_step(scenario, steps=max(50, steps)))
+    if importlib.util.find_spec("mujoco") is None:  # the optional [mujoco] extra
+        results["engines"] = 'not installed (pip install "tqbot-drake[mujoco]")'
+    else:
+        results.update(bench_engines(scenario, steps=steps, repeats=repeats, duration=duration))
     return results
 
 
-__all__ = ["run_rl_benchmarks", "bench_env", "profile_env_step", "bench_env_steps", "bench_vector",
-           "bench_es_generation", "bench_policy_tick", "STEPS_PER_S"]
+__all__ = ["run_rl_benchmarks", "bench_env", "profile_env_step", "bench_engines",
+           "bench_env_steps", "bench_vector", "bench_es_generation", "bench_policy_tick",
+           "STEPS_PER_S"]
