@@ -338,10 +338,10 @@ class Physics:
     the same station ports (`tqbot_drake.station.make_station`)."""
 
     engine: str = _check("choice", "drake", choices=("drake", "mujoco"))
-    # How a learning env steps Drake's physics: "diagram" (the walking Diagram with the
-    # PolicySystem, as deployed) or "fast" (the fast loop: the station Diagram alone, the
-    # controller's kernels called directly; the same steps, faster). MuJoCo's envs always
-    # take the fast loop.
+    # How a learning env and run_walk step Drake's physics: "diagram" (the walking Diagram
+    # with the PolicySystem, as deployed) or "fast" (the fast loop: the station Diagram alone,
+    # the controller's kernels called directly; the same steps to the last digit, faster;
+    # cable spine only). MuJoCo's envs and walks without Meshcat always take the fast loop.
     loop: str = _check("choice", "diagram", choices=("diagram", "fast"))
     mujoco: Mujoco = _sub(Mujoco)
 

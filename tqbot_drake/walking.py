@@ -146,8 +146,9 @@ def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
         start_xy: [m] where the middle segment starts (on flat ground any start is the same
             physics; a millimetre apart, two runs show how sensitive a walk is to its start).
 
-    With ``physics.engine: mujoco``, no Meshcat and no feedback system, the walk runs through
-    the fast loop (`tqbot_drake.fast_loop.fast_walk`), which repeats this Diagram exactly.
+    With ``physics.engine: mujoco`` (or on Drake ``physics.loop: fast``, the cable spine), no
+    Meshcat and no feedback system, the walk runs through the fast loop
+    (`tqbot_drake.fast_loop.fast_walk`), which repeats this Diagram exactly.
     """
     start_xy = tuple(float(v) for v in start_xy)
     if len(start_xy) != 2 or not np.all(np.isfinite(start_xy)):
@@ -158,9 +159,11 @@ def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
     if configuration is not None:
         scenario.robot.spine.configuration = configuration
     schedule = schedule or gait_schedule(gait, yaw_offset)
-    if scenario.physics.engine == "mujoco" and meshcat is None and feedback is None:
-        # The same walk through the fast loop: identical to this Diagram on MuJoCo, to the
-        # last digit (tests/test_fast_loop.py), several times faster.
+    fast = scenario.physics.engine == "mujoco" or (
+        scenario.physics.loop == "fast" and scenario.robot.spine.model == "cables")
+    if fast and meshcat is None and feedback is None:
+        # The same walk through the fast loop: identical to this Diagram to the last digit
+        # (tests/test_fast_loop.py), faster.
         return fast_walk(scenario, duration=duration, schedule=schedule,
                          initial_phases=initial_phases, start_xy=start_xy,
                          stop_on_fall=stop_on_fall)
