@@ -315,6 +315,13 @@ class FastWalker:
         self.held = first
         self._delay = [first.copy() for _ in range(self.latency)]
 
+    def set_schedule(self, schedule, topology: str = "divergent_2", initial_phases=None):
+        """The gait schedule (and CPG topology, start phases) of the next `reset`: a study's
+        worker walks many cells on one walker, the station built once."""
+        if not schedule or schedule[0][0] != 0:
+            raise ValueError("a gait schedule starts at t = 0")
+        self._schedule_args = (list(schedule), topology, initial_phases)
+
     def current_feedback(self) -> np.ndarray:
         return self.policy.feedback if self.policy is not None else self.feedback
 
@@ -585,6 +592,8 @@ def fast_walk(scenario, gait="trot", duration: float = 20.0, schedule=None,
         walker = (FastWalker(scenario, schedule, robot, initial_phases=initial_phases)
                   if scenario.physics.engine == "mujoco" else
                   DrakeFastWalker(scenario, schedule, initial_phases=initial_phases))
+    else:
+        walker.set_schedule(schedule, initial_phases=initial_phases)
     if feedback is not None:
         walker.feedback = np.asarray(feedback, dtype=float)
     if isinstance(walker, DrakeFastWalker):
@@ -634,7 +643,7 @@ def fast_walk(scenario, gait="trot", duration: float = 20.0, schedule=None,
     simulated = min(t, duration)
     displacement = metrics.net_displacement(xyz, float(rpy[0, 2]))
     name = schedule[0][1].name if len(schedule) == 1 else "+".join(g.name for _, g in schedule)
-    return WalkResult(
+    result = WalkResult(
         gait=name, duration_s=float(simulated),
         stability_value=metrics.stability_value(rpy[:, 0], rpy[:, 1]),
         travel_distance_m=metrics.travel_distance(xyz),
@@ -644,6 +653,8 @@ def fast_walk(scenario, gait="trot", duration: float = 20.0, schedule=None,
         times=np.array(times), base_positions=xyz, base_roll_pitch_yaw=rpy,
         setpoints=np.array(setpoints), stance_weight=np.array(stance),
         joint_positions=np.array(joints))
+    result.walker = walker  # the walker, to reuse for another walk of this scenario
+    return result
 
 
 def event_times(period: float, start: float, end: float):

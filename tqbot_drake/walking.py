@@ -67,6 +67,9 @@ class BodyContactMonitor(LeafSystem):
         self.samples.append((context.get_time(), trunk))
 
 
+_WALKERS = {}  # per process: scenario → a fast-loop walker to reuse (run_walk)
+
+
 def make_walking_diagram(scenario, schedule, meshcat=None, topology: str = "divergent_2",
                          initial_phases=None, feedback=None, command: float | None = None,
                          loggers: bool = True, visual: bool = True):
@@ -163,10 +166,16 @@ def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
         scenario.physics.loop == "fast" and scenario.robot.spine.model == "cables")
     if fast and meshcat is None and feedback is None:
         # The same walk through the fast loop: identical to this Diagram to the last digit
-        # (tests/test_fast_loop.py), faster.
-        return fast_walk(scenario, duration=duration, schedule=schedule,
-                         initial_phases=initial_phases, start_xy=start_xy,
-                         stop_on_fall=stop_on_fall)
+        # (tests/test_fast_loop.py), faster; one walker per scenario and process (a study's
+        # worker builds its station once).
+        key = repr(scenario)  # every field, the plant's config included
+        walker = _WALKERS.get(key)
+        result = fast_walk(scenario, duration=duration, schedule=schedule,
+                           initial_phases=initial_phases, start_xy=start_xy,
+                           stop_on_fall=stop_on_fall, walker=walker)
+        if walker is None and len(_WALKERS) < 4:
+            _WALKERS[key] = result.walker
+        return result
     diagram, parts = make_walking_diagram(scenario, schedule, meshcat,
                                           initial_phases=initial_phases, feedback=feedback,
                                           command=command)
