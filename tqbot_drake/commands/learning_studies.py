@@ -30,6 +30,9 @@ def cmd_experiment(args) -> dict:
             if args.kind != "feedback":
                 raise UserError(f"{option} is an option of the feedback experiment only")
             kwargs[key] = value
+    text = engine_scenario_text(args)
+    if text is not None:
+        kwargs["scenario_yaml"] = text
     report = run_experiment(args.kind, args.evaluate_only, args.out, args.workers,
                             args.max_wall, **kwargs)
     if args.kind == "spine":  # the per-episode rows stay in spine.json
@@ -234,6 +237,7 @@ def register(add) -> None:
     p.add_argument("--max-wall", type=positive_float, default=None,
                    help="[s] training budget per policy (shipped: feedback 900, spine 540)")
     p.add_argument("--out", help="default out/experiment_KIND")
+    engine_option(p)
     p.add_argument("--json", action="store_true")
     p = add("prior-search", cmd_prior_search, "the best constant offsets for the feedback "
             "tasks: a grouped coordinate search scored by net forward displacement",

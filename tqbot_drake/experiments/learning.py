@@ -304,6 +304,12 @@ def _merge_chunks(results: dict) -> dict:
     return {arm: dict(episodes=episodes) for arm, episodes in arms.items()}
 
 
+def _engine_of(scenario_yaml) -> str:
+    """The physics engine a cell study's scenario text names (drake unless it says mujoco)."""
+    tree = (yaml.safe_load(scenario_yaml) if scenario_yaml else None) or {}
+    return (tree.get("physics") or {}).get("engine", "drake")
+
+
 def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 50,
                             duration: float = 20.0, workers: int = 2, search_episodes: int = 8,
                             policies=FEEDBACK_POLICIES, root: Path = POLICIES,
@@ -357,17 +363,23 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 50,
         if name != "constant_offset":
             arms[name]["against_constant"] = compare_arms(
                 episodes_of, results["constant_offset"]["episodes"])
+        for prior in priors:  # and against every stored prior run as a constant arm
+            if name != prior:
+                arms[name][f"against_{prior}"] = compare_arms(
+                    episodes_of, results[prior]["episodes"])
         arms[name]["learner"] = learners.get(name, "prior" if name in priors else None)
     offsets, feedback = {}, {}
     for name in folders:
         mean = np.mean([e["mean_action"] for e in results[name]["episodes"]], axis=0)
         offsets[name] = mean.tolist()
         feedback[name] = (feedback_maps[name][0] @ mean + feedback_maps[name][1]).tolist()
-        if name in policies:
+        if name in policies and _engine_of(scenario_yaml) == "drake":
+            # (the policies' own evaluation.json is Drake's: a MuJoCo run leaves it alone)
             _write_policy_evaluation(folders[name], tasks[name], "rough",
                                      results[name]["episodes"],
                                      results["no_feedback"]["episodes"], "no feedback")
-    report = dict(episodes=episodes, duration_s=duration, arms=arms, constant_search=search,
+    report = dict(episodes=episodes, duration_s=duration, engine=_engine_of(scenario_yaml),
+                  arms=arms, constant_search=search,
                   mean_actions=offsets, mean_feedback_rad=feedback, tasks=tasks,
                   runs={name: str(folder) for name, folder in (runs or {}).items()})
     out.mkdir(parents=True, exist_ok=True)
@@ -428,7 +440,8 @@ def _plot_feedback(report, results, out: Path) -> None:
 
 def run_spine_experiment(out="out/experiment_spine", speeds: int = 5, episodes_per_speed: int = 2,
                          duration: float = 10.0, workers: int = 2,
-                         policies=SPINE_POLICIES, root: Path = POLICIES) -> dict:
+                         policies=SPINE_POLICIES, root: Path = POLICIES,
+                         scenario_yaml: str | None = None) -> dict:
     """Experiment 2 on the shipped spine policies; writes ``spine.json``, ``spine_speed.png``
     and ``spine_actions.png``."""
     # Deferred: pydrake (not on the robot's computer).
@@ -442,12 +455,13 @@ def run_spine_experiment(out="out/experiment_spine", speeds: int = 5, episodes_p
         commands = np.repeat(np.linspace(low, high, speeds), episodes_per_speed).tolist()
         plan[name] = dict(task=task, commands=commands)
         base = dict(task=task, terrain="flat", terrain_seed=EVAL_TERRAIN_SEED, seed=0,
-                    num_episodes=len(commands), duration=duration, commands=commands)
+                    num_episodes=len(commands), duration=duration, commands=commands,
+                    scenario=scenario_yaml)
         cells += [dict(base, name=name, policy=str(folder), checkpoint=_checkpoint_id(folder)),
                   dict(base, name=f"{name}_no_spine_motion")]
     results = _cells_run(cells, out, workers)
     report = dict(speeds=speeds, episodes_per_speed=episodes_per_speed, duration_s=duration,
-                  gaits={})
+                  engine=_engine_of(scenario_yaml), gaits={})
     for name in policies:
         rows = []
         for arm in (name, f"{name}_no_spine_motion"):
