@@ -157,7 +157,7 @@ def cmd_spine_probe(args) -> dict:
     from tqbot_drake.experiments.spine_probe import run_spine_probe
     return run_spine_probe(args.out, args.task, args.spine.split(","), args.amplitude_deg,
                            args.phases, args.episodes, args.duration, args.seed,
-                           workers=args.workers)
+                           workers=args.workers, scenario_yaml=engine_scenario_text(args))
 
 
 def _spine_probe_text(report, args) -> str:
@@ -285,6 +285,7 @@ def register(add) -> None:
     p.add_argument("--seed", type=int, default=1, help="the episodes' seed")
     p.add_argument("--workers", type=positive_int, default=2)
     p.add_argument("--out", default="out/spine_probe", help="resumable cells")
+    engine_option(p)
     p.add_argument("--json", action="store_true")
     p = add("step-check", cmd_step_check, "which plant step keeps the rough-ground evaluation "
             "episodes' outcomes: the same episodes at each step against 1 ms",

@@ -66,7 +66,7 @@ def spine_action(config, motion: dict) -> list[float]:
 
 
 def probe_cells(task: str, oscillators, amplitude_deg: float, phases: int, episodes: int,
-                duration: float, seed: int) -> list[dict]:
+                duration: float, seed: int, scenario_yaml: str | None = None) -> list[dict]:
     """The still and grid cells (`run_episodes` cells, ``name`` unique)."""
     config = load_config()
     if make_task(task, config).kind != "spine":  # make_task refuses an unknown task
@@ -79,7 +79,8 @@ def probe_cells(task: str, oscillators, amplitude_deg: float, phases: int, episo
         raise UserError(f"--phases must be at least 2, got {phases}")
     amplitude = math.radians(amplitude_deg)
     base = dict(task=task, terrain_seed=EVAL_TERRAIN_SEED, seed=int(seed),
-                num_episodes=int(episodes), duration=float(duration), terrain="flat")
+                num_episodes=int(episodes), duration=float(duration), terrain="flat",
+                scenario=scenario_yaml)
     cells = [dict(base, name="still", kind="still", amplitude_deg=0.0, shifts=[],
                   constant=[0.0] * 9)]
     for ks in itertools.product(range(phases), repeat=len(oscillators)):
@@ -106,11 +107,12 @@ def _row(result: dict, oscillators) -> dict:
 def run_spine_probe(out="out/spine_probe", task: str = "spine-trot", oscillators=("roll", "yaw"),
                     amplitude_deg: float = 5.0, phases: int = 8, episodes: int = 1,
                     duration: float = 10.0, seed: int = 1, curve=CURVE,
-                    workers: int = 2) -> dict:
+                    workers: int = 2, scenario_yaml: str | None = None) -> dict:
     """`tqbot spine-probe` (module docstring); returns the report (also ``probe.json``)."""
     out = Path(out)
     oscillators = tuple(oscillators)
-    cells = probe_cells(task, oscillators, amplitude_deg, phases, episodes, duration, seed)
+    cells = probe_cells(task, oscillators, amplitude_deg, phases, episodes, duration, seed,
+                        scenario_yaml)
     results = _cells_run(cells, out, workers)
     rows = [_row(results[c["name"]], oscillators) for c in cells]
     grid = [r for r, c in zip(rows, cells) if c["kind"] == "grid" and r["falls"] == 0]
