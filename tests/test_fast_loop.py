@@ -78,16 +78,18 @@ def test_event_times_are_drakes_k_times_period():
     assert gait_schedule("trot")[0][0] == 0.0
 
 
-@pytest.mark.parametrize("gait", ["trot", "bound"])
-def test_fast_walk_is_the_mujoco_walking_diagram_to_the_last_digit(gait):
+@pytest.mark.parametrize("gait, spine", [("trot", "cables"), ("bound", "cables"),
+                                         ("trot", "joints")])
+def test_fast_walk_is_the_mujoco_walking_diagram_to_the_last_digit(gait, spine):
     """`fast_walk` (the fast loop) and `run_walk` through the MuJoCo station (the walking
     Diagram, with its loggers, IMU and contact monitor) run the same events in the same order
     on the same physics: 2 s of walking give equal series and metrics to 1e-12."""
     pytest.importorskip("mujoco")
     from tqbot_drake.fast_loop import fast_walk
     from tqbot_drake.walking import run_walk
-    scenario = load_scenario(data="physics: {engine: mujoco}")
-    diagram = run_walk(scenario, gait, duration=2.0)
+    from tqbot_drake.station import make_meshcat
+    scenario = load_scenario(data=f"physics: {{engine: mujoco}}\nrobot: {{spine: {{model: {spine}}}}}")
+    diagram = run_walk(scenario, gait, duration=2.0, meshcat=make_meshcat())  # the Diagram
     fast = fast_walk(scenario, gait, duration=2.0)
     assert len(fast.times) == len(diagram.times) == 101
     np.testing.assert_allclose(fast.base_positions, diagram.base_positions, atol=1e-12)
@@ -117,3 +119,16 @@ def test_fused_control_tick_is_command_then_tick(spine):
         np.testing.assert_array_equal(b.cpg, a.cpg)
         if spine == "cables":
             np.testing.assert_array_equal(b.statics, a.statics)
+
+
+def test_fast_walk_on_drake_is_the_walking_diagram_to_the_last_digit():
+    """physics.loop: fast on Drake (`DrakeFastWalker`: the station Diagram alone, the
+    controller's kernels called directly) against the walking Diagram: the same 2 s trot."""
+    from tqbot_drake.fast_loop import fast_walk
+    from tqbot_drake.walking import run_walk
+    scenario = load_scenario()
+    diagram = run_walk(scenario, "trot", duration=2.0)
+    fast = fast_walk(scenario, "trot", duration=2.0)
+    np.testing.assert_array_equal(fast.base_positions, diagram.base_positions)
+    np.testing.assert_array_equal(fast.setpoints, diagram.setpoints)
+    assert fast.summary()["stability_value"] == diagram.summary()["stability_value"]

@@ -385,6 +385,9 @@ class FastWalker:
             if mask == _PLANT:  # a run of plant steps alone: one call
                 run = self._plant_runs[self._group]
                 last = min(self._group + run, int(np.searchsorted(self._times, t_end)))
+                if not self.controller.cables:  # the joint spine's targets follow the CPG
+                    self.stepper.servo_command[:] = self.controller.spine_joint_command(
+                        t, self.current_feedback())
                 self.stepper.step(self.held, last - self._group)
                 self._group = last
                 continue
