@@ -223,3 +223,21 @@ def test_spine_probe_small_grid(tmp_path, command_text):
     again = run_spine_probe(tmp_path, "spine-trot", ("roll", "yaw"), 5.0, phases=2,
                             episodes=1, duration=0.5, curve=(0.5,), workers=1)
     assert again["rows"] == report["rows"]
+
+
+def test_evaluation_reports_how_each_arm_followed_its_speed_command():
+    # Drake-free: the tracking summary of `tqbot evaluate` for a spine task's episodes
+    from tqbot_drake.rl.evaluate import tracking
+
+    def episode(command, speed):
+        return dict(command=command, mean_speed_mps=speed)
+
+    followed = tracking([episode(0.1, 0.11), episode(0.2, 0.19), episode(0.3, 0.31)])
+    assert followed["rmse_mps"] == pytest.approx(0.01)
+    assert followed["mean_abs_error_mps"] == pytest.approx(0.01)
+    assert followed["speed_slope"] == pytest.approx(1.0)
+    ignored = tracking([episode(0.1, 0.2), episode(0.2, 0.2), episode(0.3, 0.2)])
+    assert ignored["speed_slope"] == pytest.approx(0.0, abs=1e-12)
+    assert ignored["rmse_mps"] == pytest.approx(np.sqrt(0.02 / 3))
+    # a feedback task's episodes carry no command: no tracking
+    assert tracking([dict(command=None, mean_speed_mps=0.1)]) is None

@@ -102,6 +102,12 @@ def _evaluate_text(result, args) -> str:
                      f"[{d['ci95'][0]:+.3f}, {d['ci95'][1]:+.3f}] (95 % bootstrap), ahead in "
                      f"{d['ahead']} of {d['episodes']}")
     lines.append(f"falls: policy {c['falls']}, baseline {c['baseline_falls']}")
+    for arm in ("policy", "baseline"):
+        t = result[arm].get("tracking")
+        if t is not None:
+            lines.append(f"speed command, {arm}: RMSE {t['rmse_mps']:.3f} m/s, mean |error| "
+                         f"{t['mean_abs_error_mps']:.3f} m/s, slope of achieved against "
+                         f"commanded {t['speed_slope']:.2f} ± {t['speed_slope_se']:.2f}")
     if args.out:
         lines.append(f"evaluation.json and plots in {args.out}")
     return "\n".join(lines)

@@ -47,6 +47,7 @@ from tqbot_drake.rl.evaluate import (
     episode_reset,
     evaluation_result,
     plot_evaluation,
+    speed_slope,
 )
 from tqbot_drake.rl.fast_env import make_env
 from tqbot_drake.rl.policy import TorchActor, load_policy_file, policy_file
@@ -500,18 +501,6 @@ def run_spine_experiment(out="out/experiment_spine", speeds: int = 5, episodes_p
     write_text_atomic(out / "spine.json", json.dumps(report, indent=2) + "\n")
     _plot_spine(report, out)
     return report
-
-
-def speed_slope(commands, achieved) -> tuple[float, float]:
-    """(slope, its standard error) of the least-squares line of achieved against commanded
-    speed: 1 is perfect tracking, 0 a policy that ignores its command."""
-    c, v = np.asarray(commands, dtype=float), np.asarray(achieved, dtype=float)
-    if len(c) < 3 or np.ptp(c) == 0:
-        return float("nan"), float("nan")
-    slope, intercept = np.polyfit(c, v, 1)
-    residual = v - (slope * c + intercept)
-    se = np.sqrt(residual @ residual / (len(c) - 2) / np.sum((c - c.mean()) ** 2))
-    return float(slope), float(se)
 
 
 def _plot_spine(report, out: Path) -> None:

@@ -62,6 +62,33 @@ def paired_difference(arm, baseline, key: str, resamples: int = 10000, seed: int
                 ahead=int((d > 0).sum()), behind=int((d < 0).sum()), episodes=len(d))
 
 
+def speed_slope(commands, achieved) -> tuple[float, float]:
+    """(slope, its standard error) of the least-squares line of achieved against commanded
+    speed: 1 is perfect tracking, 0 a policy that ignores its command."""
+    c, v = np.asarray(commands, dtype=float), np.asarray(achieved, dtype=float)
+    if len(c) < 3 or np.ptp(c) == 0:
+        return float("nan"), float("nan")
+    slope, intercept = np.polyfit(c, v, 1)
+    residual = v - (slope * c + intercept)
+    se = np.sqrt(residual @ residual / (len(c) - 2) / np.sum((c - c.mean()) ** 2))
+    return float(slope), float(se)
+
+
+def tracking(episodes) -> dict | None:
+    """How an arm followed its speed command (a spine task's episodes; None for episodes
+    without a command): RMSE and mean |error| of the mean forward speed against the command
+    [m/s], and the `speed_slope` of achieved against commanded speed."""
+    pairs = [(e["command"], e["mean_speed_mps"]) for e in episodes
+             if e.get("command") is not None]
+    if len(pairs) != len(episodes) or not pairs:
+        return None
+    c, v = np.array(pairs, dtype=float).T
+    slope, se = speed_slope(c, v)
+    return dict(rmse_mps=float(np.sqrt(np.mean((v - c) ** 2))),
+                mean_abs_error_mps=float(np.mean(np.abs(v - c))),
+                speed_slope=slope, speed_slope_se=se)
+
+
 def compare_arms(arm, baseline) -> dict:
     """`paired_difference` of net forward displacement and of travel distance, and the falls
     of each arm, over the same episodes."""
@@ -75,13 +102,19 @@ def compare_arms(arm, baseline) -> dict:
 def evaluation_result(policy_episodes, baseline_episodes, baseline_arm: str, checkpoint,
                       task: str, terrain: str) -> dict:
     """What `tqbot evaluate --json` prints and ``evaluation.json`` holds: each arm's
-    `aggregate`, the baseline's name, `compare_arms` and the paired episodes."""
-    return dict(policy=aggregate(policy_episodes), baseline=aggregate(baseline_episodes),
-                baseline_arm=baseline_arm,
-                comparison=compare_arms(policy_episodes, baseline_episodes),
-                episodes=[dict(policy=a, baseline=b)
-                          for a, b in zip(policy_episodes, baseline_episodes)],
-                checkpoint=str(checkpoint), task=task, terrain=terrain)
+    `aggregate` (with its `tracking` of the command, for a spine task), the baseline's name,
+    `compare_arms` and the paired episodes."""
+    result = dict(policy=aggregate(policy_episodes), baseline=aggregate(baseline_episodes),
+                  baseline_arm=baseline_arm,
+                  comparison=compare_arms(policy_episodes, baseline_episodes),
+                  episodes=[dict(policy=a, baseline=b)
+                            for a, b in zip(policy_episodes, baseline_episodes)],
+                  checkpoint=str(checkpoint), task=task, terrain=terrain)
+    for arm, episodes in (("policy", policy_episodes), ("baseline", baseline_episodes)):
+        followed = tracking(episodes)
+        if followed is not None:  # a speed command: how each arm followed it
+            result[arm]["tracking"] = followed
+    return result
 
 
 def _run(env, episodes: int, seed: int, external: bool):
@@ -221,4 +254,5 @@ def plot_evaluation(result, run_dir: Path, joints_policy, joints_baseline, out: 
 
 
 __all__ = ["evaluate", "aggregate", "plot_evaluation", "paired_difference", "compare_arms",
+           "speed_slope", "tracking",
            "evaluation_result", "episode_reset", "EVAL_TERRAIN_SEED", "EPISODES_PER_TILE"]
