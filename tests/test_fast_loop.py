@@ -86,9 +86,10 @@ def test_fast_walk_is_the_mujoco_walking_diagram_to_the_last_digit(gait, spine):
     on the same physics: 2 s of walking give equal series and metrics to 1e-12."""
     pytest.importorskip("mujoco")
     from tqbot_drake.fast_loop import fast_walk
-    from tqbot_drake.walking import run_walk
     from tqbot_drake.station import make_meshcat
-    scenario = load_scenario(data=f"physics: {{engine: mujoco}}\nrobot: {{spine: {{model: {spine}}}}}")
+    from tqbot_drake.walking import run_walk
+    scenario = load_scenario(
+        data=f"physics: {{engine: mujoco}}\nrobot: {{spine: {{model: {spine}}}}}")
     diagram = run_walk(scenario, gait, duration=2.0, meshcat=make_meshcat())  # the Diagram
     fast = fast_walk(scenario, gait, duration=2.0)
     assert len(fast.times) == len(diagram.times) == 101
