@@ -119,8 +119,10 @@ def test_feedback_probe_small_grid_keeps_its_best_as_a_feedback_all_prior(tmp_pa
     assert prior["source"]["candidate"] == report["best"] and len(prior["trials"]) == 3
     config = load_config(data=f"env: {{prior: {tmp_path / 'best.json'}}}")
     task = make_task("feedback-all", config)
-    np.testing.assert_allclose((task.feedback_map(config) @ task.prior_action(config))[:45],
-                               prior["feedback_rad"], atol=1e-12)
+    stored = prior["feedback_rad"]  # 45 (F^x, F^r, F^v) or 75 (with the swing F^x, F^r)
+    np.testing.assert_allclose(
+        (task.feedback_map(config) @ task.prior_action(config))[:len(stored)], stored,
+        atol=1e-12)
     with pytest.raises(UserError, match="beyond the action space"):  # 0.3 rad > the 0.15 scale
         run_feedback_probe(tmp_path / "p2", candidates={"big": {"knees": {"amplitude": 0.3}}},
                            episodes=1, duration=0.2, workers=1, scenario_yaml=SMALL_TILE)
