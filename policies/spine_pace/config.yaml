@@ -1,29 +1,41 @@
 task: spine-pace
 seed: 0
-envs: 16
+envs: 8
 scenario: null
+algorithm: es
 config:
   env:
     policy_rate_hz: 50.0
     episode_s: 20.0
     start_range: 3.0
     heading_range: 3.14159
-    terrain_redraw_episodes: 4
+    terrain_redraw_episodes: 16
     action_scale:
       offset: 0.15
       amplitude: 0.15
       phase: 0.785
+      swing_offset: 0.3
+      swing_amplitude: 0.3
+    prior: none
+    prior_feedback: null
+    prior_outside: refuse
+    observation_extras: []
+    curriculum:
+      enabled: false
+      levels: 5
+      start_level: 0
+      promote_forward_m: 0.2
     spine_action_scale:
       offset: 0.15
       amplitude: 0.15
-      phase: 1.571
+      phase: 3.1416
     commands:
       walk:
       - 0.06
       - 0.18
       trot:
-      - 0.02
-      - 0.28
+      - 0.03
+      - 0.11
       pace:
       - 0.11
       - 0.33
@@ -54,6 +66,23 @@ config:
         action_rate: -0.005
         body_collision: -1.0
         termination: -50.0
+  es:
+    population: 8
+    sigma0: 0.1
+    diagonal: true
+    episodes_per_candidate: 4
+    episode_s: 10.0
+    inputs:
+      feedback:
+      - attitude
+      - angular_velocity
+      - gait_phase
+      spine:
+      - command
+    fitness:
+      feedback: forward
+      spine: tracking
+    fall_penalty_m: 1.0
   ppo:
     num_steps_per_env: 24
     save_interval: 10

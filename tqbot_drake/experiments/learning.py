@@ -493,10 +493,11 @@ def run_spine_experiment(out="out/experiment_spine", speeds: int = 5, episodes_p
                                   no_spine_motion_mps=float(np.mean([x["achieved"] for x in b])),
                                   spine_action=action.tolist()))
         report["gaits"][name] = dict(summary=summary, per_speed=per_speed, rows=rows)
-        _write_policy_evaluation(_policy_folder(name, root), plan[name]["task"], "flat",
-                                 results[name]["episodes"],
-                                 results[f"{name}_no_spine_motion"]["episodes"],
-                                 "no spine motion")
+        if report["engine"] == "drake":  # the policies' own evaluation.json is Drake's
+            _write_policy_evaluation(_policy_folder(name, root), plan[name]["task"], "flat",
+                                     results[name]["episodes"],
+                                     results[f"{name}_no_spine_motion"]["episodes"],
+                                     "no spine motion")
     out.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / "spine.json", json.dumps(report, indent=2) + "\n")
     _plot_spine(report, out)
