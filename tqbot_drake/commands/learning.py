@@ -154,9 +154,9 @@ def register(add) -> None:
             text=_evaluate_text)
     p.add_argument("--policy", required=True, help="policy.pt or its run folder")
     p.add_argument("--baseline", default="none",
-                   help="none (no feedback), constant (the policy's prior, else the stored "
-                   "constant_offsets), constant:NAME (the stored prior NAME) or another "
-                   "policy's path")
+                   help="none (no feedback; a spine task: no spine motion), constant (the "
+                   "policy's prior, else the stored constant_offsets), constant:NAME (the "
+                   "stored prior NAME) or another policy's path")
     p.add_argument("--episodes", type=positive_int, default=5)
     p.add_argument("--terrain", choices=("flat", "rough"), default=None,
                    help="default: the task's (rough for feedback, flat for spine)")

@@ -167,7 +167,8 @@ def evaluate(policy, episodes: int = 5, terrain: str | None = None, seed: int = 
     if baseline == "none":
         base_config = copy.deepcopy(config)
         base_config["env"]["prior"], base_config["env"]["prior_feedback"] = "none", None
-        base_env, external, label = make_env(config=base_config, **kwargs), True, "no feedback"
+        label = "no spine motion" if info["task"].startswith("spine") else "no feedback"
+        base_env, external = make_env(config=base_config, **kwargs), True
     elif baseline == "constant" or baseline.startswith("constant:"):
         base_config = copy.deepcopy(config)
         name = baseline.partition(":")[2]
