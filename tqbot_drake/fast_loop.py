@@ -578,6 +578,15 @@ class DrakeFastWalker(FastWalker):
             self.policy.latch(learned)
 
 
+def make_fast_walker(scenario, schedule, robot=None, initial_phases=None):
+    """The fast loop's walker on the scenario's engine: `FastWalker` (MuJoCo) or
+    `DrakeFastWalker` (Drake, the cable spine). `fast_walk` takes one to reuse."""
+    scenario = copy.deepcopy(scenario)  # the walker keeps it
+    if scenario.physics.engine == "mujoco":
+        return FastWalker(scenario, schedule, robot, initial_phases=initial_phases)
+    return DrakeFastWalker(scenario, schedule, initial_phases=initial_phases)
+
+
 def fast_walk(scenario, gait="trot", duration: float = 20.0, schedule=None,
               initial_phases=None, start_xy=(0.0, 0.0), heading: float = 0.0,
               stop_on_fall: bool = True, feedback=None, robot=None, walker=None):
@@ -592,13 +601,11 @@ def fast_walk(scenario, gait="trot", duration: float = 20.0, schedule=None,
     scenario = copy.deepcopy(scenario)
     schedule = schedule or gait_schedule(gait)
     if walker is None:
-        walker = (FastWalker(scenario, schedule, robot, initial_phases=initial_phases)
-                  if scenario.physics.engine == "mujoco" else
-                  DrakeFastWalker(scenario, schedule, initial_phases=initial_phases))
+        walker = make_fast_walker(scenario, schedule, robot, initial_phases)
     else:
         walker.set_schedule(schedule, initial_phases=initial_phases)
-    if feedback is not None:
-        walker.feedback = np.asarray(feedback, dtype=float)
+    walker.feedback = (np.asarray(feedback, dtype=float) if feedback is not None
+                       else np.zeros(FEEDBACK_SIZE + SWING_FEEDBACK_SIZE))
     if isinstance(walker, DrakeFastWalker):
         set_standing_state(walker.plant, walker.context, scenario, xy=start_xy,
                            heading=heading)
@@ -646,7 +653,7 @@ def fast_walk(scenario, gait="trot", duration: float = 20.0, schedule=None,
     simulated = min(t, duration)
     displacement = metrics.net_displacement(xyz, float(rpy[0, 2]))
     name = schedule[0][1].name if len(schedule) == 1 else "+".join(g.name for _, g in schedule)
-    result = WalkResult(
+    return WalkResult(
         gait=name, duration_s=float(simulated),
         stability_value=metrics.stability_value(rpy[:, 0], rpy[:, 1]),
         travel_distance_m=metrics.travel_distance(xyz),
@@ -656,8 +663,6 @@ def fast_walk(scenario, gait="trot", duration: float = 20.0, schedule=None,
         times=np.array(times), base_positions=xyz, base_roll_pitch_yaw=rpy,
         setpoints=np.array(setpoints), stance_weight=np.array(stance),
         joint_positions=np.array(joints))
-    result.walker = walker  # the walker, to reuse for another walk of this scenario
-    return result
 
 
 def event_times(period: float, start: float, end: float):
@@ -675,5 +680,5 @@ def event_times(period: float, start: float, end: float):
 
 __all__ = ["FastController", "FastImu", "FastPolicyLatch", "FastWalker", "DrakeFastWalker",
            "event_times",
-           "fast_walk",
+           "fast_walk", "make_fast_walker",
            "FEEDBACK_SIZE", "LEG_COMMAND_SIZE"]

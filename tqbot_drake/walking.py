@@ -23,7 +23,7 @@ from tqbot_drake.controller import (  # the controller's wiring, used here and o
     add_controller,
     gait_schedule,
 )
-from tqbot_drake.fast_loop import fast_walk
+from tqbot_drake.fast_loop import fast_walk, make_fast_walker
 from tqbot_drake.foot_contact import GroundContacts
 from tqbot_drake.metrics import LOG_RATE_HZ, WalkResult, roll_pitch_yaw
 from tqbot_drake.model import LEG_NAMES, MODEL_NAME, add_tqbot
@@ -170,12 +170,13 @@ def run_walk(scenario, gait="trot", duration: float = 20.0, meshcat=None,
         # worker builds its station once).
         key = repr(scenario)  # every field, the plant's config included
         walker = _WALKERS.get(key)
-        result = fast_walk(scenario, duration=duration, schedule=schedule,
-                           initial_phases=initial_phases, start_xy=start_xy,
-                           stop_on_fall=stop_on_fall, walker=walker)
-        if walker is None and len(_WALKERS) < 4:
-            _WALKERS[key] = result.walker
-        return result
+        if walker is None:
+            walker = make_fast_walker(scenario, schedule, initial_phases=initial_phases)
+            if len(_WALKERS) < 4:
+                _WALKERS[key] = walker
+        return fast_walk(scenario, duration=duration, schedule=schedule,
+                         initial_phases=initial_phases, start_xy=start_xy,
+                         stop_on_fall=stop_on_fall, walker=walker)
     diagram, parts = make_walking_diagram(scenario, schedule, meshcat,
                                           initial_phases=initial_phases, feedback=feedback,
                                           command=command)

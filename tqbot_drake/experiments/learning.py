@@ -306,9 +306,8 @@ def _merge_chunks(results: dict) -> dict:
 
 
 def _engine_of(scenario_yaml) -> str:
-    """The physics engine a cell study's scenario text names (drake unless it says mujoco)."""
-    tree = (yaml.safe_load(scenario_yaml) if scenario_yaml else None) or {}
-    return (tree.get("physics") or {}).get("engine", "drake")
+    """The physics engine of a cell study's scenario text, as its cells load it."""
+    return load_scenario(data=scenario_yaml or "{}").physics.engine
 
 
 def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 50,
@@ -370,16 +369,17 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 50,
                     episodes_of, results[prior]["episodes"])
         arms[name]["learner"] = learners.get(name, "prior" if name in priors else None)
     offsets, feedback = {}, {}
+    engine = _engine_of(scenario_yaml)
     for name in folders:
         mean = np.mean([e["mean_action"] for e in results[name]["episodes"]], axis=0)
         offsets[name] = mean.tolist()
         feedback[name] = (feedback_maps[name][0] @ mean + feedback_maps[name][1]).tolist()
-        if name in policies and _engine_of(scenario_yaml) == "drake":
+        if name in policies and engine == "drake":
             # (the policies' own evaluation.json is Drake's: a MuJoCo run leaves it alone)
             _write_policy_evaluation(folders[name], tasks[name], "rough",
                                      results[name]["episodes"],
                                      results["no_feedback"]["episodes"], "no feedback")
-    report = dict(episodes=episodes, duration_s=duration, engine=_engine_of(scenario_yaml),
+    report = dict(episodes=episodes, duration_s=duration, engine=engine,
                   arms=arms, constant_search=search,
                   mean_actions=offsets, mean_feedback_rad=feedback, tasks=tasks,
                   runs={name: str(folder) for name, folder in (runs or {}).items()})
