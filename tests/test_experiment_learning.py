@@ -103,6 +103,11 @@ def test_feedback_probe_small_grid_keeps_its_best_as_a_feedback_all_prior(tmp_pa
     assert [changed[15 + k] - base[15 + k] for k in range(7, 11)] == [-0.15] * 4
     assert [changed[30 + k] for k in range(11, 15)] == [0.5] * 4
     assert changed[:15] == base[:15]
+    # One leg pair (leg order LF, LR, RF, RR within a joint type): front = LF, RF.
+    pair = candidate_feedback(base, {"front_knees": {"swing_amplitude": 0.1},
+                                     "rear_hips": {"offset": 0.05}})
+    assert [pair[60 + k] for k in range(11, 15)] == [0.1, 0.0, 0.1, 0.0]
+    assert np.allclose([pair[k] - base[k] for k in range(7, 11)], [0.0, 0.05, 0.0, 0.05])
     with pytest.raises(UserError, match="unknown group 'tail'"):
         candidate_feedback(base, {"tail": {"phase": 0.1}})
     candidates = {"hip_amp-0.15": {"hips": {"amplitude": -0.15}},

@@ -1,5 +1,6 @@
 """The studies at scale: `tqbot sweep-roll-yaw`, `compare-sweeps`, `convergence`,
-`compare-spines`, `turning` (cells on worker processes or Ray)."""
+`compare-spines`, `compare-engines`, `turning`, `swing-check` (cells on worker processes or
+Ray)."""
 
 import json
 from pathlib import Path
@@ -165,6 +166,39 @@ def _turning_text(result, args) -> str:
     return "\n".join(lines)
 
 
+def _gains(text: str) -> tuple[float, float]:
+    try:
+        kp, kd = (float(v) for v in text.split(":"))
+    except ValueError:
+        raise UserError(f"--gains {text!r}: write KP:KD, e.g. 350:10.5") from None
+    return kp, kd
+
+
+def cmd_swing_check(args) -> dict:
+    # Deferred: pydrake (not on the robot's computer).
+    from tqbot_drake.experiments.swing_check import run_swing_check
+    arms = {"no_feedback": None, **{name: name for name in args.prior}}
+    return run_swing_check(args.out, arms, [_gains(g) for g in args.gains], args.gait,
+                           args.duration, args.settle, args.engines, args.workers,
+                           scenario_text(args), progress=not args.json)
+
+
+def _swing_text(report, args) -> str:
+    from tqbot_drake.experiments.swing_check import LEGS
+    lines = [f"{report['gait']} on flat ground, {report['duration_s']:g} s (sampled after "
+             f"{report['settle_s']:g} s); per leg {', '.join(LEGS)}: swing clearance p90 / "
+             f"commanded p90 / hip drop [cm]"]
+    for r in report["rows"]:
+        legs = "  ".join(
+            f"{leg} {r[f'{leg}_clearance_p90_cm']:+.1f}/{r[f'{leg}_commanded_p90_cm']:+.1f}/"
+            f"{r[f'{leg}_hip_drop_cm']:.1f}" if f"{leg}_clearance_p90_cm" in r else f"{leg} -"
+            for leg in LEGS)
+        lines.append(f"{r['engine']:>6} {r['arm']:>16} kp {r['kp']:g} kd {r['kd']:g}: forward "
+                     f"{r['net_forward_m']:+.3f} m, fell {r['fell']}; {legs}")
+    lines.append(f"swing_check.json in {args.out}")
+    return "\n".join(lines)
+
+
 def register(add) -> None:
     """Adds this module's commands (``add(name, function, help, text=...)`` → subparser)."""
     p = add("sweep-roll-yaw", cmd_sweep_roll_yaw,
@@ -225,6 +259,20 @@ def register(add) -> None:
                    help="[rad] spine yaw offsets (negative turns left)")
     add_study_options(p, "out/turning", duration=50.0)
     engine_option(p)
+    p = add("swing-check", cmd_swing_check, "how high each swing foot lifts on flat ground, "
+            "per leg, for stored priors and leg PD gains: clearance, the commanded foot's "
+            "height, the hip's drop onto the swinging leg", text=_swing_text)
+    p.add_argument("--prior", action="append", default=[],
+                   help="also measure the gait with this stored prior (repeatable; e.g. "
+                   "trot_rough_all)")
+    p.add_argument("--gains", nargs="+", default=["150:4.5", "250:7.5", "350:10.5"],
+                   help="leg PD gains KP:KD [N·m/rad : N·m·s/rad] (actuators.leg_kp/leg_kd; "
+                   "the default scenario's are 150:4.5)")
+    p.add_argument("--gait", default="trot")
+    p.add_argument("--settle", type=positive_float, default=3.0,
+                   help="[s] walked before sampling")
+    p.add_argument("--engines", nargs="+", choices=("drake", "mujoco"), default=["drake"])
+    add_study_options(p, "out/swing_check")
 
 
 __all__ = ["register"]

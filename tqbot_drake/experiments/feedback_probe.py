@@ -32,8 +32,16 @@ from tqbot_drake.rl.tasks import ALL_FAMILIES, full_feedback, load_prior, prior_
 PROBE_TERRAIN_SEED = 5_000_000
 PROBE_SEED = 7  # episode seeds 1000·7 + i, as the constant-offset search's
 EPISODES_PER_TILE = 2
-# Output oscillators (0-based, SPEC's 1..15 less one) of each group of legs.
-GROUPS = {"shoulders": range(3, 7), "hips": range(7, 11), "knees": range(11, 15)}
+# Output oscillators (0-based, SPEC's 1..15 less one) of each group of legs: each joint type
+# on all four legs, or on the front (LF, RF) or rear (LR, RR) pair alone (leg order LF, LR,
+# RF, RR within a type). In Drake the trot's front and rear swing feet lift differently
+# (docs/learning.md, "Front and rear swing feet"), so a change may need one pair only.
+_JOINT_STARTS = {"shoulders": 3, "hips": 7, "knees": 11}
+GROUPS = {}
+for _name, _start in _JOINT_STARTS.items():
+    GROUPS[_name] = tuple(range(_start, _start + 4))
+    GROUPS[f"front_{_name}"] = (_start, _start + 2)
+    GROUPS[f"rear_{_name}"] = (_start + 1, _start + 3)
 FAMILY_KEYS = {family: k for k, family in enumerate(ALL_FAMILIES)}  # blocks of 15 in the 75
 # The grid of 2026-12-17 (docs/learning.md): hip and knee amplitudes up and down, knee phases.
 DEFAULT_CANDIDATES = {
