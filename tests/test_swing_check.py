@@ -22,6 +22,8 @@ def test_swing_check_finds_the_trots_rear_feet_dragged_at_the_default_gains(tmp_
     assert not row["fell"] and row["net_forward_m"] > 0.1
     for leg in ("LF", "RF"):
         assert row[f"{leg}_clearance_p90_cm"] > 2.0
+    for leg in ("LF", "LR", "RF", "RR"):  # the stance legs give under load (the PD's error)
+        assert row[f"{leg}_stance_commanded_p50_cm"] < -1.0
     for leg in ("LR", "RR"):
         assert abs(row[f"{leg}_clearance_p90_cm"]) < 0.3
         assert row[f"{leg}_commanded_p90_cm"] > row[f"{leg}_clearance_p90_cm"] + 0.3

@@ -248,7 +248,8 @@ def register(add) -> None:
             "for a feedback-all prior", text=_feedback_probe_text)
     p.add_argument("--base", default="constant_offsets", help="the stored prior they change")
     p.add_argument("--candidates", help="YAML file {name: {group: {family: value}}} (groups "
-                   "shoulders, hips, knees, each also as front_* or rear_* for one leg pair; "
+                   "shoulders, hips, knees, each also as front_* or rear_* for one leg pair, and "
+                   "spine_roll, spine_pitch, spine_yaw; "
                    "families offset, amplitude, phase, swing_offset, "
                    "swing_amplitude) instead of the built-in grid")
     engine_option(p)

@@ -32,7 +32,7 @@ from tqbot_drake.rl.tasks import ALL_FAMILIES, full_feedback, load_prior, prior_
 PROBE_TERRAIN_SEED = 5_000_000
 PROBE_SEED = 7  # episode seeds 1000·7 + i, as the constant-offset search's
 EPISODES_PER_TILE = 2
-# Output oscillators (0-based, SPEC's 1..15 less one) of each group of legs: each joint type
+# Output oscillators (0-based, SPEC's 1..15 less one) of each group: each leg joint type
 # on all four legs, or on the front (LF, RF) or rear (LR, RR) pair alone (leg order LF, LR,
 # RF, RR within a type). In Drake the trot's front and rear swing feet lift differently
 # (docs/learning.md, "Front and rear swing feet"), so a change may need one pair only.
@@ -42,6 +42,7 @@ for _name, _start in _JOINT_STARTS.items():
     GROUPS[_name] = tuple(range(_start, _start + 4))
     GROUPS[f"front_{_name}"] = (_start, _start + 2)
     GROUPS[f"rear_{_name}"] = (_start + 1, _start + 3)
+GROUPS.update(spine_roll=(0,), spine_pitch=(1,), spine_yaw=(2,))  # the spine's oscillators
 FAMILY_KEYS = {family: k for k, family in enumerate(ALL_FAMILIES)}  # blocks of 15 in the 75
 # The grid of 2026-12-17 (docs/learning.md): hip and knee amplitudes up and down, knee phases.
 DEFAULT_CANDIDATES = {

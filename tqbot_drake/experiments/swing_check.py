@@ -19,7 +19,8 @@ After ``settle`` seconds it samples, at 100 Hz:
 * **commanded lift** — the foot's height above the ground had each leg joint been at its
   commanded angle (the body and spine where they are): 90th percentile in swing, so a foot
   that stays down because of its trajectory and one that stays down because the body sinks
-  onto it are told apart;
+  onto it are told apart; and its median in stance (below zero: the stance leg gives under
+  load, the PD's error);
 
 and the walk's net forward and lateral displacement [m] and whether it fell. Kinematics are
 evaluated on a Drake plant of the same model (the walker's state in Drake's layout), so the
@@ -173,6 +174,8 @@ def run_cell(cell) -> dict:
                 row[f"{name}_clearance_p90_cm"] = float(np.percentile(feet[sw, leg], 90) * 100)
                 row[f"{name}_commanded_p90_cm"] = float(
                     np.percentile(commanded[sw, leg], 90) * 100)
+                row[f"{name}_stance_commanded_p50_cm"] = float(
+                    np.percentile(commanded[~sw, leg], 50) * 100)
                 row[f"{name}_hip_drop_cm"] = float(
                     (hips[~sw, leg].mean() - np.percentile(hips[sw, leg], 10)) * 100)
     return row
