@@ -26,6 +26,7 @@ from tqbot_drake.experiments.roll_yaw_sweep import (
     sweep_agreement,
     sweep_cells,
 )
+from tqbot_drake.experiments.swing_check import LEGS, run_swing_check
 
 
 def cmd_sweep_roll_yaw(args) -> dict:
@@ -175,8 +176,6 @@ def _gains(text: str) -> tuple[float, float]:
 
 
 def cmd_swing_check(args) -> dict:
-    # Deferred: pydrake (not on the robot's computer).
-    from tqbot_drake.experiments.swing_check import run_swing_check
     arms = {"no_feedback": None, **{name: name for name in args.prior}}
     return run_swing_check(args.out, arms, [_gains(g) for g in args.gains], args.gait,
                            args.duration, args.settle, args.engines, args.workers,
@@ -184,7 +183,6 @@ def cmd_swing_check(args) -> dict:
 
 
 def _swing_text(report, args) -> str:
-    from tqbot_drake.experiments.swing_check import LEGS
     lines = [f"{report['gait']} on flat ground, {report['duration_s']:g} s (sampled after "
              f"{report['settle_s']:g} s); per leg {', '.join(LEGS)}: swing clearance p90 / "
              f"commanded p90 / hip drop [cm]"]

@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tqbot_drake import metrics
 from tqbot_drake.atomic import write_text_atomic
 from tqbot_drake.cells import run_study
 from tqbot_drake.errors import UserError
@@ -115,7 +116,6 @@ class _Kinematics:
 def run_cell(cell) -> dict:
     """One cell's walk and measurements (module docstring); returns its row."""
     # Deferred: pydrake (not on the robot's computer).
-    from tqbot_drake import metrics
     from tqbot_drake.controller import gait_schedule
     from tqbot_drake.fast_loop import DrakeFastWalker, make_fast_walker
     from tqbot_drake.scenario import load_scenario
