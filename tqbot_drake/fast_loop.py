@@ -587,6 +587,18 @@ def make_fast_walker(scenario, schedule, robot=None, initial_phases=None):
     return DrakeFastWalker(scenario, schedule, initial_phases=initial_phases)
 
 
+def reset_standing(walker, scenario, start_xy=(0.0, 0.0), heading: float = 0.0) -> None:
+    """Resets a fast-loop walker (either engine) to time 0 with the robot in the IK standing
+    pose at ``start_xy`` [m] facing ``heading`` [rad] (`set_standing_state`'s pose)."""
+    if isinstance(walker, DrakeFastWalker):
+        set_standing_state(walker.plant, walker.context, scenario, xy=start_xy,
+                           heading=heading)
+        walker.reset(walker.plant.GetPositionsAndVelocities(walker.plant_context,
+                                                            walker._instance))
+    else:
+        walker.reset(walker.robot.standing_state(start_xy, heading))
+
+
 def fast_walk(scenario, gait="trot", duration: float = 20.0, schedule=None,
               initial_phases=None, start_xy=(0.0, 0.0), heading: float = 0.0,
               stop_on_fall: bool = True, feedback=None, robot=None, walker=None):
@@ -606,13 +618,7 @@ def fast_walk(scenario, gait="trot", duration: float = 20.0, schedule=None,
         walker.set_schedule(schedule, initial_phases=initial_phases)
     walker.feedback = (np.asarray(feedback, dtype=float) if feedback is not None
                        else np.zeros(FEEDBACK_SIZE + SWING_FEEDBACK_SIZE))
-    if isinstance(walker, DrakeFastWalker):
-        set_standing_state(walker.plant, walker.context, scenario, xy=start_xy,
-                           heading=heading)
-        x0 = walker.plant.GetPositionsAndVelocities(walker.plant_context, walker._instance)
-        walker.reset(x0)
-    else:
-        walker.reset(walker.robot.standing_state(start_xy, heading))
+    reset_standing(walker, scenario, start_xy, heading)
     period = 1.0 / LOG_RATE_HZ
     q0 = walker.base_q
     rows, setpoints, stance, trunk, times, joints = [], [], [], [], [], []
@@ -679,6 +685,7 @@ def event_times(period: float, start: float, end: float):
 
 
 __all__ = ["FastController", "FastImu", "FastPolicyLatch", "FastWalker", "DrakeFastWalker",
+           "reset_standing",
            "event_times",
            "fast_walk", "make_fast_walker",
            "FEEDBACK_SIZE", "LEG_COMMAND_SIZE"]

@@ -14,8 +14,9 @@ After ``settle`` seconds it samples, at 100 Hz:
 * **clearance** — each foot sphere's lowest point above the ground (z = 0), in the samples
   where the CPG has that leg in swing (stance weight below ½): its 50th and 90th
   percentiles per leg;
-* **hip drop** — how far the leg's hip (its shoulder joint) sinks during its own swing,
-  below its mean height in stance: the body's sag onto the swinging leg;
+* **hip drop** — how far the leg's hip (its shoulder joint) sinks during its own swing:
+  its mean height in stance minus the 10th percentile of its height in swing, the body's
+  sag onto the swinging leg;
 * **commanded lift** — the foot's height above the ground had each leg joint been at its
   commanded angle (the body and spine where they are): 90th percentile in swing, so a foot
   that stays down because of its trajectory and one that stays down because the body sinks
@@ -38,7 +39,7 @@ from tqbot_drake.atomic import write_text_atomic
 from tqbot_drake.cells import run_study
 from tqbot_drake.errors import UserError
 
-LEGS = ("LF", "LR", "RF", "RR")
+LEGS = ("LF", "LR", "RF", "RR")  # `tqbot_drake.leg_kinematics.LEG_NAMES` (that one loads pydrake)
 SAMPLE_RATE_HZ = 100.0
 DEFAULT_GAINS = ((150.0, 4.5), (250.0, 7.5), (350.0, 10.5))
 
@@ -69,7 +70,7 @@ def swing_cells(arms, gains=DEFAULT_GAINS, gait: str = "trot", duration: float =
 
 
 def _feedback(prior) -> np.ndarray:
-    # Deferred: the priors' module pulls in the tasks' configuration (yaml, the gait tables).
+    # Deferred: pydrake (the tasks' module loads the CPG's; not on the robot's computer).
     from tqbot_drake.cpg import FEEDBACK_SIZE, SWING_FEEDBACK_SIZE
     from tqbot_drake.rl.tasks import full_feedback, load_prior
     if prior is None:
@@ -78,16 +79,18 @@ def _feedback(prior) -> np.ndarray:
 
 
 class _Kinematics:
-    """Feet, hips and commanded feet from a Drake-layout state, on one Drake plant."""
+    """Feet, hips and commanded feet from a Drake-layout state, on one Drake plant: ``plant``
+    (a Drake walker's own, with a context of its own here), or a station's built for it."""
 
-    def __init__(self, scenario):
+    def __init__(self, scenario, plant=None):
         # Deferred: pydrake (not on the robot's computer).
         from tqbot_drake.model import LEG_JOINTS
         from tqbot_drake.station import get_plant, make_station
-        s = copy.deepcopy(scenario)
-        s.physics.engine = "drake"
-        self.station = make_station(s)
-        self.plant = get_plant(self.station)
+        if plant is None:
+            s = copy.deepcopy(scenario)
+            s.physics.engine = "drake"
+            plant = get_plant(make_station(s))
+        self.plant = plant
         self.context = self.plant.CreateDefaultContext()
         self.instance = self.plant.GetModelInstanceByName("tqbot")
         body = self.plant.GetBodyByName
@@ -117,9 +120,8 @@ def run_cell(cell) -> dict:
     """One cell's walk and measurements (module docstring); returns its row."""
     # Deferred: pydrake (not on the robot's computer).
     from tqbot_drake.controller import gait_schedule
-    from tqbot_drake.fast_loop import DrakeFastWalker, make_fast_walker
+    from tqbot_drake.fast_loop import DrakeFastWalker, make_fast_walker, reset_standing
     from tqbot_drake.scenario import load_scenario
-    from tqbot_drake.station import set_standing_state
     scenario = load_scenario(data=cell["scenario"]) if cell["scenario"] else load_scenario()
     scenario.physics.engine = cell["engine"]
     scenario.actuators.leg_kp, scenario.actuators.leg_kd = cell["kp"], cell["kd"]
@@ -128,13 +130,8 @@ def run_cell(cell) -> dict:
     schedule = gait_schedule(cell["gait"])
     walker = make_fast_walker(scenario, schedule)
     walker.feedback = _feedback(cell["prior"])
-    kin = _Kinematics(scenario)
-    if isinstance(walker, DrakeFastWalker):
-        set_standing_state(walker.plant, walker.context, scenario)
-        walker.reset(walker.plant.GetPositionsAndVelocities(walker.plant_context,
-                                                            walker._instance))
-    else:
-        walker.reset(walker.robot.standing_state((0.0, 0.0), 0.0))
+    kin = _Kinematics(scenario, walker.plant if isinstance(walker, DrakeFastWalker) else None)
+    reset_standing(walker, scenario)
     q0 = walker.base_q
     start = walker.state().copy()
     period = 1.0 / SAMPLE_RATE_HZ
@@ -186,7 +183,7 @@ def run_swing_check(out="out/swing_check", arms=None, gains=DEFAULT_GAINS, gait=
                     workers: int = 2, scenario_yaml: str | None = None,
                     progress: bool = True) -> dict:
     """Runs every cell not already finished under ``out``; writes ``swing_check.json``;
-    returns the report: ``rows`` (one per cell) and, per engine and arm, the gains' rows."""
+    returns the report: the study's settings and ``rows`` (one per cell, `run_cell`'s)."""
     arms = {"no_feedback": None} if arms is None else arms
     cells = swing_cells(arms, gains, gait, duration, settle, engines, scenario_yaml)
     rows, computed, reused = run_study(out, cells, run_cell, workers=workers,
