@@ -1,14 +1,17 @@
 import numpy as np
 import pytest
+import yaml
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from tqbot_drake.cpg import (
+    GAITS_DIR,
     HIPS,
     KNEES,
     SHOULDERS,
     TOPOLOGIES,
     CpgNetwork,
+    Gait,
     GaitError,
     blend,
     gait_from_dict,
@@ -229,12 +232,21 @@ def test_compiled_kernels_agree_with_the_pure_functions():
     feedback = rng.normal(size=45) * 0.1
     swing = rng.normal(size=30) * 0.1
     out = np.empty(15)
-    cpg._setpoints_kernel(x, lam4, feedback, swing, out)
+    cpg._setpoints_kernel(x, lam4, feedback, swing, vector, out)
     np.testing.assert_allclose(out, cpg.setpoints(x[:16], x[16:32], x[32:48], x[48:64], lam16,
                                                   feedback, swing), atol=1e-12)
+    # Flat-topped waveforms: the kernel reads each oscillator's sharpness from the gait vector.
+    shaped_gait = gait.with_flat_top({"knee": 3.0, "hip": {"LF": 1.5}})
+    shaped = np.empty(15)
+    cpg._setpoints_kernel(x, lam4, feedback, swing, shaped_gait.as_vector(), shaped)
+    np.testing.assert_allclose(shaped, cpg.setpoints(x[:16], x[16:32], x[32:48], x[48:64], lam16,
+                                                     feedback, swing, shaped_gait.flat_top),
+                               atol=1e-12)
+    changed = set((np.flatnonzero(np.abs(shaped - out) > 1e-9) + 1).tolist())
+    assert changed == {*cpg.KNEES.tolist(), int(cpg.HIPS[0])}
     # Swing feedback acts on the legs in swing (λ = 0: legs 1 and 3) and nowhere else.
     without = np.empty(15)
-    cpg._setpoints_kernel(x, lam4, feedback, np.zeros(30), without)
+    cpg._setpoints_kernel(x, lam4, feedback, np.zeros(30), vector, without)
     moved = np.flatnonzero(np.abs(out - without) > 1e-12) + 1  # oscillator numbers
     legs = {int(cpg.OSCILLATOR_LEG[k]) for k in moved}
     assert legs == {1, 3}
@@ -283,3 +295,47 @@ def test_why_more_coupling_locks_slower():
         2 * predicted_locking_rate("full", 4.0))
     assert measured_locking_rate("full", 8.0) == pytest.approx(
         2 * full["measured_rate"], rel=0.02)
+
+
+def test_flat_top_waveform_keeps_peaks_and_zeros_and_holds_the_knee_up_longer():
+    """s_k(c) = tanh(k c)/tanh(k): the cosine at k = 0, the same peaks and zeros at any k, odd,
+    monotone; on a knee's swing (the half cosine sin ψ, ψ ∈ [0, π] from lift-off) it spends far
+    longer near its top than the cosine does."""
+    from tqbot_drake.cpg import flat_top_wave
+    c = np.linspace(-1, 1, 201)
+    np.testing.assert_allclose(flat_top_wave(c, 0.0), c)
+    for k in (0.5, 3.0, 8.0):
+        s = flat_top_wave(c, k)
+        assert s[0] == pytest.approx(-1) and s[-1] == pytest.approx(1)
+        assert s[100] == pytest.approx(0, abs=1e-15)
+        np.testing.assert_allclose(s, -s[::-1], atol=1e-15)
+        assert np.all(np.diff(s) > 0)
+    np.testing.assert_allclose(flat_top_wave(c, 1e-7), c, atol=1e-9)  # continuous at k = 0
+    psi = np.linspace(0, np.pi, 1001)
+    above = {k: np.mean(flat_top_wave(np.sin(psi), k) >= 0.8) for k in (0.0, 3.0)}
+    assert above[0.0] == pytest.approx(0.41, abs=0.01) and above[3.0] == pytest.approx(0.76,
+                                                                                      abs=0.01)
+    # a tenth of the way into the swing: 31 % of the lift with the cosine, 73 % at k = 3
+    assert flat_top_wave(np.sin(0.1 * np.pi), 3.0) == pytest.approx(0.733, abs=0.001)
+
+
+def test_flat_top_in_gait_files_is_checked_and_with_flat_top_touches_only_its_joints():
+    from tqbot_drake.cpg import GaitError, gait_from_dict
+    data = yaml.safe_load((GAITS_DIR / "trot.yaml").read_text())
+    assert np.all(gait_from_dict(data).flat_top == 0)
+    data["flat_top"] = {"knee": {"LF": 2.0, "RR": 4.0}}
+    gait = gait_from_dict(data)
+    assert gait.flat_top[KNEES].tolist() == [2.0, 0.0, 0.0, 4.0]
+    assert gait.as_vector().shape == (Gait.VECTOR_SIZE,) == (112,)
+    for bad, words in (({"knee": -1.0}, "≥ 0"), ({"elbow": 1.0}, "flat_top.elbow"),
+                       ({"knee": "high"}, "finite number")):
+        data["flat_top"] = bad
+        with pytest.raises(GaitError, match=words):
+            gait_from_dict(data)
+    shaped = load_gait("trot").with_flat_top({"knee": {"LR": 3.0}})
+    assert shaped.flat_top.tolist() == [0.0] * 13 + [3.0, 0.0, 0.0]
+    again = shaped.with_flat_top({"hip": 1.0})
+    assert again.flat_top[KNEES].tolist() == [0.0, 3.0, 0.0, 0.0]
+    assert again.flat_top[HIPS].tolist() == [1.0] * 4
+    with pytest.raises(GaitError, match="≥ 0"):
+        shaped.with_flat_top({"knee": -0.5})

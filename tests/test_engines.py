@@ -59,3 +59,21 @@ def test_terrain_sweep_small_grid(tmp_path):
     high = json.loads((out / "cells" / "no_feedback_mujoco_5.0cm.json").read_text())
     assert low["height_cm"] == 1.0 and high["height_cm"] == 5.0
     assert (out / "terrain_sweep.png").is_file()
+
+
+def test_terrain_sweep_with_flat_top_knees_runs_the_shaped_gait(tmp_path):
+    """`flat_top` reaches the sweep's envs: the same episode on another gait (the knees held
+    up longer, so the swing foot clears more), recorded in the report and each cell."""
+    from tqbot_drake.experiments.terrain_sweep import default_arms, run_terrain_sweep
+    arms = {"no_feedback": default_arms(policies=[])["no_feedback"]}
+    text = "terrain: {blocks_per_side: 32, tile_size: 8.0}\n"
+    reports = {k: run_terrain_sweep(tmp_path / f"k{k}", arms, engines=("mujoco",), heights=(1.0,),
+                                    episodes=1, duration=1.5, workers=1, scenario_yaml=text,
+                                    progress=False, flat_top={"knee": k} if k else None)
+               for k in (0, 4)}
+    assert reports[0]["flat_top"] == {} and reports[4]["flat_top"] == {"knee": 4}
+    cell = json.loads((tmp_path / "k4" / "cells" / "no_feedback_mujoco_1.0cm.json").read_text())
+    assert cell["flat_top"] == {"knee": 4}
+    p90 = [json.loads((tmp_path / f"k{k}" / "cells" / "no_feedback_mujoco_1.0cm.json")
+                      .read_text())["clearance_p90_m"] for k in (0, 4)]
+    assert p90[1] > p90[0]

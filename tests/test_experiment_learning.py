@@ -76,8 +76,14 @@ def test_feedback_experiment_with_stored_priors_runs_no_search(tmp_path):
     from tqbot_drake.rl.tasks import load_prior
     report = run_feedback_experiment(tmp_path, episodes=2, duration=0.5, workers=1,
                                      policies=(), constant_prior="constant_offsets",
-                                     prior_arms=("trot_rough_all",), scenario_yaml=SMALL_TILE)
-    assert list(report["arms"]) == ["no_feedback", "constant_offset", "prior_trot_rough_all"]
+                                     prior_arms=("trot_rough_all",), scenario_yaml=SMALL_TILE,
+                                     flat_top_arms={"ft3": (None, {"knee": 3.0})})
+    assert list(report["arms"]) == ["no_feedback", "constant_offset", "prior_trot_rough_all",
+                                    "ft3"]
+    # the flat-topped arm: no feedback on another gait, so it moves unlike the no-feedback arm
+    assert report["flat_top_arms"] == {"ft3": {"prior": None, "flat_top": {"knee": 3.0}}}
+    assert "against_ft3" in report["arms"]["prior_trot_rough_all"]
+    assert report["arms"]["ft3"]["against_no_feedback"]["forward_m"]["mean"] != 0.0
     assert not list((tmp_path / "cells").glob("search_*"))
     stored = load_prior("constant_offsets")
     assert report["constant_search"]["action"] == stored["action"]
@@ -131,6 +137,30 @@ def test_feedback_probe_small_grid_keeps_its_best_as_a_feedback_all_prior(tmp_pa
     with pytest.raises(UserError, match="beyond the action space"):  # 0.3 rad > the 0.15 scale
         run_feedback_probe(tmp_path / "p2", candidates={"big": {"knees": {"amplitude": 0.3}}},
                            episodes=1, duration=0.2, workers=1, scenario_yaml=SMALL_TILE)
+
+
+def test_feedback_probe_with_flat_top_knees_walks_another_gait_on_the_same_episodes(tmp_path):
+    """--flat-top reaches every arm's gait: the base (here no feedback) moves differently on
+    the same episodes, the report and the kept prior record it, and bad values are refused."""
+    from tqbot_drake.commands.learning_studies import flat_top_option
+    from tqbot_drake.errors import UserError
+    from tqbot_drake.experiments.feedback_probe import run_feedback_probe
+    from tqbot_drake.rl.tasks import load_prior
+    assert flat_top_option(["knee=3", "hip.LF=1.5", "hip.RR=2"]) == {
+        "knee": 3.0, "hip": {"LF": 1.5, "RR": 2.0}}
+    for bad in ("knee", "knee=high", "elbow=1", "knee=-1", "knee.XX=1"):
+        with pytest.raises(UserError):
+            flat_top_option([bad])
+    candidates = {"knee_amp+0.1": {"knees": {"swing_amplitude": 0.1}}}
+    runs = {k: run_feedback_probe(tmp_path / f"k{k}", base="none", candidates=candidates,
+                                  episodes=1, duration=1.0, workers=1, scenario_yaml=SMALL_TILE,
+                                  flat_top={"knee": k} if k else None,
+                                  write=tmp_path / f"k{k}.json", command="test")
+            for k in (0, 4)}
+    assert runs[0]["flat_top"] == {} and runs[4]["flat_top"] == {"knee": 4}
+    moved = [t["forward_m"][0] for r in runs.values() for t in r["trials"] if t["name"] == "prior"]
+    assert moved[0] != moved[1]
+    assert load_prior(str(tmp_path / "k4.json"))["source"]["flat_top"] == {"knee": 4}
 
 
 def test_spine_experiment_small_grid(tmp_path):
@@ -248,3 +278,21 @@ def test_evaluation_reports_how_each_arm_followed_its_speed_command():
     assert ignored["rmse_mps"] == pytest.approx(np.sqrt(0.02 / 3))
     # a feedback task's episodes carry no command: no tracking
     assert tracking([dict(command=None, mean_speed_mps=0.1)]) is None
+
+
+def test_seam_check_small_grid_and_bad_input(tmp_path, command_text):
+    """`tqbot seam-check`: the trot on a flat tile of flush blocks, one cell per (solver, arm,
+    blocks); the one-block cell is the reference of its solver's ratios; bad input refused."""
+    from tqbot_drake.errors import UserError
+    from tqbot_drake.experiments.seam_check import run_seam_check, seam_cells
+    report = run_seam_check(tmp_path / "seam", blocks=(48,), approximations=("lagged",),
+                            mujoco=False, duration=0.6, workers=1, progress=False)
+    rows = {r["blocks"]: r for r in report["rows"]}
+    assert set(rows) == {0, 48} and rows[0]["forward_over_flat"] == 1.0
+    assert rows[48]["forward_over_flat"] is not None and rows[48]["net_forward_m"] != \
+        rows[0]["net_forward_m"]  # another floor: the same start, another trajectory
+    assert "48 blocks" in command_text("seam-check", report)
+    with pytest.raises(UserError, match="whole numbers"):
+        seam_cells(blocks=(2.5,))
+    with pytest.raises(UserError, match="TAMSI"):
+        seam_cells(approximations=("tamsi",))

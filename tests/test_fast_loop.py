@@ -51,12 +51,12 @@ def _drake_and_fast(scenario, schedule, seconds, feedback_at):
 
 @pytest.mark.parametrize("spine", ["cables", "joints"])
 def test_fast_controller_matches_the_controller_diagram_tick_by_tick(spine):
-    """3 s: a walk switching to a trot at 1.5 s, with a feedback that changes every 0.1 s
-    (offsets, amplitudes, phases, the swing offsets and amplitudes; and the spine posture
-    through it): every command entry and set-point within 1e-9 of the Diagram's at every one
-    of the 900 ticks."""
+    """3 s: a walk switching to a trot with flat-topped knees at 1.5 s, with a feedback that
+    changes every 0.1 s (offsets, amplitudes, phases, the swing offsets and amplitudes; and the
+    spine posture through it): every command entry and set-point within 1e-9 of the Diagram's
+    at every one of the 900 ticks."""
     scenario = load_scenario(data=f"robot: {{spine: {{model: {spine}}}}}")
-    schedule = [(0.0, load_gait("walk")), (1.5, load_gait("trot"))]
+    schedule = [(0.0, load_gait("walk")), (1.5, load_gait("trot").with_flat_top({"knee": 3.0}))]
     rng = np.random.default_rng(5)
     changes = [0.05 * rng.standard_normal(75) for _ in range(31)]
     rows = _drake_and_fast(scenario, schedule, 3.0, lambda k: changes[k // 30])

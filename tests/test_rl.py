@@ -51,6 +51,60 @@ def test_terrain_heights_in_range_seeded_and_distinct(small_scenario):
     assert np.array_equal(a, b) and not np.allclose(a, c)
 
 
+def test_the_start_lift_sees_blocks_wider_than_its_window():
+    """A tile of 4 × 4 blocks of 3 m has no block centre within 0.75 m of the tile's centre:
+    the start lift reads the blocks there (it read the flat ground 5 cm below, and the robot
+    started 4.5 cm inside them); the default tile's lift is unchanged."""
+    from tqbot_drake.terrain import START_CLEARANCE, max_height_near, start_lift
+    big = load_scenario(data="terrain: {kind: rough, blocks_per_side: 4}")
+    flat_tile = np.zeros((4, 4))
+    assert start_lift(big, (0.0, 0.0), flat_tile) == pytest.approx(START_CLEARANCE)
+    assert max_height_near(big.terrain, flat_tile + 0.02, (0.1, -0.2), 0.75) == 0.02
+    assert max_height_near(big.terrain, flat_tile, (20.0, 0.0), 0.75) == -0.05  # off the tile
+    default = load_scenario(data="terrain: {kind: rough}")
+    heights = block_heights(default.terrain, 0)
+    c = np.arange(48) * 0.25 - 6 + 0.125
+    near = np.abs(c) <= 0.75
+    assert max_height_near(default.terrain, heights, (0.0, 0.0), 0.75) == heights[
+        np.ix_(near, near)].max()
+
+
+def test_compiled_height_and_observation_kernels_match_their_formulas():
+    """`RoughTerrain.height_at` and `actor_observation` are compiled calls: held to the
+    numpy formulas they replace, on random points (on and off the tile, on block edges) and
+    random measurements."""
+    from tqbot_drake.metrics import roll_pitch_yaw
+    from tqbot_drake.rl.policy import HIP_OSCILLATORS, actor_observation
+    from tqbot_drake.terrain import RoughTerrain
+    rng = np.random.default_rng(4)
+    terrain = load_scenario(data="terrain: {kind: rough, tile_size: 3.0, "
+                            "blocks_per_side: 12}").terrain
+    rough = RoughTerrain.__new__(RoughTerrain)
+    rough.terrain, rough.heights = terrain, block_heights(terrain, 3)
+    xy = np.concatenate([rng.uniform(-2.0, 2.0, (500, 2)),
+                         np.array([[-1.5, 0.0], [1.5, 0.0], [0.25, -0.25], [1.4999, -1.5]])])
+    n = terrain.blocks_per_side
+    index = np.floor(xy * n / terrain.tile_size + n / 2).astype(int)
+    inside = np.all((index >= 0) & (index < n), axis=-1)
+    index = np.clip(index, 0, n - 1)
+    expected = np.where(inside, rough.heights[index[:, 0], index[:, 1]], -terrain.height_range)
+    np.testing.assert_array_equal(rough.height_at(xy), expected)
+    assert rough.height_at(xy[:6].reshape(2, 3, 2)).shape == (2, 3)
+    assert np.isnan(rough.height_at(np.array([[np.nan, 0.0]]))[0])
+    measured, attitude = rng.normal(size=48), rng.normal(size=4)
+    omega, phases, q_ref = rng.normal(size=3), rng.uniform(0, 6.3, 16), rng.normal(size=16)
+    action, command, extras = rng.normal(size=15), np.array([0.2]), [np.ones(4), np.zeros(4)]
+    hips = phases[HIP_OSCILLATORS]
+    reference = np.concatenate([measured[:16] - q_ref, measured[16:32],
+                                roll_pitch_yaw(attitude)[:2], omega, np.cos(hips),
+                                np.sin(hips), action, command, *extras])
+    np.testing.assert_allclose(actor_observation(measured, attitude, omega, phases, action,
+                                                 command, q_ref, extras), reference,
+                               atol=1e-13)
+    assert actor_observation(measured, attitude, omega, phases, action, np.zeros(0),
+                             q_ref).size == 16 + 16 + 2 + 3 + 8 + 15
+
+
 def test_tasks_and_config_errors():
     assert len(TASK_NAMES) == 9
     assert make_task("feedback-all").num_actions == 45
@@ -67,6 +121,28 @@ def test_tasks_and_config_errors():
         load_config(data="env: {rewards: {feedback: {bogus: 1.0}}}")
     with pytest.raises(ConfigError, match="env.polcy_rate_hz is not a learning"):
         load_config(data="env: {polcy_rate_hz: 50}")
+
+
+def test_flat_top_config_shapes_the_tasks_gait_and_is_checked():
+    from tqbot_drake.cpg import KNEES
+    from tqbot_drake.rl.tasks import upgrade_config
+    plain = make_task("feedback-offset", load_config())
+    assert plain.flat_top == () and np.all(plain.gait_schedule()[0][1].flat_top == 0)
+    config = load_config(data="env: {flat_top: {knee: 3.0, hip: {LF: 1.5}}}")
+    gait = make_task("feedback-full", config).gait_schedule()[0][1]
+    assert gait.flat_top[KNEES].tolist() == [3.0] * 4 and gait.flat_top[8] == 1.5
+    assert np.count_nonzero(gait.flat_top) == 5
+    spine = make_task("spine-walk", config).gait_schedule()[0][1]  # spine still, knees shaped
+    assert spine.flat_top[KNEES].tolist() == [3.0] * 4 and np.all(spine.offset[1:4] == 0)
+    for bad, words in (("{knee: -2}", "≥ 0"), ("{elbow: 1}", "flat_top.elbow"),
+                       ("{knee: {XX: 1}}", "not a leg")):
+        with pytest.raises(ConfigError, match="env.flat_top"):
+            load_config(data=f"env: {{flat_top: {bad}}}")
+        with pytest.raises(ConfigError, match=words):
+            load_config(data=f"env: {{flat_top: {bad}}}")
+    old = load_config()
+    del old["env"]["flat_top"]  # a configuration saved before the key (a shipped policy's)
+    assert upgrade_config(old)["env"]["flat_top"] == {}
 
 
 def test_reward_terms_against_hand_cases():

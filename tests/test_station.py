@@ -32,6 +32,24 @@ def test_stands_5_s_with_either_driver(driver):
     assert 0.35 < result.base_height_m < 0.42
 
 
+def test_foot_contact_stiffness_softens_drakes_point_contact():
+    """robot.leg.foot_contact_stiffness sets the feet's drake:point_contact_stiffness: the
+    standing feet sink 0.15 mm at Drake's default, 7 mm at 1e4 N/m (the plant's
+    penetration_allowance changes neither); the default model has no such property."""
+    from tqbot_drake.model import make_urdf
+    assert "point_contact_stiffness" not in make_urdf(load_scenario())
+    assert 'point_contact_stiffness value="10000"' in make_urdf(
+        load_scenario(data="robot: {leg: {foot_contact_stiffness: 10000}}"))
+    sink = {}
+    for text in ("{}", "robot: {leg: {foot_contact_stiffness: 10000}}",
+                 "plant: {penetration_allowance: 0.01}"):
+        scenario = load_scenario(data=text)
+        result = run_stand(scenario, 0.5)
+        sink[text] = result.base_height_m
+    assert sink["{}"] - sink["robot: {leg: {foot_contact_stiffness: 10000}}"] > 0.005
+    assert sink["{}"] == sink["plant: {penetration_allowance: 0.01}"]
+
+
 def test_same_seed_identical_trajectories_and_imu_reads_gravity():
     scenario = load_scenario(data="seed: 11")
     a, b = run_stand(scenario, 0.5), run_stand(scenario, 0.5)
@@ -110,6 +128,10 @@ def test_bench_json_carries_every_key(capsys, tmp_path):
                                             "mujoco_fastest_over_drake_fastest"}
     assert set(results["rl_env_steps_per_s_at"]) == {"1/1000 s", "1/600 s", "1/500 s",
                                                      "1/300 s"}
+    for step in ("1/1000 s", "1/600 s", "1/300 s"):  # the env against its own replay
+        row = results["env_replay"][step]
+        assert row["replay_state_error"] == 0.0  # the replay is the env's trajectory
+        assert 0 < row["same_trajectory_ratio"] and row["env_steps_per_s"] > 0
 
 
 @pytest.mark.parametrize("choice", ["mimalloc", "system"])

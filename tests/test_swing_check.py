@@ -42,3 +42,20 @@ def test_swing_check_refuses_bad_input():
         swing_cells({"none": None}, [(float("nan"), 1.0)])
     with pytest.raises(UserError, match="settle"):
         swing_cells({"none": None}, [(150.0, 4.5)], duration=2.0, settle=3.0)
+
+
+def test_flat_topped_knees_lift_the_rear_feet_the_cosine_drags(tmp_path, capsys):
+    """The same 5 s trot with its knees' swing flat-topped (`--flat-top knee=3`): every swing
+    foot now leaves the ground, the rear ones included (measured 1.7 and 3.9 cm at the 90th
+    percentile, against 0.0 with the cosine), and the cell is keyed apart from the cosine's."""
+    from tqbot_drake.cli import main
+    out = tmp_path / "sc"
+    assert main(["swing-check", "--gains", "150:4.5", "--duration", "5", "--settle", "2",
+                 "--workers", "1", "--out", str(out), "--flat-top", "knee=3"]) == 0
+    assert "flat-topped waveforms {'knee': 3.0}" in capsys.readouterr().out
+    report = json.loads((out / "swing_check.json").read_text())
+    (row,) = report["rows"]
+    assert report["flat_top"] == {"knee": 3.0} and "_ftknee3_" in row["key"]
+    assert not row["fell"] and row["net_forward_m"] > 0.3
+    for leg in ("LF", "LR", "RF", "RR"):
+        assert row[f"{leg}_clearance_p90_cm"] > 1.0

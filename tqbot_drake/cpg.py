@@ -11,6 +11,14 @@ Dynamics (SPEC eqs. 4.7–4.13, corrected blend), for each oscillator i:
     θ_i = (x_i + F^x_i) + (f(r_i) + F^r_i) cos(φ_i + F^v_i)
     f(r_i) = λ_i r_i^st + (1 − λ_i) r_i^sw,  f(v_i) likewise
 
+*Flat-topped waveforms (ours, not the thesis's).* A gait may give an oscillator a flat-top
+sharpness k ≥ 0 (``flat_top`` in its file): its cosine c = cos(φ + F^v) is then shaped to
+s_k(c) = tanh(k·c) / tanh(k), the thesis's cosine at k = 0 (the limit), a rounded square wave
+as k grows, with the same peaks (±1) and zeros. On a knee, whose swing term is the half cosine
+from lift-off to touch-down (its phase a quarter cycle after its hip's), it holds the foot near
+its highest for most of the swing instead of at mid-swing only: at k = 3 the knee is at 73 % of
+its swing amplitude a tenth of the way into the swing, where the cosine gives 31 %.
+
 *Discrete, at the control rate (300 Hz).* The CPG is a controller: on the robot it runs at the
 300 Hz motor rate, and in simulation a continuous state would force the otherwise purely discrete
 diagram (SAP plant, held commands) onto an error-controlled integrator. Amplitudes and offsets
@@ -28,6 +36,7 @@ at which an unperturbed leg oscillator turns. A gait file may override it
 """
 
 import bisect
+import copy
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -158,13 +167,17 @@ class Gait:
     frequency_stance: np.ndarray  # v^st [Hz]
     frequency_swing: np.ndarray  # v^sw [Hz]
     stance_phase_offset: np.ndarray = field(default_factory=lambda: np.zeros(4))  # μ per leg
+    # k ≥ 0 per oscillator: the flat-top sharpness of its waveform (module docstring; 0: cosine)
+    flat_top: np.ndarray = field(default_factory=lambda: np.zeros(NUM_OSCILLATORS))
 
-    VECTOR_SIZE = 6 * NUM_OSCILLATORS
+    VECTOR_SIZE = 7 * NUM_OSCILLATORS
 
     def as_vector(self) -> np.ndarray:
-        """The 96-vector the CpgNetwork's ``gait`` input takes."""
+        """The 112-vector the CpgNetwork's ``gait`` input takes: R^st, R^sw, X, ϕ, v^st, v^sw,
+        flat-top sharpness k, 16 each."""
         return np.concatenate([self.amplitude_stance, self.amplitude_swing, self.offset,
-                               self.phase_lag, self.frequency_stance, self.frequency_swing])
+                               self.phase_lag, self.frequency_stance, self.frequency_swing,
+                               self.flat_top])
 
     def with_yaw_offset(self, yaw: float, name: str | None = None) -> "Gait":
         """This gait turning: spine yaw offset X_3 (negative turns left, positive right)."""
@@ -175,7 +188,23 @@ class Gait:
         return Gait(name or f"{self.name}_yaw{yaw:+.2f}", self.amplitude_stance.copy(),
                     self.amplitude_swing.copy(), offset, self.phase_lag.copy(),
                     self.frequency_stance.copy(), self.frequency_swing.copy(),
-                    self.stance_phase_offset.copy())
+                    self.stance_phase_offset.copy(), self.flat_top.copy())
+
+    def with_flat_top(self, sharpness: dict, name: str | None = None) -> "Gait":
+        """This gait with flat-topped waveforms: ``sharpness`` {joint type: k} as a gait file's
+        ``flat_top`` (a number or per leg; the other oscillators keep theirs), e.g.
+        ``{"knee": 3.0}``."""
+        name = name or f"{self.name}_flat_top"
+        given = _per_joint(sharpness, name, "flat_top")
+        if np.any(given < 0):
+            raise GaitError(f"gait {name}: flat_top sharpness must be ≥ 0 (0: the cosine)")
+        marks = {key: ({leg: 1.0 for leg in value} if isinstance(value, dict) else 1.0)
+                 for key, value in sharpness.items()}
+        given_here = _per_joint(marks, name, "flat_top") > 0
+        out = copy.deepcopy(self)
+        out.name = name
+        out.flat_top = np.where(given_here, given, self.flat_top)
+        return out
 
     @property
     def cycle_frequency(self) -> float:
@@ -212,7 +241,7 @@ def _number(value, name, where) -> float:
 
 
 _GAIT_KEYS = {"name", "description", "source", "frequency", "amplitude", "offset",
-              "phase_lags_pi", "stance_phase_offset_pi", "reference_frequency"}
+              "phase_lags_pi", "stance_phase_offset_pi", "reference_frequency", "flat_top"}
 
 
 def _stance_swing(data: dict, key: str, name: str) -> dict:
@@ -267,7 +296,11 @@ def gait_from_dict(data: dict, name: str = "?") -> Gait:
     v_st = np.full(NUM_OSCILLATORS, f_st)
     v_sw = np.full(NUM_OSCILLATORS, f_sw)
     v_st[:4] = v_sw[:4] = cycle  # reference and spine: no stance/swing
-    return Gait(name, r_st, r_sw, offset, phase_lag, v_st, v_sw, mu)
+    flat_top = _per_joint(data.get("flat_top", {}), name, "flat_top")
+    if np.any(flat_top < 0):
+        raise GaitError(f"gait {name}: flat_top sharpness must be ≥ 0 (0: the cosine), got "
+                        f"{flat_top[flat_top < 0].tolist()}")
+    return Gait(name, r_st, r_sw, offset, phase_lag, v_st, v_sw, mu, flat_top)
 
 
 def load_gait(name_or_path: str | Path) -> Gait:
@@ -321,16 +354,31 @@ def phase_rate(phase, lambda16, gait_vector, edges_src, edges_dst, weights):
     return 2 * np.pi * frequency + coupling
 
 
-def setpoints(phase, r_stance, r_swing, offset, lambda16, feedback, swing_feedback=None):
+def flat_top_wave(c, sharpness):
+    """s_k(c) = tanh(k·c) / tanh(k) elementwise, c where k = 0 (the module docstring)."""
+    c = np.asarray(c, dtype=float)
+    k = np.broadcast_to(np.asarray(sharpness, dtype=float), c.shape)
+    shaped = np.tanh(k * c) / np.tanh(np.where(k > 0, k, 1.0))
+    return np.where(k > 0, shaped, c)
+
+
+def setpoints(phase, r_stance, r_swing, offset, lambda16, feedback, swing_feedback=None,
+              flat_top=None):
     """θ of oscillators 1..15 (SPEC eq. 4.17) with feedback (F^x, F^r, F^v) of 45 entries,
     and optionally swing feedback (F^x_sw, F^r_sw) of 30 acting in swing only:
 
-        θ = x + F^x + (1 − λ) F^x_sw + (f(r) + F^r + (1 − λ) F^r_sw) cos(φ + F^v)."""
+        θ = x + F^x + (1 − λ) F^x_sw + (f(r) + F^r + (1 − λ) F^r_sw) s_k(cos(φ + F^v)),
+
+    s_k the flat-top waveform of each oscillator's sharpness ``flat_top`` (16; the cosine
+    where k = 0, and everywhere when omitted)."""
     fx, fr, fv = feedback[:15], feedback[15:30], feedback[30:45]
     swing = np.zeros(30) if swing_feedback is None else np.asarray(swing_feedback)
     gate = 1 - lambda16[1:]
     amplitude = blend(lambda16[1:], r_stance[1:], r_swing[1:]) + fr + gate * swing[15:]
-    return offset[1:] + fx + gate * swing[:15] + amplitude * np.cos(phase[1:] + fv)
+    wave = np.cos(phase[1:] + fv)
+    if flat_top is not None:
+        wave = flat_top_wave(wave, np.asarray(flat_top)[1:])
+    return offset[1:] + fx + gate * swing[:15] + amplitude * wave
 
 
 def order_parameter(phase, phase_lag):
@@ -380,14 +428,20 @@ def _update_kernel(x, gait, lam4, edges, params):
 
 
 @numba.njit(cache=True)
-def _setpoints_kernel(x, lam4, feedback, swing, out):
+def _setpoints_kernel(x, lam4, feedback, swing, gait, out):
+    """`setpoints` from the state x (80), the flat-top sharpness read from the gait vector
+    (entries 96..111 of `Gait.as_vector`)."""
     n = 16
     for k in range(1, n):
         lam = lam4[(k - 4) % 4] if k >= 4 else 1.0
         amplitude = (lam * x[n + k] + (1 - lam) * x[2 * n + k] + feedback[15 + k - 1]
                      + (1 - lam) * swing[15 + k - 1])
+        wave = np.cos(x[k] + feedback[30 + k - 1])
+        sharpness = gait[6 * n + k]
+        if sharpness > 0.0:
+            wave = np.tanh(sharpness * wave) / np.tanh(sharpness)
         out[k - 1] = (x[3 * n + k] + feedback[k - 1] + (1 - lam) * swing[k - 1]
-                      + amplitude * np.cos(x[k] + feedback[30 + k - 1]))
+                      + amplitude * wave)
 
 
 @numba.njit(cache=True)
@@ -460,7 +514,7 @@ class CpgNetwork(LeafSystem):
         - hip_phase_rates
         - order_parameter
 
-    Inputs: ``gait`` (96, `Gait.as_vector`), switchable at run time; ``stance_weight`` (4) λ per
+    Inputs: ``gait`` (112, `Gait.as_vector`), switchable at run time; ``stance_weight`` (4) λ per
     leg from `InternalFeedback`; ``feedback`` (45) F^x, F^r, F^v for oscillators 1..15, zero
     when unconnected; ``swing_feedback`` (30) F^x_sw, F^r_sw acting in swing only (weighted
     by 1 − λ: `setpoints`), zero when unconnected. Outputs: ``setpoints`` (15) θ of
@@ -498,6 +552,7 @@ class CpgNetwork(LeafSystem):
         state_only = {self.xd_ticket()}
         self.DeclareVectorOutputPort("setpoints", NUM_OUTPUTS, self.CalcSetpoints,
                                      prerequisites_of_calc={self.xd_ticket(),
+                                                            self._gait.ticket(),
                                                             self._lambda.ticket(),
                                                             self._feedback.ticket(),
                                                             self._swing.ticket()})
@@ -529,7 +584,7 @@ class CpgNetwork(LeafSystem):
                  else self._zero_swing)
         _setpoints_kernel(context.get_discrete_state(self._state).value(),
                           self._lambda.Eval(context), feedback, swing,
-                          output.get_mutable_value())
+                          self._gait.Eval(context), output.get_mutable_value())
 
     def CalcPhases(self, context, output: BasicVector):
         output.SetFromVector(context.get_discrete_state(self._state).value()[_PHASE])
@@ -585,7 +640,7 @@ class GaitScheduler(Diagram):
         - gait
         - phase_offset
 
-    ``gait`` (96, `Gait.as_vector`) and ``phase_offset`` (4, μ per leg) of the schedule entry in
+    ``gait`` (112, `Gait.as_vector`) and ``phase_offset`` (4, μ per leg) of the schedule entry in
     force. Built from C++ sources (a zero-order-hold trajectory, or a constant for a one-entry
     schedule), so the 300 Hz loop makes no Python call for it.
 

@@ -118,7 +118,8 @@ class FastController:
         ``feedback`` port, optionally followed by the 30 of its ``swing_feedback``."""
         lam = self.stance_weight(time)
         swing = feedback[FEEDBACK_SIZE:] if len(feedback) > FEEDBACK_SIZE else self._no_swing
-        _setpoints_kernel(self.cpg, lam, feedback[:FEEDBACK_SIZE], swing, self._set)
+        _setpoints_kernel(self.cpg, lam, feedback[:FEEDBACK_SIZE], swing,
+                          self._gaits[self.entry(time)], self._set)
         return self._set
 
     def command(self, time: float, feedback) -> np.ndarray:
@@ -173,7 +174,7 @@ def _control_tick(cpg, gait, mu, feedback, swing, A, b, winch, statics, points, 
                   edges, cparams, cables, roll_sign, out, lam, setpoints) -> bool:
     """`FastController.command` and `.tick` fused (the same kernels, the same order)."""
     _stance_weight_kernel(cpg[0:16], cpg[72:76], mu, lam)  # the hips' rates: 64 + 8..11
-    _setpoints_kernel(cpg, lam, feedback, swing, setpoints)
+    _setpoints_kernel(cpg, lam, feedback, swing, gait, setpoints)
     leg = A @ setpoints + b
     for field in range(5):
         for i in range(12):

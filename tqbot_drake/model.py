@@ -86,10 +86,12 @@ class _UrdfWriter:
                 f'</geometry><material name="{material}"/></visual>')
         for xyz, geometry, friction in collisions:
             properties = ""
-            if friction is not None:
+            if friction is not None:  # (μ_static, μ_dynamic[, point-contact stiffness])
+                stiffness = (f'<drake:point_contact_stiffness value="{friction[2]:.6g}"/>'
+                             if len(friction) > 2 else "")
                 properties = (f'<drake:proximity_properties><drake:mu_static value='
                               f'"{friction[0]:.6g}"/><drake:mu_dynamic value="{friction[1]:.6g}"/>'
-                              f'</drake:proximity_properties>')
+                              f'{stiffness}</drake:proximity_properties>')
             self.lines.append(
                 f'    <collision><origin xyz="{_v(xyz)}" rpy="0 0 0"/><geometry>{geometry}'
                 f'</geometry>{properties}</collision>')
@@ -232,7 +234,9 @@ def make_urdf(scenario, configuration: int | None = None) -> str:
         w.link(f"{name}_foot", leg.foot_mass, (0, 0, 0),
                (0.4 * leg.foot_mass * r * r,) * 3,
                visuals=[((0, 0, 0), sphere, "black")],
-               collisions=[((0, 0, 0), sphere, friction)])
+               collisions=[((0, 0, 0), sphere, friction + ((leg.foot_contact_stiffness,)
+                                                            if leg.foot_contact_stiffness > 0
+                                                            else ()))])
         w.joint(f"{name}_foot_weld", "fixed", f"{name}_calf", f"{name}_foot", (0, 0, -l3))
 
     for i, (joint, xyz) in enumerate(zip(WINCH_JOINTS, _WINCH_POSITIONS)):

@@ -22,6 +22,7 @@ the tile's seed (`block_heights`). The flat ground under and around the tile sit
 
 import dataclasses
 
+import numba
 import numpy as np
 from pydrake.common import MemoryFile
 from pydrake.geometry import Box, InMemoryMesh, Mesh
@@ -49,12 +50,18 @@ def block_centres(terrain) -> np.ndarray:
 
 def max_height_near(terrain, heights, xy, half_width: float) -> float:
     """[m] The highest block top whose centre lies within `half_width` of the point xy in x
-    and in y (the flat ground's height if none does)."""
+    and in y; where no centre does (blocks wider than the window), the highest block whose
+    square overlaps it; the flat ground's height off the tile. (Before 2026-12-22 a window
+    between the centres of blocks wider than 1.5 m read as off the tile, and the robot started
+    inside them: `tqbot seam-check` on a tile of 4 × 4 blocks found it.)"""
     c = block_centres(terrain)
     near_x = np.abs(c - xy[0]) <= half_width
     near_y = np.abs(c - xy[1]) <= half_width
     if not near_x.any() or not near_y.any():
-        return -terrain.height_range
+        reach = half_width + terrain.tile_size / terrain.blocks_per_side / 2
+        near_x, near_y = np.abs(c - xy[0]) <= reach, np.abs(c - xy[1]) <= reach
+        if not near_x.any() or not near_y.any():
+            return -terrain.height_range
     return float(np.max(np.asarray(heights)[np.ix_(near_x, near_y)]))
 
 
@@ -102,14 +109,27 @@ class RoughTerrain:
         self.heights = heights
 
     def height_at(self, xy) -> np.ndarray:
-        """Ground height [m] under points xy ((..., 2)); off the tile, the flat ground's."""
-        n = self.terrain.blocks_per_side
-        index = np.floor(np.asarray(xy, dtype=float) * n / self.terrain.tile_size
-                         + n / 2).astype(int)
-        inside = np.all((index >= 0) & (index < n), axis=-1)
-        index = np.clip(index, 0, n - 1)
-        return np.where(inside, self.heights[index[..., 0], index[..., 1]],
-                        -self.terrain.height_range)
+        """Ground height [m] under points xy ((..., 2)); off the tile, the flat ground's. The
+        block under a point is the one whose square holds it (`block_centres`' grid); one
+        compiled call (the envs ask it for the body and the feet every policy step)."""
+        xy = np.asarray(xy, dtype=float)
+        flat = np.ascontiguousarray(xy.reshape(-1, 2))
+        out = np.empty(flat.shape[0])
+        _height_kernel(flat, np.ascontiguousarray(self.heights, dtype=float),
+                       float(self.terrain.tile_size), -float(self.terrain.height_range), out)
+        return out.reshape(xy.shape[:-1])
+
+
+@numba.njit(cache=True)
+def _height_kernel(xy, heights, tile_size, off_tile, out):
+    n = heights.shape[0]
+    for k in range(xy.shape[0]):
+        if not (np.isfinite(xy[k, 0]) and np.isfinite(xy[k, 1])):
+            out[k] = np.nan  # a diverged state: no ground under it
+            continue
+        i = int(np.floor(xy[k, 0] * n / tile_size + n / 2))
+        j = int(np.floor(xy[k, 1] * n / tile_size + n / 2))
+        out[k] = heights[i, j] if 0 <= i < n and 0 <= j < n else off_tile
 
 
 VISUAL_BANDS = 5  # height bands of the illustration mesh's colours (lighter stands higher)

@@ -159,3 +159,38 @@ class Outcome:
 __all__ = ["number", "positive_float", "positive_int", "nonnegative_int", "finite_float",
            "scenario", "scenario_path", "aligned", "format_value", "add_study_options",
            "library_gaits", "Outcome", "engine_option", "study_scenario_file"]
+
+
+def flat_top_option(values) -> dict:
+    """``--flat-top knee=3 --flat-top hip.LF=1.5`` → {"knee": 3.0, "hip": {"LF": 1.5}}
+    (`Gait.with_flat_top`), checked."""
+    out = {}
+    for text in values or ():
+        where, sep, value = text.partition("=")
+        joint, _, leg = where.partition(".")
+        try:
+            k = float(value)
+        except ValueError:
+            k = None
+        if not sep or k is None:
+            raise UserError(f"--flat-top {text!r}: give JOINT=K or JOINT.LEG=K (e.g. knee=3, "
+                            f"knee.LR=2.5)")
+        if leg:
+            out.setdefault(joint, {})
+            if not isinstance(out[joint], dict):
+                raise UserError(f"--flat-top {text!r}: {joint} is already given for every leg")
+            out[joint][leg] = k
+        else:
+            out[joint] = k
+    if out:
+        # Deferred: pydrake (the CPG module's systems; not on the robot's computer).
+        from tqbot_drake.cpg import load_gait
+        load_gait("trot").with_flat_top(out, "--flat-top")  # refuses joints, legs, k < 0
+    return out
+
+
+def add_flat_top_option(p, what: str) -> None:
+    """``--flat-top JOINT=K`` (repeatable; `flat_top_option` reads it)."""
+    p.add_argument("--flat-top", action="append", metavar="JOINT=K",
+                   help=f"walk the gait with this joint's waveform flat-topped, sharpness K "
+                   f"(e.g. knee=3 or knee.LR=2.5; repeatable; tqbot_drake.cpg): {what}")

@@ -4,14 +4,17 @@
 from pathlib import Path
 
 from tqbot_drake.commands.common import (
+    add_flat_top_option,
     add_study_options,
     aligned,
     engine_option,
+    flat_top_option,
     positive_float,
     positive_int,
 )
 from tqbot_drake.commands.learning import engine_scenario_text, scenario_text
 from tqbot_drake.errors import UserError
+from tqbot_drake.experiments.seam_check import run_seam_check
 
 
 def cmd_experiment(args) -> dict:
@@ -89,19 +92,44 @@ def cmd_feedback_probe(args) -> dict:
                f"--duration {args.duration:g}"
                + (f" --scenario {args.scenario}" if args.scenario else "")
                + (f" --candidates {args.candidates}" if args.candidates else "")
-               + (f" --engine {args.engine}" if args.engine else ""))
+               + (f" --engine {args.engine}" if args.engine else "")
+               + "".join(f" --flat-top {v}" for v in args.flat_top or ()))
     candidates = load_candidates(args.candidates) if args.candidates else None
     report = run_feedback_probe(args.out, args.base, candidates=candidates,
                                 episodes=args.episodes, duration=args.duration,
                                 workers=args.workers,
                                 scenario_yaml=engine_scenario_text(args), write=args.write,
-                                command=command)
+                                command=command, flat_top=flat_top_option(args.flat_top))
     return {k: v for k, v in report.items() if k != "best_feedback_rad"}
+
+
+def cmd_seam_check(args) -> dict:
+    arms = {"no_feedback": None, **{name: name for name in args.prior}} if args.prior else None
+    return run_seam_check(args.out, args.blocks, arms, args.approximations,
+                          mujoco=not args.no_mujoco, duration=args.duration,
+                          workers=args.workers, progress=not args.json,
+                          backend=args.backend, address=args.address)
+
+
+def _seam_text(report, args) -> str:
+    lines = [f"the trot on a flat tile of n × n flush blocks, {report['duration_s']:g} s from "
+             f"its centre: net forward [m] (and over the flat ground's)"]
+    for r in report["rows"]:
+        solver = r["engine"] + (f" ({r['approximation']})" if r["approximation"] else "")
+        ratio = (f" ({r['forward_over_flat']:.2f})" if r["forward_over_flat"] is not None
+                 else "")
+        floor = f"{r['blocks']:>3} blocks" if r["blocks"] else "flat ground"
+        lines.append(f"{solver:>15} {r['arm']:>16} {floor:>11}: "
+                     f"{r['net_forward_m']:+.3f}{ratio}{', fell' if r['fell'] else ''}")
+    lines.append(f"seam_check.json in {args.out}")
+    return "\n".join(lines)
 
 
 def _feedback_probe_text(report, args) -> str:
     lines = [f"{'candidate':>30} {'forward [m]':>11} {'falls':>6} {'score':>7}  "
              f"forward − {report['base']} (± s.e.)"]
+    if report.get("flat_top"):
+        lines.insert(0, f"the trot with flat-topped waveforms {report['flat_top']}")
     for t in report["trials"]:
         lines.append(f"{t['name']:>30} {t['mean_forward_m']:+11.3f} {t['falls']:>3}/"
                      f"{t['episodes']:<2} {t['score']:+7.3f}  {t['forward_minus_prior_m']:+.3f}"
@@ -126,7 +154,8 @@ def cmd_terrain_sweep(args) -> dict:
     return run_terrain_sweep(args.out, default_arms(args.policies), args.engines,
                              args.heights, args.episodes, args.duration, args.workers,
                              scenario_text(args), progress=not args.json,
-                             backend=args.backend, address=args.address)
+                             backend=args.backend, address=args.address,
+                             flat_top=flat_top_option(args.flat_top))
 
 
 def _terrain_sweep_text(report, args) -> str:
@@ -246,14 +275,28 @@ def register(add) -> None:
     p = add("feedback-probe", cmd_feedback_probe, "constant amplitude and phase changes of "
             "the legs on top of a stored prior, on the same rough episodes: the candidates "
             "for a feedback-all prior", text=_feedback_probe_text)
-    p.add_argument("--base", default="constant_offsets", help="the stored prior they change")
+    p.add_argument("--base", default="constant_offsets", help="the stored prior they change "
+                   "(none: no feedback)")
     p.add_argument("--candidates", help="YAML file {name: {group: {family: value}}} (groups "
                    "shoulders, hips, knees, each also as front_* or rear_* for one leg pair, and "
                    "spine_roll, spine_pitch, spine_yaw; "
                    "families offset, amplitude, phase, swing_offset, "
                    "swing_amplitude) instead of the built-in grid")
+    add_flat_top_option(p, "every candidate and the base")
     engine_option(p)
     _constant_search_options(p, "out/feedback_probe", "the best candidate")
+    p = add("seam-check", cmd_seam_check, "the trot on a flat tile of flush blocks against "
+            "their number and the contact solver: what the blocks' seams cost", text=_seam_text)
+    p.add_argument("--blocks", type=positive_int, nargs="+", default=[4, 12, 48],
+                   help="blocks per side of the 12 m tile (the flat ground always runs too: "
+                   "the reference)")
+    p.add_argument("--prior", action="append", default=None,
+                   help="stored priors to walk (repeatable; beside no feedback; default: "
+                   "trot_rough_all alone)")
+    p.add_argument("--approximations", nargs="+", choices=("lagged", "sap", "similar"),
+                   default=["lagged", "sap"], help="Drake's discrete contact approximations")
+    p.add_argument("--no-mujoco", action="store_true", help="Drake only")
+    add_study_options(p, "out/seam_check", duration=10.0)
     p = add("terrain-sweep", cmd_terrain_sweep, "where the limit is: net forward, falls, "
             "swing clearance and block-face contacts of each arm against block height, on "
             "both engines", text=_terrain_sweep_text)
@@ -265,6 +308,8 @@ def register(add) -> None:
                    help="policy folders (default: every policies/feedback_*)")
     p.add_argument("--episodes", type=positive_int, default=20,
                    help="episodes per arm, engine and height (the same starts)")
+    add_flat_top_option(p, "every arm (the same episodes as without it: give it its own "
+                        "--out)")
     add_study_options(p, "out/terrain_sweep")
     p = add("stall-analysis", cmd_stall_analysis, "why the trot stalls on the blocks: swing "
             "clearance against the steps between blocks, block-face contacts, slip",

@@ -6,9 +6,11 @@ import json
 from pathlib import Path
 
 from tqbot_drake.commands.common import (
+    add_flat_top_option,
     add_study_options,
     engine_option,
     finite_float,
+    flat_top_option,
     library_gaits,
     nonnegative_int,
     positive_float,
@@ -179,11 +181,13 @@ def cmd_swing_check(args) -> dict:
     arms = {"no_feedback": None, **{name: name for name in args.prior}}
     return run_swing_check(args.out, arms, [_gains(g) for g in args.gains], args.gait,
                            args.duration, args.settle, args.engines, args.workers,
-                           scenario_text(args), progress=not args.json)
+                           scenario_text(args), progress=not args.json,
+                           flat_top=flat_top_option(args.flat_top))
 
 
 def _swing_text(report, args) -> str:
-    lines = [f"{report['gait']} on flat ground, {report['duration_s']:g} s (sampled after "
+    shaped = f" with flat-topped waveforms {report['flat_top']}" if report.get("flat_top") else ""
+    lines = [f"{report['gait']}{shaped} on flat ground, {report['duration_s']:g} s (sampled after "
              f"{report['settle_s']:g} s); per leg {', '.join(LEGS)}: swing clearance p90 / "
              f"commanded p90 / hip drop [cm]"]
     for r in report["rows"]:
@@ -270,6 +274,7 @@ def register(add) -> None:
     p.add_argument("--settle", type=positive_float, default=3.0,
                    help="[s] walked before sampling")
     p.add_argument("--engines", nargs="+", choices=("drake", "mujoco"), default=["drake"])
+    add_flat_top_option(p, "every cell")
     add_study_options(p, "out/swing_check")
 
 

@@ -87,22 +87,24 @@ def run_feedback_probe(out="out/feedback_probe", base: str = "constant_offsets",
                        candidates: dict | None = None, episodes: int = 8,
                        duration: float = 20.0, workers: int = 2,
                        scenario_yaml: str | None = None, write: str | Path | None = None,
-                       command: str = "") -> dict:
+                       command: str = "", flat_top: dict | None = None) -> dict:
     """Runs the base prior and every candidate on the same episodes; writes ``probe.json``
-    (and the prior file ``write``, if given); returns the report (module docstring)."""
+    (and the prior file ``write``, if given); returns the report (module docstring).
+    ``flat_top`` ({joint: k}): every arm walks the trot with flat-topped waveforms
+    (``env.flat_top``); a probe with it shares its episodes with one without."""
     out = Path(out)
     candidates = DEFAULT_CANDIDATES if candidates is None else candidates
     if "prior" in candidates:
         raise UserError("feedback-probe: 'prior' names the base prior; call the candidate "
                         "something else")
-    base_feedback = load_prior(base)["feedback_rad"]
+    base_feedback = [0.0] * 45 if base == "none" else load_prior(base)["feedback_rad"]
     feedback = {"prior": full_feedback(base_feedback).tolist()}
     feedback.update({name: candidate_feedback(base_feedback, change)
                      for name, change in candidates.items()})
     cells = [dict(name=f"probe_{name}", arm=name, task="feedback-full",
                   terrain_seed=PROBE_TERRAIN_SEED, seed=PROBE_SEED,
                   episodes_per_tile=EPISODES_PER_TILE, num_episodes=episodes,
-                  duration=duration, scenario=scenario_yaml,
+                  duration=duration, scenario=scenario_yaml, flat_top=flat_top or None,
                   constant=constant_action(values, "feedback-full",
                                            f"feedback-probe candidate {name}"))
              for name, values in feedback.items()]
@@ -122,6 +124,7 @@ def run_feedback_probe(out="out/feedback_probe", base: str = "constant_offsets",
             forward_m=forward.round(4).tolist(), fell=[bool(e["fell"]) for e in eps]))
     best = max(trials, key=lambda t: t["score"])
     report = dict(base=base, episodes=episodes, duration_s=duration, scenario=scenario_yaml,
+                  flat_top=flat_top or {},
                   terrain_seed=PROBE_TERRAIN_SEED, seed=PROBE_SEED,
                   episodes_per_tile=EPISODES_PER_TILE, trials=trials, best=best["name"],
                   best_feedback_rad=feedback[best["name"]])
@@ -143,7 +146,7 @@ def write_probe_prior(report: dict, path, command: str) -> Path:
                     change=best["change"], episodes=report["episodes"],
                     duration_s=report["duration_s"], terrain_seed=report["terrain_seed"],
                     seed=report["seed"], episodes_per_tile=report["episodes_per_tile"],
-                    scenario=report["scenario"]),
+                    scenario=report["scenario"], flat_top=report.get("flat_top", {})),
         trials=report["trials"],
         note=f"the best of {len(report['trials'])} constant candidates of `tqbot feedback-probe` "
              f"(the base prior {report['base']!r} and amplitude and phase changes on top of it, "

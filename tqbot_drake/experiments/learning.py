@@ -69,9 +69,11 @@ OSCILLATOR_NAMES = ("spine roll", "spine pitch", "spine yaw", *(
 _ENVS = {}  # per worker process: (task, terrain seed, policy, duration) → TqbotEnv
 
 
-def _env(task, terrain_seed, policy, duration, terrain=None, scenario_yaml=None):
+def _env(task, terrain_seed, policy, duration, terrain=None, scenario_yaml=None,
+         flat_top=None):
     # Deferred: gymnasium (the optional [rl] extras); pydrake (not on the robot's computer).
-    key = (task, terrain_seed, policy, duration, terrain, scenario_yaml)
+    key = (task, terrain_seed, policy, duration, terrain, scenario_yaml,
+           json.dumps(flat_top, sort_keys=True))
     if key not in _ENVS:
         if policy is not None:
             actor = TorchActor(policy)
@@ -79,6 +81,8 @@ def _env(task, terrain_seed, policy, duration, terrain=None, scenario_yaml=None)
         else:
             config, actor = load_config(), None
         config["env"]["episode_s"] = float(duration)
+        if flat_top is not None:  # the cell's gait waveforms over the policy's own
+            config["env"]["flat_top"] = copy.deepcopy(flat_top)
         scenario = load_scenario(data=scenario_yaml) if scenario_yaml else None
         _ENVS[key] = make_env(task=task, scenario=scenario, config=config, terrain=terrain,
                               terrain_seed=terrain_seed, actor=actor)
@@ -91,10 +95,12 @@ def run_episodes(cell: dict) -> dict:
     seeds ``1000·seed + i`` for i from ``first_episode`` (default 0); ``commands`` fixes the
     spine task's speed per episode;
     ``scenario`` (YAML text) layers over the default scenario (e.g. another plant step);
-    ``start_shift`` [m] moves every start by (dx, dy) (how sensitive an episode is to it).
+    ``start_shift`` [m] moves every start by (dx, dy) (how sensitive an episode is to it);
+    ``flat_top`` ({joint: k}, learning configuration ``env.flat_top``) runs the task's gait
+    with flat-topped waveforms, over a policy's own.
     Episodes share tiles as `tqbot evaluate`'s do (`episode_reset`, ``episodes_per_tile``)."""
     env = _env(cell["task"], cell["terrain_seed"], cell.get("policy"), cell["duration"],
-               cell.get("terrain"), cell.get("scenario"))
+               cell.get("terrain"), cell.get("scenario"), cell.get("flat_top"))
     constant = np.zeros(env.task.num_actions) if cell.get("constant") is None else \
         np.asarray(cell["constant"], dtype=float)
     commands = cell.get("commands")
@@ -316,7 +322,8 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 50,
                             search_duration: float = 20.0,
                             search_groups=tuple(OFFSET_GROUPS), runs: dict | None = None,
                             chunk: int = 10, scenario_yaml: str | None = None,
-                            constant_prior: str | None = None, prior_arms=()) -> dict:
+                            constant_prior: str | None = None, prior_arms=(),
+                            flat_top_arms: dict | None = None) -> dict:
     """Experiment 3 on the shipped policies (see the module docstring): every arm — no
     feedback, the best constant offsets, each shipped policy and each of ``runs`` (name →
     run folder: the runs tried) — on the same ``episodes`` held-out episodes; paired
@@ -326,12 +333,20 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 50,
     ``constant_prior``: the best-constant arm is this stored prior (the kept result of an
     earlier `constant_offset_search`, e.g. ``constant_offsets``) instead of a search run now;
     ``prior_arms``: more constant arms, one per stored prior (``prior_NAME``, under the
-    feedback-all task: a prior may set amplitudes and phases too)."""
+    feedback-all task: a prior may set amplitudes and phases too); ``flat_top_arms``: constant
+    arms on the trot with flat-topped waveforms, name → (stored prior or None, {joint: k}),
+    compared like the prior arms (and every arm against them)."""
     # Deferred: pydrake (not on the robot's computer).
     out = Path(out)
     folders = {name: _policy_folder(name, root) for name in policies}  # refused before work
     folders.update({name: Path(folder) for name, folder in (runs or {}).items()})
     priors = {f"prior_{name}": prior_constant(name) for name in prior_arms}
+    shaped = {}
+    for name, (prior, flat_top) in (flat_top_arms or {}).items():
+        if name in priors or name in ("no_feedback", "constant_offset"):
+            raise UserError(f"flat-top arm {name!r} repeats another arm's name")
+        priors[name] = (prior_constant(prior) if prior else [0.0] * 45)
+        shaped[name] = dict(flat_top)
     search = (stored_search(constant_prior) if constant_prior else
               constant_offset_search(out, search_episodes, search_duration, workers,
                                      search_groups, scenario_yaml))
@@ -341,8 +356,9 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 50,
              + _chunked(dict(base, constant=search["action"]), "constant_offset", episodes,
                         chunk))
     for name, action in priors.items():
-        cells += _chunked(dict(base, task="feedback-all", constant=action), name, episodes,
-                          chunk)
+        cells += _chunked(dict(base, task="feedback-all", constant=action,
+                               **({"flat_top": shaped[name]} if name in shaped else {})),
+                          name, episodes, chunk)
     tasks, feedback_maps, learners = {}, {}, {}
     for name, folder in folders.items():
         _, info = load_policy_file(folder)
@@ -382,7 +398,9 @@ def run_feedback_experiment(out="out/experiment_feedback", episodes: int = 50,
     report = dict(episodes=episodes, duration_s=duration, engine=engine,
                   arms=arms, constant_search=search,
                   mean_actions=offsets, mean_feedback_rad=feedback, tasks=tasks,
-                  runs={name: str(folder) for name, folder in (runs or {}).items()})
+                  runs={name: str(folder) for name, folder in (runs or {}).items()},
+                  flat_top_arms={name: dict(prior=(flat_top_arms or {})[name][0], flat_top=ft)
+                                 for name, ft in shaped.items()})
     out.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / "feedback.json", json.dumps(report, indent=2) + "\n")
     _plot_feedback(report, results, out)

@@ -45,14 +45,19 @@ DEFAULT_GAINS = ((150.0, 4.5), (250.0, 7.5), (350.0, 10.5))
 
 
 def _cell_key(cell) -> str:
+    shaped = "".join(f"_ft{joint}{value:g}" if not isinstance(value, dict) else
+                     "".join(f"_ft{joint}{leg}{k:g}" for leg, k in sorted(value.items()))
+                     for joint, value in sorted((cell.get("flat_top") or {}).items()))
     return (f"{cell['engine']}_{cell['arm']}_kp{cell['kp']:g}_kd{cell['kd']:g}_"
-            f"{cell['gait']}_{cell['duration']:g}s")
+            f"{Path(cell['gait']).stem}{shaped}_{cell['duration']:g}s")
 
 
 def swing_cells(arms, gains=DEFAULT_GAINS, gait: str = "trot", duration: float = 20.0,
-                settle: float = 3.0, engines=("drake",), scenario_yaml: str | None = None):
+                settle: float = 3.0, engines=("drake",), scenario_yaml: str | None = None,
+                flat_top: dict | None = None):
     """The cells: every (engine, arm, gains). ``arms`` maps a name to a stored prior's name
-    (or None: no feedback)."""
+    (or None: no feedback); ``flat_top`` ({joint: k}, `Gait.with_flat_top`) shapes the gait's
+    waveforms in every cell."""
     if not 0.0 <= settle < duration:
         raise UserError(f"swing-check: settle {settle} s must lie in [0, duration {duration} s)")
     cells = []
@@ -63,7 +68,7 @@ def swing_cells(arms, gains=DEFAULT_GAINS, gait: str = "trot", duration: float =
                     raise UserError(f"swing-check: gains kp {kp}, kd {kd}: kp > 0 and kd ≥ 0")
                 cell = dict(engine=engine, arm=arm, prior=prior, kp=float(kp), kd=float(kd),
                             gait=gait, duration=float(duration), settle=float(settle),
-                            scenario=scenario_yaml)
+                            scenario=scenario_yaml, flat_top=flat_top or {})
                 cell["key"] = _cell_key(cell)
                 cells.append(cell)
     return cells
@@ -128,6 +133,8 @@ def run_cell(cell) -> dict:
     if scenario.terrain.kind != "flat":
         raise UserError("swing-check measures on flat ground (terrain.kind: flat)")
     schedule = gait_schedule(cell["gait"])
+    if cell.get("flat_top"):
+        schedule = [(0.0, schedule[0][1].with_flat_top(cell["flat_top"]))]
     walker = make_fast_walker(scenario, schedule)
     walker.feedback = _feedback(cell["prior"])
     kin = _Kinematics(scenario, walker.plant if isinstance(walker, DrakeFastWalker) else None)
@@ -181,14 +188,15 @@ def run_cell(cell) -> dict:
 def run_swing_check(out="out/swing_check", arms=None, gains=DEFAULT_GAINS, gait="trot",
                     duration: float = 20.0, settle: float = 3.0, engines=("drake",),
                     workers: int = 2, scenario_yaml: str | None = None,
-                    progress: bool = True) -> dict:
+                    progress: bool = True, flat_top: dict | None = None) -> dict:
     """Runs every cell not already finished under ``out``; writes ``swing_check.json``;
     returns the report: the study's settings and ``rows`` (one per cell, `run_cell`'s)."""
     arms = {"no_feedback": None} if arms is None else arms
-    cells = swing_cells(arms, gains, gait, duration, settle, engines, scenario_yaml)
+    cells = swing_cells(arms, gains, gait, duration, settle, engines, scenario_yaml, flat_top)
     rows, computed, reused = run_study(out, cells, run_cell, workers=workers,
                                        progress=progress, desc="swing check")
-    report = dict(gait=gait, duration_s=duration, settle_s=settle, engines=list(engines),
+    report = dict(gait=gait, flat_top=flat_top or {}, duration_s=duration, settle_s=settle,
+                  engines=list(engines),
                   arms=arms, gains=[list(g) for g in gains], computed=computed,
                   reused=reused, rows=rows)
     out = Path(out)

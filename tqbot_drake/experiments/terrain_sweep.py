@@ -10,7 +10,9 @@ swing's maximum clearance and the rise it had to clear, the swings that touched 
 
 An arm *stops walking forward* at the lowest height where its mean net forward falls below
 ``stall_forward_m`` (a tenth of the flat trot's 1.9 m in 20 s) or more than half its episodes
-fall. Cells (one per arm, engine and height) are resumable.
+fall. Cells (one per arm, engine and height) are resumable. ``flat_top`` ({joint: k}) walks
+every arm on the trot with flat-topped waveforms (learning configuration ``env.flat_top``);
+it shares its episodes with a sweep without it (give it its own ``out``).
 """
 
 import json
@@ -40,7 +42,8 @@ _ENVS = {}  # per worker: (arm, engine, duration, scenario) → env
 
 
 def _env(cell):
-    key = (cell["arm"], cell.get("policy"), cell["engine"], cell["duration"], cell["scenario"])
+    key = (cell["arm"], cell.get("policy"), cell["engine"], cell["duration"], cell["scenario"],
+           json.dumps(cell.get("flat_top"), sort_keys=True))
     if key not in _ENVS:
         scenario = load_scenario(data=cell["scenario"])
         if cell.get("policy"):
@@ -50,6 +53,8 @@ def _env(cell):
         else:
             actor, config, task = None, load_config(), "feedback-all"
         config["env"]["episode_s"] = float(cell["duration"])
+        if cell.get("flat_top"):
+            config["env"]["flat_top"] = dict(cell["flat_top"])
         _ENVS[key] = make_env(task, scenario, config, terrain="rough",
                               terrain_seed=EVAL_TERRAIN_SEED + SWEEP_SEED, actor=actor)
     return _ENVS[key]
@@ -89,7 +94,7 @@ def run_sweep_cell(cell) -> dict:
 
 
 def sweep_cells(arms: dict, engines, heights, episodes: int, duration: float,
-                scenario_yaml: str | None) -> list[dict]:
+                scenario_yaml: str | None, flat_top: dict | None = None) -> list[dict]:
     cells = []
     for engine in engines:
         tree = (yaml.safe_load(scenario_yaml) if scenario_yaml else None) or {}
@@ -99,7 +104,8 @@ def sweep_cells(arms: dict, engines, heights, episodes: int, duration: float,
             for h in heights:
                 cells.append(dict(key=f"{arm}_{engine}_{h}cm", arm=arm, engine=engine,
                                   height_cm=float(h), episodes=episodes, duration=duration,
-                                  scenario=text, **spec))
+                                  scenario=text, **spec,
+                                  **({"flat_top": dict(flat_top)} if flat_top else {})))
     return cells
 
 
@@ -143,18 +149,20 @@ def summarize(rows, arms, engines, heights) -> dict:
 def run_terrain_sweep(out, arms: dict | None = None, engines=ENGINES, heights=HEIGHTS_CM,
                       episodes: int = 20, duration: float = 20.0, workers: int = 2,
                       scenario_yaml: str | None = None, progress: bool = True,
-                      backend: str = "local", address: str | None = None) -> dict:
+                      backend: str = "local", address: str | None = None,
+                      flat_top: dict | None = None) -> dict:
     """The sweep of the module docstring (resumable); writes terrain_sweep.json and its
     figure."""
     out = Path(out)
     arms = default_arms() if arms is None else arms
-    cells = sweep_cells(arms, engines, heights, episodes, duration, scenario_yaml)
+    cells = sweep_cells(arms, engines, heights, episodes, duration, scenario_yaml, flat_top)
     rows, computed, reused = run_study(out, cells, run_sweep_cell, workers=workers,
                                        backend=backend, address=address, progress=progress,
                                        desc="terrain sweep")
     report = dict(episodes=episodes, duration_s=duration, seed=SWEEP_SEED,
                   stall_forward_m=STALL_FORWARD_M, computed=computed, reused=reused,
-                  arms=summarize(rows, arms, engines, heights), scenario=scenario_yaml)
+                  arms=summarize(rows, arms, engines, heights), scenario=scenario_yaml,
+                  flat_top=flat_top or {})
     write_text_atomic(out / "terrain_sweep.json", json.dumps(report, indent=2) + "\n")
     report["figure"] = str(plot_sweep(report, out))
     return report

@@ -394,6 +394,82 @@ def bench_engines(scenario, steps: int = 100, repeats: int = 3, duration: float 
     return dict(engines=results, engine_goals=goals)
 
 
+def _replay_trajectory(env, steps: int, seed: int) -> dict:
+    """One timed run of ``steps`` env steps of the fast-loop Drake ``env`` from
+    ``reset(seed)``, its commands recorded at every control tick, then the same station (the
+    env's own: plant, tile, hold, IMU, cables) replaying them from the same initial state with
+    the same stops (one AdvanceTo to each tick, the command set there): the physics and the
+    station's systems of exactly that trajectory, without the controller, policy path, or the
+    env's observation and reward. Returns both walls, the simulated time and how far the
+    replay's final state is from the env's (it must be 0: the same trajectory)."""
+    env.reset(seed=seed)
+    walker = env.walker
+    recorded = []
+    controller = walker.controller
+    tick = controller.command_and_tick
+
+    def recording(t, feedback):
+        command = tick(t, feedback)
+        recorded.append((t, command.copy()))
+        return command
+    controller.command_and_tick = recording
+    initial = walker.context.get_discrete_state().Clone()
+    first = walker.held.copy()
+    zero = np.zeros(env.task.num_actions)
+    done = 0
+    start = time.perf_counter()
+    for done in range(1, steps + 1):
+        _, _, terminated, truncated, _ = env.step(zero)
+        if terminated or truncated:
+            break
+    env_wall = time.perf_counter() - start
+    end = walker.context.get_time()
+    final = walker.state().copy()
+    context, fixed = walker.context, walker._fixed_command
+    context.SetTime(0.0)
+    context.SetDiscreteState(initial)
+    fixed.GetMutableData().get_mutable_value().SetFromVector(first)
+    walker.simulator.Initialize()
+    start = time.perf_counter()
+    for t, command in recorded:
+        if t > context.get_time():
+            walker.simulator.AdvanceTo(t)
+        fixed.GetMutableData().get_mutable_value().SetFromVector(command)
+    walker.simulator.AdvanceTo(end)
+    replay_wall = time.perf_counter() - start
+    return dict(env_wall=env_wall, replay_wall=replay_wall, simulated=end, steps=done,
+                state_error=float(np.abs(walker.state() - final).max()))
+
+
+def bench_env_replay(scenario, steps: int = 250, repeats: int = 3,
+                     prior: str = "trot_rough_all") -> dict:
+    """``env_replay``: Drake's fast-loop env against its own trajectory replayed, at the
+    plant steps of `bench_engines` — the rough feedback-all env walking its ``prior`` (it
+    stays up: every step is a walking step on the blocks, no reset timed), ``steps`` env steps
+    from one reset per repeat, then the station replaying that run's commands
+    (`_replay_trajectory`). ``same_trajectory_ratio`` is the replay's wall over the env's
+    (1.0: the env costs nothing beyond its physics; medians of ``repeats``), the floor of
+    `bench_engines`'s ``floor_ratio`` taken on the env's own ground and states instead of a
+    flat-ground walk; ``replay_state_error`` checks that the replay is that trajectory."""
+    config = load_config(data=f"env: {{prior: {prior}}}")
+    out = {}
+    for label, step in ENGINE_STEPS:
+        s = _engine_scenario(scenario, "drake", step, "fast")
+        env = make_env("feedback-all", s, config)
+        env.reset(seed=99)  # first calls, compilation
+        runs = [_replay_trajectory(env, steps, k) for k in range(repeats)]
+        ratios = [r["replay_wall"] / r["env_wall"] for r in runs]
+        out[label] = dict(
+            env_steps_per_s=float(np.median([r["steps"] / r["env_wall"] for r in runs])),
+            replay_realtime_factor=float(np.median([r["simulated"] / r["replay_wall"]
+                                                    for r in runs])),
+            same_trajectory_ratio=float(np.median(ratios)),
+            same_trajectory_ratio_range=[float(min(ratios)), float(max(ratios))],
+            steps=[r["steps"] for r in runs],
+            replay_state_error=max(r["state_error"] for r in runs))
+    return dict(env_replay=out)
+
+
 def run_rl_benchmarks(scenario, repeats: int = 3, duration: float = 2.0) -> dict:
     """Every learning benchmark; the env timings run `duration` simulated seconds (50 policy
     steps a second, at least 10)."""
@@ -410,9 +486,11 @@ def run_rl_benchmarks(scenario, repeats: int = 3, duration: float = 2.0) -> dict
         results["engines"] = 'not installed (pip install "tqbot-drake[mujoco]")'
     else:
         results.update(bench_engines(scenario, steps=steps, repeats=repeats, duration=duration))
+    results.update(bench_env_replay(scenario, steps=max(50, 2 * steps), repeats=repeats))
     return results
 
 
 __all__ = ["run_rl_benchmarks", "bench_env", "profile_env_step", "bench_engines",
+           "bench_env_replay",
            "bench_env_steps", "bench_vector", "bench_es_generation", "bench_policy_tick",
            "STEPS_PER_S"]

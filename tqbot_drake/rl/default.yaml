@@ -39,6 +39,11 @@ env:
   # ground, 4: what TQbot's foot force sensors measure; the station's tqbot.foot_contact).
   # Empty: the observation the shipped policies were trained with.
   observation_extras: []
+  # The task's gait with flat-topped waveforms (tqbot_drake.cpg, `Gait.with_flat_top`): the
+  # sharpness k per joint type, a number or per leg (LF LR RF RR), e.g. {knee: 3}; each named
+  # oscillator's cosine becomes tanh(k cos)/tanh(k), which holds a knee's swing near its top
+  # for most of the swing (ours, not the thesis's). Empty: the library gait as it is.
+  flat_top: {}
   # Terrain curriculum (Rudin et al. 2021), rough ground only: each env's block heights are
   # the tile's scaled by level / levels (level 0: flat); an episode without a fall that goes
   # at least promote_forward_m forward raises the env's level by one, a fall lowers it by one.

@@ -33,13 +33,13 @@ import json
 import os
 from pathlib import Path
 
+import numba
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from tqbot_drake.actuators import MEASURED_JOINT_STATE_SIZE
 from tqbot_drake.cpg import FEEDBACK_SIZE, NUM_OSCILLATORS
 from tqbot_drake.leg_kinematics import standing_leg_angles
-from tqbot_drake.metrics import roll_pitch_yaw
 from tqbot_drake.model import NUM_ACTUATORS
 from tqbot_drake.rl.tasks import ConfigError, check_config, make_task, upgrade_config
 from tqbot_drake.spine_statics import neutral_winch_command
@@ -89,13 +89,40 @@ def observation_layout(task) -> dict:
 def actor_observation(measured, attitude, angular_velocity, phases, previous_action, command,
                       q_reference, extras=()) -> np.ndarray:
     """The actor's observation (module docstring) from the robot's measurements; ``extras``
-    the values of the task's observation extras, in order."""
-    rpy = roll_pitch_yaw(attitude)
-    hips = np.asarray(phases)[HIP_OSCILLATORS]
-    return np.concatenate([
-        measured[:NUM_ACTUATORS] - q_reference, measured[NUM_ACTUATORS:2 * NUM_ACTUATORS],
-        rpy[:2], angular_velocity, np.cos(hips), np.sin(hips), previous_action, command,
-        *extras])
+    the values of the task's observation extras, in order: joint positions about the
+    reference, joint velocities, roll and pitch (`metrics.roll_pitch_yaw` of the attitude),
+    the body rate, cos and sin of the hips' phases, the previous action, the command, the
+    extras. One compiled call (`_actor_observation_kernel`: the envs build it every policy
+    step; tests hold it to this formula)."""
+    tail = np.concatenate([previous_action, command, *extras]) if len(extras) else \
+        np.concatenate([previous_action, command])
+    out = np.empty(2 * NUM_ACTUATORS + 13 + tail.size)
+    _actor_observation_kernel(np.asarray(measured, dtype=float),
+                              np.asarray(attitude, dtype=float),
+                              np.asarray(angular_velocity, dtype=float),
+                              np.asarray(phases, dtype=float), tail.astype(float),
+                              np.asarray(q_reference, dtype=float), out)
+    return out
+
+
+@numba.njit(cache=True)
+def _actor_observation_kernel(measured, attitude, omega, phases, tail, q_reference, out):
+    n = q_reference.size
+    for i in range(n):
+        out[i] = measured[i] - q_reference[i]
+        out[n + i] = measured[n + i]
+    w, x, y, z = attitude[0], attitude[1], attitude[2], attitude[3]
+    norm = np.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / norm, x / norm, y / norm, z / norm
+    out[2 * n] = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    out[2 * n + 1] = np.arcsin(min(1.0, max(-1.0, 2 * (w * y - z * x))))
+    for i in range(3):
+        out[2 * n + 2 + i] = omega[i]
+    for leg in range(4):
+        out[2 * n + 5 + leg] = np.cos(phases[8 + leg])  # oscillators 8..11: the hips
+        out[2 * n + 9 + leg] = np.sin(phases[8 + leg])
+    for i in range(tail.size):
+        out[2 * n + 13 + i] = tail[i]
 
 
 def check_action(action, size: int) -> np.ndarray:

@@ -76,6 +76,8 @@ class Task:
     command_range: tuple | None  # (low, high) [m/s] forward speed, spine task only
     # What the actor observes beyond the base observation (env.observation_extras).
     observation_extras: tuple = ()
+    # The gait's flat-top sharpness (env.flat_top) as sorted (joint type, k or ((leg, k), ...)).
+    flat_top: tuple = ()
 
     @property
     def num_actions(self) -> int:
@@ -138,11 +140,25 @@ class Task:
         return any(family in SWING_FAMILIES for family, _ in self.action_targets)
 
     def gait_schedule(self):
-        """[(0, Gait)]: the library gait, for the spine task without its spine motion."""
+        """[(0, Gait)]: the library gait, for the spine task without its spine motion, with
+        the configuration's flat-topped waveforms (``env.flat_top``) if any."""
         gait = load_gait(self.gait)
+        if self.flat_top:
+            gait = gait.with_flat_top(flat_top_mapping(self.flat_top))
         if self.kind == "spine":
             gait = without_spine_motion(gait)
         return [(0.0, gait)]
+
+
+def flat_top_key(mapping) -> tuple:
+    """``env.flat_top`` ({joint: k or {leg: k}}) as a hashable, sorted tuple (`Task.flat_top`)."""
+    return tuple(sorted((joint, tuple(sorted(value.items())) if isinstance(value, dict)
+                         else value) for joint, value in (mapping or {}).items()))
+
+
+def flat_top_mapping(key: tuple) -> dict:
+    """The inverse of `flat_top_key`."""
+    return {joint: dict(value) if isinstance(value, tuple) else value for joint, value in key}
 
 
 def without_spine_motion(gait: Gait) -> Gait:
@@ -159,19 +175,20 @@ def make_task(name: str, config=None) -> Task:
     config = config or load_config()
     kind, _, variant = name.partition("-")
     extras = tuple(config["env"].get("observation_extras") or ())
+    flat_top = flat_top_key(config["env"].get("flat_top"))
     if kind == "feedback" and variant in FEEDBACK_VARIANTS:
         families = (FAMILIES if variant in ("all", "full") else
                     () if variant == "swing" else (variant,))
         targets = tuple((family, k) for family in families for k in range(NUM_OUTPUTS))
         if variant in ("swing", "full"):
             targets += tuple((family, k) for family in SWING_FAMILIES for k in LEG_OUTPUTS)
-        return Task(name, "feedback", "trot", "rough", targets, None, extras)
+        return Task(name, "feedback", "trot", "rough", targets, None, extras, flat_top)
     if kind == "spine" and variant in SPINE_GAITS:
         targets = tuple((family, k) for family in FAMILIES for k in range(3))
         low, high = (float(v) for v in config["env"]["commands"][variant])
         if not 0 <= low <= high:
             raise ConfigError(f"env.commands.{variant} = [{low}, {high}] must be 0 ≤ low ≤ high")
-        return Task(name, "spine", variant, "flat", targets, (low, high), extras)
+        return Task(name, "spine", variant, "flat", targets, (low, high), extras, flat_top)
     raise ConfigError(f"unknown task {name!r}; the tasks are {list(TASK_NAMES)}")
 
 
@@ -193,7 +210,7 @@ def _merge(base: dict, update: dict, path: str) -> dict:
 
 def _is_open(name: str) -> bool:
     """Mappings whose keys the user may replace whole (reward sets, network blocks)."""
-    return name.startswith("env.rewards.") or name in ("ppo.obs_groups",)
+    return name.startswith("env.rewards.") or name in ("ppo.obs_groups", "env.flat_top")
 
 
 def upgrade_config(config: dict) -> dict:
@@ -202,7 +219,7 @@ def upgrade_config(config: dict) -> dict:
     default = default_config()
     config = copy.deepcopy(config)
     for key in ("prior", "prior_feedback", "prior_outside", "curriculum",
-                "observation_extras"):
+                "observation_extras", "flat_top"):
         config["env"].setdefault(key, default["env"][key])
     for family in SWING_FAMILIES:  # scales of the families added since
         config["env"]["action_scale"].setdefault(family, default["env"]["action_scale"][family])
@@ -404,6 +421,11 @@ def check_config(config: dict) -> None:
             if family not in env[block]:
                 raise ConfigError(f"env.{block} has no {family} scale")
             _check_range(f"env.{block}.{family}", env[block][family], "positive")
+    if env.get("flat_top"):
+        try:
+            load_gait("trot").with_flat_top(env["flat_top"], "env.flat_top")
+        except UserError as e:
+            raise ConfigError(f"env.flat_top = {env['flat_top']!r}: {e}") from e
     for extra in env.get("observation_extras", []):
         if extra not in OBSERVATION_EXTRAS:
             raise ConfigError(f"env.observation_extras: {extra!r} is not an observation "
