@@ -296,3 +296,6 @@ def test_seam_check_small_grid_and_bad_input(tmp_path, command_text):
         seam_cells(blocks=(2.5,))
     with pytest.raises(UserError, match="TAMSI"):
         seam_cells(approximations=("tamsi",))
+    with pytest.raises(UserError, match="tile size"):
+        seam_cells(tile_size=150.0)
+    assert seam_cells(blocks=(3,), tile_size=36.0, mujoco=False)[-1]["key"].endswith("_36m")

@@ -95,9 +95,10 @@ class Leg:
     knee_upper_limit: float = _check("finite", math.radians(80))
     joint_damping: float = _check("nonnegative", 0.05)  # [N·m·s/rad] viscous (assumed)
     # [N/m] Drake only: the foot spheres' point-contact stiffness (the geometry property
-    # drake:point_contact_stiffness); 0 leaves Drake's default, under which the standing robot's
-    # feet sink 0.15 mm (the plant's penetration_allowance does not change it with the SAP
-    # family of discrete solvers: measured, the same state to the last digit at 1 and 10 mm).
+    # drake:point_contact_stiffness); 0 leaves the plant's default, 1e6 N/m (with Hunt-Crossley
+    # dissipation 50 s/m: read from the scene graph), under which the standing robot's feet sink
+    # 0.15 mm (the plant's penetration_allowance does not change it with the SAP family of
+    # discrete solvers: measured, the same state to the last digit at 1 and 10 mm).
     foot_contact_stiffness: float = _check("nonnegative", 0.0)
 
 

@@ -108,7 +108,8 @@ def cmd_seam_check(args) -> dict:
     return run_seam_check(args.out, args.blocks, arms, args.approximations,
                           mujoco=not args.no_mujoco, duration=args.duration,
                           workers=args.workers, progress=not args.json,
-                          backend=args.backend, address=args.address)
+                          backend=args.backend, address=args.address,
+                          tile_size=args.tile_size)
 
 
 def _seam_text(report, args) -> str:
@@ -296,6 +297,8 @@ def register(add) -> None:
     p.add_argument("--approximations", nargs="+", choices=("lagged", "sap", "similar"),
                    default=["lagged", "sap"], help="Drake's discrete contact approximations")
     p.add_argument("--no-mujoco", action="store_true", help="Drake only")
+    p.add_argument("--tile-size", type=positive_float, default=12.0,
+                   help="[m] the tile's side (its blocks are this over --blocks wide)")
     add_study_options(p, "out/seam_check", duration=10.0)
     p = add("terrain-sweep", cmd_terrain_sweep, "where the limit is: net forward, falls, "
             "swing clearance and block-face contacts of each arm against block height, on "

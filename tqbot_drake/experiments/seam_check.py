@@ -28,9 +28,14 @@ TILE_SEED = 10 ** 9  # the evaluation tiles' stream (the heights are scaled to z
 
 
 def seam_cells(blocks=DEFAULT_BLOCKS, arms=None, approximations=DEFAULT_APPROXIMATIONS,
-               mujoco: bool = True, duration: float = 10.0) -> list[dict]:
+               mujoco: bool = True, duration: float = 10.0,
+               tile_size: float = 12.0) -> list[dict]:
     """One cell per (engine and contact solver, arm, blocks per side). ``arms`` maps a name to
-    a stored prior's name or None (no feedback)."""
+    a stored prior's name or None (no feedback); ``tile_size`` [m] the tile's side (its blocks
+    are tile_size / n wide; the ground is 100 m)."""
+    if not (np.isfinite(tile_size) and 0 < tile_size < 100):
+        raise UserError(f"seam-check: tile size {tile_size} m must lie in (0, 100) m (the "
+                        f"ground's side)")
     arms = {"trot_rough_all": "trot_rough_all"} if arms is None else arms
     blocks = (0, *blocks)  # 0: the flat ground, every ratio's reference
     for n in blocks:
@@ -42,8 +47,9 @@ def seam_cells(blocks=DEFAULT_BLOCKS, arms=None, approximations=DEFAULT_APPROXIM
                             f"of lagged, sap, similar (TAMSI ignores the motors' PD gains)")
     engines = [("drake", a) for a in approximations] + ([("mujoco", None)] if mujoco else [])
     return [dict(key=f"{engine}{'_' + a if a else ''}_{arm}_{n or 'flat'}"
-                     f"{'blocks' if n else ''}", engine=engine,
-                 approximation=a, arm=arm, prior=prior, blocks=int(n), duration=float(duration))
+                     f"{'blocks' if n else ''}{'' if tile_size == 12 else f'_{tile_size:g}m'}",
+                 engine=engine, approximation=a, arm=arm, prior=prior, blocks=int(n),
+                 duration=float(duration), tile_size=float(tile_size))
             for engine, a in engines for arm, prior in arms.items() for n in blocks]
 
 
@@ -56,7 +62,8 @@ def run_seam_cell(cell) -> dict:
     from tqbot_drake.scenario import load_scenario
     plant = (f"\nplant: {{discrete_contact_approximation: {cell['approximation']}}}"
              if cell["approximation"] else "")
-    tile = f"terrain: {{blocks_per_side: {cell['blocks']}}}" if cell["blocks"] else ""
+    tile = (f"terrain: {{blocks_per_side: {cell['blocks']}, tile_size: "
+            f"{cell.get('tile_size', 12.0)}}}" if cell["blocks"] else "")
     scenario = load_scenario(data=f"physics: {{engine: {cell['engine']}, loop: fast}}\n"
                                   f"{tile}{plant}")
     config = load_config(data=f"env: {{episode_s: {cell['duration']}, start_range: 0.0, "
@@ -80,10 +87,11 @@ def run_seam_cell(cell) -> dict:
 def run_seam_check(out="out/seam_check", blocks=DEFAULT_BLOCKS, arms=None,
                    approximations=DEFAULT_APPROXIMATIONS, mujoco: bool = True,
                    duration: float = 10.0, workers: int = 2, progress: bool = True,
-                   backend: str = "local", address: str | None = None) -> dict:
+                   backend: str = "local", address: str | None = None,
+                   tile_size: float = 12.0) -> dict:
     """Runs the cells not already finished under ``out``; writes ``seam_check.json`` (the
     rows, each with its net forward over the flat ground's, same engine, solver and arm)."""
-    cells = seam_cells(blocks, arms, approximations, mujoco, duration)
+    cells = seam_cells(blocks, arms, approximations, mujoco, duration, tile_size)
     rows, computed, reused = run_study(out, cells, run_seam_cell, workers=workers,
                                        backend=backend, address=address, progress=progress,
                                        desc="seam check")
@@ -92,7 +100,8 @@ def run_seam_check(out="out/seam_check", blocks=DEFAULT_BLOCKS, arms=None,
     for r in rows:
         flat = single.get((r["engine"], r["approximation"], r["arm"]))
         r["forward_over_flat"] = (r["net_forward_m"] / flat if flat and flat > 0 else None)
-    report = dict(duration_s=duration, blocks=list(blocks), approximations=list(approximations),
+    report = dict(duration_s=duration, tile_size_m=tile_size, blocks=list(blocks),
+                  approximations=list(approximations),
                   computed=computed, reused=reused, rows=rows)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
