@@ -51,6 +51,34 @@ def test_terrain_heights_in_range_seeded_and_distinct(small_scenario):
     assert np.array_equal(a, b) and not np.allclose(a, c)
 
 
+def test_redrawn_blocks_are_where_the_contact_sees_them():
+    """`RoughTerrain.set_heights` must move what the plant's contact uses, not only what the
+    inspector reports: after a redraw, the scene graph's signed distance from points above
+    three blocks is their new top's, and the world pose equals the inspector's (Drake 1.51.1
+    moves neither an anchored geometry's contact nor its world pose when ChangeShape is given
+    a new pose: the blocks keep their pose, their height sets their top)."""
+    from tqbot_drake.station import find_rough_terrain, make_station
+    scenario = load_scenario(data="terrain: {kind: rough, tile_size: 3.0, blocks_per_side: 12}")
+    station = make_station(scenario)
+    context = station.CreateDefaultContext()
+    rough = find_rough_terrain(station, scenario)
+    scene_graph = station.GetSubsystemByName("scene_graph")
+    query_port = station.GetOutputPort("plant.geometry_query")
+    new = -block_heights(scenario.terrain, 0)  # every block moves (mirrored heights)
+    rough.set_heights(scene_graph, context, new)
+    query = query_port.Eval(context)
+    inspector = query.inspector()
+    for i, j in ((0, 0), (5, 7), (11, 3)):
+        g = rough.geometry_ids[i * 12 + j]
+        np.testing.assert_allclose(query.GetPoseInWorld(g).translation(),
+                                   inspector.GetPoseInFrame(g).translation(), atol=1e-12)
+        c = -1.5 + 0.125 + 0.25 * np.array([i, j])
+        above = [d for d in query.ComputeSignedDistanceToPoint([c[0], c[1], 0.2])
+                 if d.id_G == g]
+        assert above and above[0].distance == pytest.approx(0.2 - new[i, j], abs=1e-9)
+        assert rough.height_at(np.array([c]))[0] == new[i, j]
+
+
 def test_the_start_lift_sees_blocks_wider_than_its_window():
     """A tile of 4 × 4 blocks of 3 m has no block centre within 0.75 m of the tile's centre:
     the start lift reads the blocks there (it read the flat ground 5 cm below, and the robot

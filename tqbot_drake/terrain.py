@@ -6,14 +6,20 @@ origin. Anchored geometries live in their own broad-phase tree and anchored–an
 never tested, so the blocks cost little beyond the robot's own queries.
 
 New terrain needs no new diagram: `RoughTerrain.set_heights(scene_graph, context, heights)`
-moves the blocks through `SceneGraph.ChangeShape(context, ...)` (proximity role only; what
-Meshcat drew at build time is unchanged). What it costs, measured here (one run each): one
-call grows with the number of anchored geometries (120 µs per block with 144 blocks, 900 µs
-with 2304), so redrawing a 48 × 48 tile takes about 2 s. The learning envs therefore start
-each episode at a random place and heading on their tile and redraw it every few episodes
-(`tqbot_drake.rl.env`). One tile per plant: a second one (a pool of prebuilt tiles) took the
-plant's build from 2.6 s to 60 s and its context 14 s to create — the plant filters
-collisions between every pair of geometries on the world body (measured).
+reshapes the blocks through `SceneGraph.ChangeShape(context, ...)` (proximity role only; what
+Meshcat drew at build time is unchanged). Each block keeps the pose it was registered with —
+its centre at `block_centre_z`, below every possible top — and its height sets its top: H = 2
+(h − z_c). *Not* its pose: in Drake 1.51.1, `ChangeShape` with a new pose for an anchored
+geometry updates the inspector's X_FG but not the world pose the proximity engine and the
+plant's contact use (measured 2026-12-22: a box "moved" 20 cm up reports no penetration with a
+sphere 10 cm inside it), so until then every Drake env walked on the tile it was built with,
+whatever it redrew or scaled (`tests/test_rl.py` holds the fix). What it costs, measured here
+(one run each): one call grows with the number of anchored geometries (120 µs per block with
+144 blocks, 900 µs with 2304), so redrawing a 48 × 48 tile takes about 2 s. The learning envs
+therefore start each episode at a random place and heading on their tile and redraw it every
+few episodes (`tqbot_drake.rl.env`). One tile per plant: a second one (a pool of prebuilt
+tiles) took the plant's build from 2.6 s to 60 s and its context 14 s to create — the plant
+filters collisions between every pair of geometries on the world body (measured).
 
 Block tops are at z = h with h uniform in ``[-height_range, height_range]``, a pure function of
 the tile's seed (`block_heights`). The flat ground under and around the tile sits at
@@ -30,6 +36,19 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import CoulombFriction
 
 BLOCK_DEPTH = 0.5  # [m] each block's height below its top face (any value deeper than 2·range)
+
+
+def block_centre_z(terrain) -> float:
+    """[m] Where every Drake block's centre stays: half a `BLOCK_DEPTH` below the lowest top
+    (``-height_range``), so a block of top h is a box of height 2 (h − z_c) ≥ BLOCK_DEPTH."""
+    return -terrain.height_range - BLOCK_DEPTH / 2
+
+
+def _block_box(b: float, top: float, centre_z: float) -> Box:
+    if not top > centre_z:
+        raise ValueError(f"a block's top {top} m must lie above its centre {centre_z} m "
+                         f"(terrain heights below -height_range - BLOCK_DEPTH / 2)")
+    return Box(b, b, 2.0 * (top - centre_z))
 _SEED_SALT = 0x7E44A1  # separates terrain random streams from other uses of the same seed
 
 
@@ -100,12 +119,12 @@ class RoughTerrain:
                              f"got shape {heights.shape}")
         context = scene_graph.GetMyMutableContextFromRoot(root_context)
         b = self.terrain.tile_size / n
-        box = Box(b, b, BLOCK_DEPTH)
-        c = block_centres(self.terrain)
+        centre = block_centre_z(self.terrain)
         for k, geometry_id in enumerate(self.geometry_ids):
             i, j = divmod(k, n)
-            scene_graph.ChangeShape(context, self.source_id, geometry_id, box, RigidTransform(
-                [c[i], c[j], heights[i, j] - BLOCK_DEPTH / 2]))
+            # the shape alone: a new pose would not reach the contact (module docstring)
+            scene_graph.ChangeShape(context, self.source_id, geometry_id,
+                                    _block_box(b, heights[i, j], centre))
         self.heights = heights
 
     def height_at(self, xy) -> np.ndarray:
@@ -205,8 +224,9 @@ def add_rough_terrain(plant, terrain, friction: CoulombFriction,
     for i in range(n):
         for j in range(n):
             h = heights[i, j]
-            X = RigidTransform([c[i], c[j], h - BLOCK_DEPTH / 2])
-            ids.append(plant.RegisterCollisionGeometry(world, X, Box(b, b, BLOCK_DEPTH),
+            centre = block_centre_z(terrain)
+            X = RigidTransform([c[i], c[j], centre])
+            ids.append(plant.RegisterCollisionGeometry(world, X, _block_box(b, h, centre),
                                                        f"block_{i}_{j}", friction))
     if visual:
         obj, mtl = tile_mesh(terrain, heights)
@@ -219,7 +239,7 @@ def add_rough_terrain(plant, terrain, friction: CoulombFriction,
 
 
 __all__ = ["RoughTerrain", "add_rough_terrain", "block_heights", "block_centres", "tile_mesh",
-           "max_height_near", "BLOCK_DEPTH"]
+           "max_height_near", "BLOCK_DEPTH", "block_centre_z"]
 
 
 def add_ground(plant, scenario, visual: bool = True):
