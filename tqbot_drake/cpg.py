@@ -195,9 +195,7 @@ class Gait:
         ``flat_top`` (a number or per leg; the other oscillators keep theirs), e.g.
         ``{"knee": 3.0}``."""
         name = name or f"{self.name}_flat_top"
-        given = _per_joint(sharpness, name, "flat_top")
-        if np.any(given < 0):
-            raise GaitError(f"gait {name}: flat_top sharpness must be ≥ 0 (0: the cosine)")
+        given = _flat_top(sharpness, name)
         marks = {key: ({leg: 1.0 for leg in value} if isinstance(value, dict) else 1.0)
                  for key, value in sharpness.items()}
         given_here = _per_joint(marks, name, "flat_top") > 0
@@ -231,6 +229,15 @@ def _per_joint(table, name, where) -> np.ndarray:
                 values[group[LEGS.index(leg)]] = _number(v, name, f"{where}.{key}.{leg}")
         else:
             values[group] = _number(value, name, f"{where}.{key}")
+    return values
+
+
+def _flat_top(table, name) -> np.ndarray:
+    """The 16 flat-top sharpnesses of a ``flat_top`` table (`_per_joint`), each ≥ 0."""
+    values = _per_joint(table, name, "flat_top")
+    if np.any(values < 0):
+        raise GaitError(f"gait {name}: flat_top sharpness must be ≥ 0 (0: the cosine), got "
+                        f"{values[values < 0].tolist()}")
     return values
 
 
@@ -296,11 +303,8 @@ def gait_from_dict(data: dict, name: str = "?") -> Gait:
     v_st = np.full(NUM_OSCILLATORS, f_st)
     v_sw = np.full(NUM_OSCILLATORS, f_sw)
     v_st[:4] = v_sw[:4] = cycle  # reference and spine: no stance/swing
-    flat_top = _per_joint(data.get("flat_top", {}), name, "flat_top")
-    if np.any(flat_top < 0):
-        raise GaitError(f"gait {name}: flat_top sharpness must be ≥ 0 (0: the cosine), got "
-                        f"{flat_top[flat_top < 0].tolist()}")
-    return Gait(name, r_st, r_sw, offset, phase_lag, v_st, v_sw, mu, flat_top)
+    return Gait(name, r_st, r_sw, offset, phase_lag, v_st, v_sw, mu,
+                _flat_top(data.get("flat_top", {}), name))
 
 
 def load_gait(name_or_path: str | Path) -> Gait:

@@ -95,10 +95,10 @@ def run_seam_check(out="out/seam_check", blocks=DEFAULT_BLOCKS, arms=None,
     rows, computed, reused = run_study(out, cells, run_seam_cell, workers=workers,
                                        backend=backend, address=address, progress=progress,
                                        desc="seam check")
-    single = {(r["engine"], r["approximation"], r["arm"]): r["net_forward_m"]
+    on_flat = {(r["engine"], r["approximation"], r["arm"]): r["net_forward_m"]
               for r in rows if r["blocks"] == 0}
     for r in rows:
-        flat = single.get((r["engine"], r["approximation"], r["arm"]))
+        flat = on_flat.get((r["engine"], r["approximation"], r["arm"]))
         r["forward_over_flat"] = (r["net_forward_m"] / flat if flat and flat > 0 else None)
     report = dict(duration_s=duration, tile_size_m=tile_size, blocks=list(blocks),
                   approximations=list(approximations),

@@ -94,8 +94,7 @@ def actor_observation(measured, attitude, angular_velocity, phases, previous_act
     the body rate, cos and sin of the hips' phases, the previous action, the command, the
     extras. One compiled call (`_actor_observation_kernel`: the envs build it every policy
     step; tests hold it to this formula)."""
-    tail = np.concatenate([previous_action, command, *extras]) if len(extras) else \
-        np.concatenate([previous_action, command])
+    tail = np.concatenate([previous_action, command, *extras])
     out = np.empty(2 * NUM_ACTUATORS + 13 + tail.size)
     _actor_observation_kernel(np.asarray(measured, dtype=float),
                               np.asarray(attitude, dtype=float),
