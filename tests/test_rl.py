@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 gym = pytest.importorskip("gymnasium")
 torch = pytest.importorskip("torch")
@@ -336,6 +337,44 @@ def test_train_then_resume_continues_the_same_run(trained):
                              ckpt["optimizer_state_dict"]["state"].values())
     assert steps(final) == 2 * steps(after_2)
     assert (out / "config.yaml").exists() and list(out.glob("events.out.tfevents*"))
+
+
+def test_init_from_fine_tunes_a_run_under_a_new_configuration(trained, tmp_path):
+    """--init-from: a new run (another reward, another seed) starts from the source's actor
+    and critic — its observation normaliser keeps counting from the source's samples — with
+    a fresh optimiser at iteration 0, and records where it came from."""
+    from tqbot_drake.rl.training import train
+    source_dir = trained[0]
+    source = torch.load(source_dir / "model_latest.pt", weights_only=False)
+    config = load_config(data=FAST)
+    config["env"]["rewards"]["feedback"]["termination"] = -150.0
+    out = tmp_path / "fine"
+    summary = train("feedback-offset", out, envs=2, workers=1, iterations=1, config=config,
+                    scenario_yaml=SMALL_TILE, progress=False, seed=1, init_from=source_dir)
+    tuned = torch.load(out / "model_latest.pt", weights_only=False)
+    assert tuned["iter"] == 0 and summary["env_steps"] == 2 * 4
+    for part in ("actor_state_dict", "critic_state_dict"):
+        count = "obs_normalizer.count"
+        assert int(tuned[part][count]) == int(source[part][count]) + summary["env_steps"]
+        drift = max(float((tuned[part][k] - source[part][k]).abs().max())
+                    for k in source[part] if not k.startswith("obs_normalizer"))
+        assert drift < 0.05  # one update away from the source (another seed's init is not)
+    steps = max(float(s["step"]) for s in tuned["optimizer_state_dict"]["state"].values())
+    assert steps == max(float(s["step"]) for s in
+                        source["optimizer_state_dict"]["state"].values()) / 4  # 1 of 4 its.
+    record = yaml.safe_load((out / "config.yaml").read_text())["init_from"]
+    assert record["iteration"] == 3 and record["env_steps"] == source["infos"][
+        "history_tail"]["env_steps"]
+    assert record["checkpoint"].endswith("model_latest.pt")
+    with pytest.raises(ConfigError, match="trains feedback-offset, not spine-trot"):
+        train("spine-trot", tmp_path / "other", envs=2, iterations=1, progress=False,
+              init_from=source_dir)
+    with pytest.raises(ConfigError, match="--init-from starts a new run"):
+        train("feedback-offset", out, iterations=1, resume=True, init_from=source_dir,
+              progress=False)
+    with pytest.raises(FileNotFoundError, match="no PPO checkpoint"):
+        train("feedback-offset", tmp_path / "x", iterations=1, init_from=tmp_path / "none",
+              progress=False)
 
 
 def test_policy_leafsystem_equals_forward_pass_and_the_env(trained, small_scenario):

@@ -309,11 +309,17 @@ def export_checkpoint(checkpoint, out: Path | None = None) -> Path:
 def train(task: str, out: str | Path, *, envs: int = 2, workers: int = 1, iterations: int = 10,
           config: dict | None = None, config_path: str | None = None, resume: bool = False,
           backend: str = "local", address: str | None = None, seed: int = 0,
-          scenario_yaml: str | None = None, progress: bool = True, max_wall_s: float | None = None):
+          scenario_yaml: str | None = None, progress: bool = True, max_wall_s: float | None = None,
+          init_from: str | Path | None = None):
     """Trains `task` for `iterations` more PPO iterations; returns the summary dict.
 
     With `resume` the run in `out` continues from ``model_latest.pt`` with the configuration
-    saved there (a different `config` or `config_path` is refused).
+    saved there (a different `config` or `config_path` is refused). `init_from` (a PPO run
+    folder or checkpoint of the same task and observation) starts a new run in `out` from
+    that run's actor and critic (its observation normalisers and action std included; a fresh
+    optimiser, iteration 0) under this run's own configuration and scenario: fine-tuning,
+    e.g. with another reward or on the other engine. It is recorded in ``config.yaml``
+    (``init_from``: the source, its iteration and env steps).
     """
     # Deferred: torch (the optional [rl] extras).
     import torch
@@ -321,14 +327,18 @@ def train(task: str, out: str | Path, *, envs: int = 2, workers: int = 1, iterat
     torch.set_num_threads(1)
     out = Path(out)
     saved = out / "config.yaml"
+    if init_from is not None and resume:
+        raise ConfigError("--init-from starts a new run; --resume continues one: pass one")
     config, run = run_configuration(task, out, config, config_path, resume, CHECKPOINT)
+    source = _init_source(init_from, task) if init_from is not None else None
     if run is not None:
         seed, envs, scenario_yaml = run["seed"], run["envs"], run["scenario"]
     else:
         out.mkdir(parents=True, exist_ok=True)
-        write_text_atomic(saved, yaml.safe_dump(dict(
-            task=task, seed=seed, envs=envs, scenario=scenario_yaml, config=config),
-            sort_keys=False))
+        record = dict(task=task, seed=seed, envs=envs, scenario=scenario_yaml, config=config)
+        if source is not None:
+            record["init_from"] = source["record"]
+        write_text_atomic(saved, yaml.safe_dump(record, sort_keys=False))
     task_spec = make_task(task, config)
     if iterations < 0:
         raise ConfigError(f"iterations must not be negative, got {iterations}")
@@ -349,6 +359,8 @@ def train(task: str, out: str | Path, *, envs: int = 2, workers: int = 1, iterat
         if resume:
             runner.load(str(out / CHECKPOINT))
             runner.current_learning_iteration += 1
+        elif source is not None:
+            _load_init(runner, source)
         elif config["env"].get("prior_feedback") is not None:
             zero_last_layer(runner.alg.get_policy(), task_spec.num_actions)
         infos = dict(task=task, config=config, num_actions=task_spec.num_actions,
@@ -361,6 +373,40 @@ def train(task: str, out: str | Path, *, envs: int = 2, workers: int = 1, iterat
         env.close() if collector is None else collector.close()
     write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def _init_source(init_from, task: str) -> dict:
+    """The checkpoint `train(init_from=...)` starts from, checked: {data, path, record}."""
+    # Deferred: torch (the optional [rl] extras).
+    import torch
+    path = Path(init_from)
+    if path.is_dir():
+        path = path / CHECKPOINT
+    if not path.is_file():
+        raise FileNotFoundError(f"--init-from: no PPO checkpoint at {path}")
+    try:
+        data = torch.load(path, weights_only=False, map_location="cpu")
+    except Exception as e:  # noqa: BLE001 — torch raises many types for a bad file
+        raise ConfigError(f"--init-from: {path} is not a readable torch checkpoint: {e}") from e
+    info = data.get("infos") if isinstance(data, dict) else None
+    if not isinstance(info, dict) or "task" not in info or "actor_state_dict" not in data:
+        raise ConfigError(f"--init-from: {path} is not a tqbot PPO checkpoint")
+    if info["task"] != task:
+        raise ConfigError(f"--init-from: {path} trains {info['task']}, not {task}")
+    tail = info.get("history_tail", {})
+    record = dict(checkpoint=str(path), iteration=int(data.get("iter", tail.get("iteration", -1))),
+                  env_steps=int(tail.get("env_steps", 0)))
+    return dict(data=data, path=path, record=record,
+                observation_sizes=info.get("observation_sizes"))
+
+
+def _load_init(runner, source: dict) -> None:
+    """Loads `source`'s actor and critic into `runner` (not its optimiser or iteration)."""
+    try:
+        runner.alg.load(source["data"], {"actor": True, "critic": True}, True)
+    except RuntimeError as e:  # a state dict of other shapes
+        raise ConfigError(f"--init-from: {source['path']} does not fit this run's networks "
+                          f"(its observation sizes {source['observation_sizes']}): {e}") from e
 
 
 def _learn(runner, env, collector, cfg, iterations, out, infos, progress, num_actions,
