@@ -1,41 +1,30 @@
-# Issue 29, PPO in Drake on the moving tiles (after the terrain fix of 2026-12-22 Drake's
-# blocks move, so a Drake run finally sees the curriculum's heights and many tiles):
-# residual on the trot_rough_all prior as configs/feedback_full_ppo.yaml (69 actions with the
-# swing ones, stance weights and foot contacts observed, the actor's last layer zeroed:
-# iteration 0 is the prior), at 1 ms, the evaluation's step.
-#
-# The reward changed from the default's: with it, the prior's per-step penalties (the yaw
-# rate's alone -4.38 per 20 s episode against +0.36 of forward progress, measured in
-# experiment 3) outweigh the progress in almost every step, so only_positive_rewards clips
-# nearly every step to 0 (the prior's mean return 0.127 where its terms sum to -4.67): the
-# gradient then sees only rare steps. Here the return is the episode's net forward, small
-# rate penalties, 1 per fall, nothing clipped (the terms stay below the progress: falling
-# early does not pay).
+# Issue 29: feedback_full (PPO on MuJoCo, 347,136 steps; configs/feedback_full_ppo.yaml)
+# fine-tuned in Drake at 1 ms, the evaluation's engine and step, on the moving tiles (Drake's
+# blocks move since the terrain fix of 2026-12-22). The policy walks +1.157 m in 20 s on
+# experiment 3's 50 held-out ±5 cm episodes in Drake (its prior +0.365) but falls in 22 (the
+# prior 6); fine-tuned on MuJoCo for fewer falls (configs/feedback_full_ppo_finetune.yaml) it
+# fell as often in Drake and went less far. Here: the same actions, observations and reward
+# but a fall costs 3 (dt·150) instead of 1, the curriculum from ±4 cm (the evaluation's
+# heights), and the exploration's std held at most 0.3 (the source ended at 0.27; on MuJoCo
+# it grew to 0.64 and the training episodes fell again).
+# 16 envs: a Drake env on the 48 x 48 tile holds ~1 GB (docs/speed.md); 32 did not fit here.
+# With domain randomisation on (--scenario configs/randomized_fast.yaml) 94 % of the training
+# episodes fell (mean 6.7 s long; 252 iterations, 96,768 steps, 861 s; stopped): Drake with
+# randomised friction, payload, PD strength and latency is much harsher for this policy than
+# MuJoCo was (there its episodes averaged 12 s at the end). This run is without it, as evaluated:
 # tqbot train --task feedback-full --algorithm ppo --config configs/feedback_full_ppo_drake.yaml \
-#     --engine drake --scenario configs/randomized_fast.yaml --envs 32 --workers 2 \
-#     --iterations 100000 --max-wall 5400 --out out/train/feedback_full_drake
+#     --init-from policies/feedback_full --engine drake \
+#     --scenario configs/plain_fast.yaml --envs 16 --workers 2 --iterations 100000 \
+#     --max-wall 1800 --out out/train/feedback_full_drake
 env:
   prior: trot_rough_all
   observation_extras: [stance_weight, foot_contact]
-  # the evaluation's heights: from ±4 cm, up after a 0.3 m episode without a fall
   curriculum: {enabled: true, levels: 5, start_level: 4, promote_forward_m: 0.3}
-  only_positive_rewards: false
   rewards:
     feedback:
-      forward_velocity: 1.0
-      yaw_rate: -0.02
-      roll_pitch_rate: -0.02
-      vertical_velocity: -0.005
-      joint_acceleration: -2.5e-7
-      feet_air_time: 0.0
-      action_rate: -0.005
-      body_collision: -1.0
-      termination: -50.0
+      termination: -150.0
 ppo:
   num_steps_per_env: 24
   actor:
-    distribution_cfg: {class_name: GaussianDistribution, init_std: 0.2, std_type: scalar}
-  algorithm:
-    schedule: adaptive
-    learning_rate: 0.0003
-    desired_kl: 0.01
+    distribution_cfg: {class_name: GaussianDistribution, init_std: 0.2, std_type: scalar,
+                       std_range: [0.05, 0.3]}

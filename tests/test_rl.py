@@ -150,6 +150,12 @@ def test_tasks_and_config_errors():
         load_config(data="env: {rewards: {feedback: {bogus: 1.0}}}")
     with pytest.raises(ConfigError, match="env.polcy_rate_hz is not a learning"):
         load_config(data="env: {polcy_rate_hz: 50}")
+    std = "ppo: {actor: {distribution_cfg: {std_range: %s}}}"
+    assert load_config(data=std % "[0.05, 0.3]")["ppo"]["actor"]["distribution_cfg"][
+        "std_range"] == [0.05, 0.3]
+    for bad in ("[0.3, 0.1]", "[0, 0.3]", "[0.1]", "0.3"):
+        with pytest.raises(ConfigError, match="distribution_cfg.std_range"):
+            load_config(data=std % bad)
 
 
 def test_flat_top_config_shapes_the_tasks_gait_and_is_checked():

@@ -56,7 +56,7 @@ from tqbot_drake.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent.parent
 POLICIES = ROOT / "policies"
-FEEDBACK_POLICIES = ("feedback_offset", "feedback_amplitude", "feedback_all")
+FEEDBACK_POLICIES = ("feedback_offset", "feedback_amplitude", "feedback_all", "feedback_full")
 SPINE_POLICIES = ("spine_walk", "spine_trot", "spine_pace", "spine_bound")
 SEARCH_TERRAIN_SEED = 5 * 10 ** 8  # neither training (1000·seed + i) nor evaluation (1e9)
 OFFSET_GROUPS = {"spine_pitch": [1], "shoulders": [3, 4, 5, 6], "front_hips": [7, 9],
@@ -564,7 +564,8 @@ TRAIN_BUDGET_S = {"feedback": 900.0, "spine": 540.0}  # the shipped policies' wa
 
 def train_policies(names, root: Path, max_wall_s: float, workers: int = 2) -> list[dict]:
     """Trains each named policy afresh from its shipped ``config.yaml`` (its learner, config,
-    seed and env count) into ``root/<name>`` for ``max_wall_s`` each; a killed run resumes."""
+    seed, env count and scenario; a fine-tuned PPO run from the checkpoint it records as
+    ``init_from``) into ``root/<name>`` for ``max_wall_s`` each; a killed run resumes."""
 
     # Deferred: rsl_rl (the optional [rl] extras); pydrake (not on the robot's computer).
     from tqbot_drake.rl.training import CHECKPOINT, train
@@ -583,9 +584,13 @@ def train_policies(names, root: Path, max_wall_s: float, workers: int = 2) -> li
                                  scenario_yaml=None if resume else saved.get("scenario")))
             continue
         resume = (folder / CHECKPOINT).exists()
+        # a fine-tuned run starts again from the run it was fine-tuned from, on its scenario
+        init_from = None if resume else (saved.get("init_from") or {}).get("checkpoint")
         done.append(train(saved["task"], folder, envs=saved["envs"], workers=workers,
                           iterations=10 ** 6, config=None if resume else saved["config"],
-                          seed=saved["seed"], resume=resume, max_wall_s=max_wall_s))
+                          seed=saved["seed"], resume=resume, max_wall_s=max_wall_s,
+                          scenario_yaml=None if resume else saved.get("scenario"),
+                          init_from=init_from))
     return done
 
 

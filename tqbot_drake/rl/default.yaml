@@ -135,7 +135,11 @@ ppo:                            # rsl-rl-lib's OnPolicyRunner configuration (SPE
     obs_normalization: true
     # init_std 0.5 (thesis: 1.0): measured, with 1.0 on actions bounded to [-1, 1] the policy's
     # std was still 1.01 after 387 iterations (the exploratory feedback_offset run) — mostly noise.
-    distribution_cfg: {class_name: GaussianDistribution, init_std: 0.5, std_type: scalar}
+    # std_range: the learned std is clamped to [low, high] where it is used (rsl-rl's default
+    # range, i.e. unbounded; measured: fine-tuning feedback_full on MuJoCo its std
+    # grew 0.28 -> 0.64 in 1,200 iterations while the training episodes' falls went 0.18 -> 0.79).
+    distribution_cfg: {class_name: GaussianDistribution, init_std: 0.5, std_type: scalar,
+                       std_range: [1.0e-6, 1.0e+6]}
   critic:
     class_name: MLPModel
     hidden_dims: [512, 256, 128]

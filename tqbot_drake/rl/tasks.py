@@ -430,6 +430,12 @@ def check_config(config: dict) -> None:
         if extra not in OBSERVATION_EXTRAS:
             raise ConfigError(f"env.observation_extras: {extra!r} is not an observation "
                               f"(known: {', '.join(OBSERVATION_EXTRAS)})")
+    std_range = config["ppo"]["actor"].get("distribution_cfg", {}).get("std_range")
+    if std_range is not None and (not isinstance(std_range, list) or len(std_range) != 2
+                                  or not all(_is_number(v) for v in std_range)
+                                  or not 0 < std_range[0] <= std_range[1]):
+        raise ConfigError(f"ppo.actor.distribution_cfg.std_range = {std_range!r} must be "
+                          "[low, high] with 0 < low ≤ high")
     for gait, value in env["commands"].items():
         if (not isinstance(value, list) or len(value) != 2
                 or not all(_is_number(v) for v in value) or not 0 <= value[0] <= value[1]):
