@@ -278,23 +278,32 @@ def export_actor(actor, path: Path, infos: dict, iteration: int, env_steps: int)
     save_policy_file(actor.as_jit(), path, metadata)
 
 
-def export_checkpoint(checkpoint, out: Path | None = None) -> Path:
-    """Exports a PPO checkpoint (``model_*.pt``, or a run folder's ``model_latest.pt``) as a
-    policy file (default: ``policy.pt`` beside it); returns its path."""
+def read_checkpoint(checkpoint, label: str = "") -> tuple[Path, dict, dict]:
+    """(path, data, infos) of a PPO checkpoint (``model_*.pt``, or a run folder's
+    ``model_latest.pt``), refused with a clear error when it is missing or not ours;
+    ``label`` prefixes the errors (the option that named it)."""
     # Deferred: torch (the optional [rl] extras).
     import torch
     path = Path(checkpoint)
     if path.is_dir():
         path = path / CHECKPOINT
     if not path.is_file():
-        raise FileNotFoundError(f"no PPO checkpoint at {path}")
+        raise FileNotFoundError(f"{label}no PPO checkpoint at {path}")
     try:
         data = torch.load(path, weights_only=False, map_location="cpu")
     except Exception as e:  # noqa: BLE001 — torch raises many types for a bad file
-        raise ConfigError(f"{path} is not a readable torch checkpoint: {e}") from e
+        raise ConfigError(f"{label}{path} is not a readable torch checkpoint: {e}") from e
     info = data.get("infos") if isinstance(data, dict) else None
     if not isinstance(info, dict) or "task" not in info or "actor_state_dict" not in data:
-        raise ConfigError(f"{path} is not a tqbot PPO checkpoint (written by `tqbot train`)")
+        raise ConfigError(f"{label}{path} is not a tqbot PPO checkpoint (written by "
+                          "`tqbot train`)")
+    return path, data, info
+
+
+def export_checkpoint(checkpoint, out: Path | None = None) -> Path:
+    """Exports a PPO checkpoint (``model_*.pt``, or a run folder's ``model_latest.pt``) as a
+    policy file (default: ``policy.pt`` beside it); returns its path."""
+    path, data, info = read_checkpoint(checkpoint)
     info = dict(info, config=upgrade_config(info["config"]))
     model = build_model(make_models_cfg(info["config"]), "actor", info["observation_sizes"],
                         info["num_actions"])
@@ -377,20 +386,7 @@ def train(task: str, out: str | Path, *, envs: int = 2, workers: int = 1, iterat
 
 def _init_source(init_from, task: str) -> dict:
     """The checkpoint `train(init_from=...)` starts from, checked: {data, path, record}."""
-    # Deferred: torch (the optional [rl] extras).
-    import torch
-    path = Path(init_from)
-    if path.is_dir():
-        path = path / CHECKPOINT
-    if not path.is_file():
-        raise FileNotFoundError(f"--init-from: no PPO checkpoint at {path}")
-    try:
-        data = torch.load(path, weights_only=False, map_location="cpu")
-    except Exception as e:  # noqa: BLE001 — torch raises many types for a bad file
-        raise ConfigError(f"--init-from: {path} is not a readable torch checkpoint: {e}") from e
-    info = data.get("infos") if isinstance(data, dict) else None
-    if not isinstance(info, dict) or "task" not in info or "actor_state_dict" not in data:
-        raise ConfigError(f"--init-from: {path} is not a tqbot PPO checkpoint")
+    path, data, info = read_checkpoint(init_from, "--init-from: ")
     if info["task"] != task:
         raise ConfigError(f"--init-from: {path} trains {info['task']}, not {task}")
     tail = info.get("history_tail", {})
@@ -478,5 +474,5 @@ def _learn(runner, env, collector, cfg, iterations, out, infos, progress, num_ac
                 final_mean_reward=last.get("mean_reward"), checkpoint=str(out / CHECKPOINT))
 
 
-__all__ = ["train", "export_checkpoint", "export_actor", "zero_last_layer",
+__all__ = ["train", "export_checkpoint", "read_checkpoint", "export_actor", "zero_last_layer",
            "LocalVecEnv", "RayCollector", "save_checkpoint", "episode_log", "CHECKPOINT"]
