@@ -2,8 +2,8 @@
 # ±5 cm (curriculum off), for fewer falls. Last fine-tune (configs/feedback_full_ppo_drake.yaml,
 # curriculum from ±4 cm, a fall costing 3) went further and fell more (+1.587 m, 42 falls of
 # 50): a fall lowered that env's blocks, so the ground was easiest right after a fall. Here
-# every training episode is on the full blocks and a fall costs 5 (dt·250: ~4 episodes of the
-# prior's forward reward).
+# every training episode is on the full blocks and a fall costs 5 (dt·250; the forward reward
+# of an episode is its net forward, so ~14 of the prior's episodes on the held-out tiles, 0.365 m).
 # Tried first with a fall costing 6, the std held at most 0.3 and the default PPO (3e-4, 24
 # steps x 16 envs = 384 samples per update, entropy 0.001): the training episodes' mean length
 # rose 140 -> 470 steps by iteration 100, then fell to 180 by iteration 300 (the std 0.27 ->
