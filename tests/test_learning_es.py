@@ -230,10 +230,18 @@ def test_evaluate_against_the_constant_prior_on_the_same_episodes(tmp_path, smal
     from tqbot_drake.rl.es import train_es
     from tqbot_drake.rl.evaluate import evaluate
     out = tmp_path / "es"
-    train_es("feedback-offset", out, workers=1, iterations=1, config=load_config(data=FAST_ES),
+    # Trained with the terrain curriculum on (from level 1 of 4): the
+    # evaluation must not carry it over (each arm's env would lower its own blocks).
+    with_curriculum = ("env: {start_range: 0.5, prior: constant_offsets, curriculum: "
+                       "{enabled: true, levels: 4, start_level: 1, promote_forward_m: 0.0}}\n"
+                       "es: {population: 3, episodes_per_candidate: 2, episode_s: 0.3}")
+    train_es("feedback-offset", out, workers=1, iterations=1,
+             config=load_config(data=with_curriculum),
              scenario_yaml=SMALL_TILE, progress=False)
     result = evaluate(out, episodes=2, seed=3, scenario=small_scenario, duration=0.3,
                       baseline="constant")
+    for e in result["episodes"]:  # the full blocks in both arms, whatever the training saw
+        assert e["policy"]["terrain_scale"] == e["baseline"]["terrain_scale"] == 1.0
     assert result["baseline_arm"].startswith("constant")
     assert "paired net forward" in command_text("evaluate", result, "--policy", str(out))
     c = result["comparison"]
@@ -250,6 +258,24 @@ def test_evaluate_against_the_constant_prior_on_the_same_episodes(tmp_path, smal
     with pytest.raises(ConfigError, match="no prior file"):
         evaluate(out, episodes=1, seed=3, scenario=small_scenario, duration=0.3,
                  baseline="constant:nothing_here")
+
+
+def test_evaluation_config_turns_the_curriculum_off_and_unpaired_arms_are_refused():
+    from tqbot_drake.rl.evaluate import check_paired, compare_arms, evaluation_config
+    trained = load_config(data="env: {curriculum: {enabled: true, levels: 5, start_level: 2}}")
+    config = evaluation_config(trained)
+    assert config["env"]["curriculum"]["enabled"] is False
+    assert trained["env"]["curriculum"]["enabled"] is True  # a copy: the input is kept
+    episode = dict(forward_m=0.3, distance_m=1.0, fell=False, tile=[7, 0], terrain_scale=1.0,
+                   heading=0.25, command=0.0)
+    compare_arms([episode], [dict(episode, forward_m=0.1)])  # the same ground: compared
+    check_paired([episode], [dict(episode)])
+    with pytest.raises(ValueError, match="episode 0 differs in terrain_scale"):
+        compare_arms([episode], [dict(episode, terrain_scale=0.4)])
+    with pytest.raises(ValueError, match="differs in tile"):
+        check_paired([episode], [dict(episode, tile=[7, 1])])
+    with pytest.raises(ValueError, match="1 episodes against 2"):
+        check_paired([episode], [episode, episode])
 
 
 # -- the curriculum ---------------------------------------------------------------------------

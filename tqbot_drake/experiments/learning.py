@@ -45,6 +45,7 @@ from tqbot_drake.rl.evaluate import (
     aggregate,
     compare_arms,
     episode_reset,
+    evaluation_config,
     evaluation_result,
     plot_evaluation,
     speed_slope,
@@ -77,9 +78,9 @@ def _env(task, terrain_seed, policy, duration, terrain=None, scenario_yaml=None,
     if key not in _ENVS:
         if policy is not None:
             actor = TorchActor(policy)
-            config = copy.deepcopy(actor.metadata["config"])
+            config = evaluation_config(actor.metadata["config"])
         else:
-            config, actor = load_config(), None
+            config, actor = evaluation_config(load_config()), None
         config["env"]["episode_s"] = float(duration)
         if flat_top is not None:  # the cell's gait waveforms over the policy's own
             config["env"]["flat_top"] = copy.deepcopy(flat_top)

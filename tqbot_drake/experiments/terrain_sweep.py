@@ -26,7 +26,7 @@ from tqbot_drake.cells import run_study
 from tqbot_drake.errors import UserError
 from tqbot_drake.experiments.learning import POLICIES, _checkpoint_id, prior_constant
 from tqbot_drake.experiments.stall import _swings, swing_summary
-from tqbot_drake.rl.evaluate import EVAL_TERRAIN_SEED, episode_reset
+from tqbot_drake.rl.evaluate import EVAL_TERRAIN_SEED, episode_reset, evaluation_config
 from tqbot_drake.rl.fast_env import make_env
 from tqbot_drake.rl.policy import TorchActor
 from tqbot_drake.rl.tasks import load_config
@@ -48,10 +48,10 @@ def _env(cell):
         scenario = load_scenario(data=cell["scenario"])
         if cell.get("policy"):
             actor = TorchActor(cell["policy"])
-            config = actor.metadata["config"]
+            config = evaluation_config(actor.metadata["config"])
             task = actor.metadata["task"]
         else:
-            actor, config, task = None, load_config(), "feedback-all"
+            actor, config, task = None, evaluation_config(load_config()), "feedback-all"
         config["env"]["episode_s"] = float(cell["duration"])
         if cell.get("flat_top"):
             config["env"]["flat_top"] = dict(cell["flat_top"])

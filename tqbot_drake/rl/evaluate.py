@@ -25,6 +25,39 @@ EVAL_TERRAIN_SEED = 10 ** 9  # training envs use 1000·seed + i: never this rang
 EPISODES_PER_TILE = 10
 
 
+def evaluation_config(config: dict) -> dict:
+    """A policy's (or a constant arm's) learning configuration made fit for evaluation: a deep
+    copy with the terrain curriculum off, so every episode walks on the tile's full block
+    heights (or on the ``terrain_scale`` its reset sets), whatever the arm did before.
+
+    The curriculum is a training device. Left on, an evaluation env lowers its own blocks after
+    each of its arm's falls (and raises them after its good episodes), so two arms on "the same
+    episodes" walk on different ground, and an arm that falls more is measured on easier
+    blocks. Found 2026-12-24: every shipped or tried policy trained with the curriculum on
+    (``feedback_full``, its fine-tunes, ``feedback_swing_es``) had been evaluated at 0.2-0.8 of
+    the blocks' height against constant arms at the full ±5 cm. `compare_arms` refuses pairs
+    whose ground differs."""
+    config = copy.deepcopy(config)
+    env = config.setdefault("env", {})
+    env["curriculum"] = dict(env.get("curriculum") or {}, enabled=False)
+    return config
+
+
+def check_paired(arm, baseline) -> None:
+    """Raises ValueError unless ``arm`` and ``baseline`` are the same episodes: as many, and
+    each pair on the same tile, block scale, start heading and command (the episode summaries'
+    own record of their ground)."""
+    if len(arm) != len(baseline):
+        raise ValueError(f"paired comparison: {len(arm)} episodes against {len(baseline)}")
+    for i, (a, b) in enumerate(zip(arm, baseline)):
+        for key in ("tile", "terrain_scale", "heading", "command"):
+            if key in a and key in b and a[key] != b[key]:
+                raise ValueError(
+                    f"paired comparison: episode {i} differs in {key} ({a[key]!r} against "
+                    f"{b[key]!r}): the arms did not walk the same episodes (an evaluation env "
+                    "with the terrain curriculum on? see evaluation_config)")
+
+
 def episode_reset(seed: int, i: int, per_tile: int = EPISODES_PER_TILE) -> tuple[int, dict]:
     """(reset seed, reset options) of evaluation episode ``i``: its own start place and
     heading, on tile ``i // per_tile`` of the evaluation stream ``seed``."""
@@ -91,7 +124,8 @@ def tracking(episodes) -> dict | None:
 
 def compare_arms(arm, baseline) -> dict:
     """`paired_difference` of net forward displacement and of travel distance, and the falls
-    of each arm, over the same episodes."""
+    of each arm, over the same episodes (`check_paired`: refused if they are not)."""
+    check_paired(arm, baseline)
     return dict(forward_m=paired_difference(arm, baseline, "forward_m"),
                 distance_m=paired_difference(arm, baseline, "distance_m"),
                 falls=int(sum(e["fell"] for e in arm)),
@@ -155,7 +189,7 @@ def evaluate(policy, episodes: int = 5, terrain: str | None = None, seed: int = 
         raise ConfigError(f"--episodes must be at least 1, got {episodes}")
     path = policy_file(policy)
     _, info = load_policy_file(path)
-    config = copy.deepcopy(info["config"])
+    config = evaluation_config(info["config"])
     if duration is not None:
         if not duration > 0:
             raise ConfigError(f"--duration must be positive, got {duration}")
@@ -189,7 +223,7 @@ def evaluate(policy, episodes: int = 5, terrain: str | None = None, seed: int = 
         if other_info["task"] != info["task"]:
             raise ConfigError(f"--baseline {baseline}: a {other_info['task']} policy, not "
                               f"{info['task']}")
-        other_config = copy.deepcopy(other_info["config"])
+        other_config = evaluation_config(other_info["config"])
         other_config["env"]["episode_s"] = config["env"]["episode_s"]
         base_env = make_env(actor=TorchActor(other), config=other_config, **kwargs)
         external, label = False, str(other)
@@ -255,5 +289,5 @@ def plot_evaluation(result, run_dir: Path, joints_policy, joints_baseline, out: 
 
 
 __all__ = ["evaluate", "aggregate", "plot_evaluation", "paired_difference", "compare_arms",
-           "speed_slope", "tracking",
+           "check_paired", "evaluation_config", "speed_slope", "tracking",
            "evaluation_result", "episode_reset", "EVAL_TERRAIN_SEED", "EPISODES_PER_TILE"]
