@@ -209,7 +209,8 @@ def test_controller_reports_a_bridge_its_own_stall_stopped(scenario, command_tex
 
 
 @pytest.mark.skipif(NO_NETNS is not None, reason=f"no private network namespace: {NO_NETNS}")
-def test_control_after_a_two_second_stall_reports_the_bridge_not_silence(tmp_path):
+def test_control_after_a_two_second_stall_reports_the_bridge_not_silence(tmp_path,
+                                                                         realtime_exclusive):
     """`tqbot bridge --driver sim` and `tqbot control` (text output) as two processes over
     udpm://; the controller is stopped (SIGSTOP) for 2 s mid-walk, then continued. The bridge
     damps and goes passive; the controller ends with exit 1 and one line saying so — no
@@ -344,7 +345,8 @@ def test_bridge_runs_without_pydrake_on_emulated_a1_motors(tmp_path):
 
 
 @pytest.mark.skipif(NO_NETNS is not None, reason=f"no private network namespace: {NO_NETNS}")
-def test_lcm_demo_two_processes_beside_cpu_hogs_on_both_cores(tmp_path, command_text):
+def test_lcm_demo_two_processes_beside_cpu_hogs_on_both_cores(tmp_path, command_text,
+                                                              realtime_exclusive):
     """`tqbot lcm-demo --load 2`: bridge and controller as two processes over udpm:// in a
     private namespace, beside a busy loop on each core, walk the trot as one process does
     with no watchdog trip; the watchdog damps the killed controller within its hold window.
@@ -366,7 +368,10 @@ def test_lcm_demo_two_processes_beside_cpu_hogs_on_both_cores(tmp_path, command_
     # The robot's clock is the bridge's ticks and a late command is held, not fatal: the
     # trot goes where it goes in one process, and nothing trips before the kill.
     assert report["distance_m"] == pytest.approx(report["in_process_distance_m"], rel=0.15)
-    assert report["watchdog_trips_before_kill"] == 0 and report["rejected"] == 0
+    timing = {k: report[k] for k in ("watchdog_trips_before_kill", "rejected", "realtime",
+                                     "control_realtime", "max_command_gap_ms",
+                                     "command_gap_periods", "overruns", "max_tick_late_periods")}
+    assert report["watchdog_trips_before_kill"] == 0 and report["rejected"] == 0, timing
     # After the kill: damping one hold window after the last accepted command, at the
     # bridge's first tick after that deadline. The bridge simulates the robot, so on a busy
     # host its own periods start late (a clean-clone suite beside the hogs, SCHED_FIFO
@@ -386,7 +391,8 @@ def test_lcm_demo_two_processes_beside_cpu_hogs_on_both_cores(tmp_path, command_
 
 
 @pytest.mark.skipif(NO_NETNS is not None, reason=f"no private network namespace: {NO_NETNS}")
-def test_lcm_logger_records_and_logplayer_replays_into_replay_log(tmp_path):
+def test_lcm_logger_records_and_logplayer_replays_into_replay_log(tmp_path,
+                                                                 realtime_exclusive):
     """lcm-logger records a bridge run over udpm://; lcm-logplayer plays it back onto the bus,
     where a second lcm-logger records it; tqbot replay-log reads both alike."""
     import lcm
