@@ -148,6 +148,16 @@ def test_tasks_and_config_errors():
         make_task("feedback-nothing")
     with pytest.raises(ConfigError, match="env.rewards.feedback.bogus is not a reward term"):
         load_config(data="env: {rewards: {feedback: {bogus: 1.0}}}")
+    # A reward set in a file layers over the default's term by term: raising the fall cost
+    # keeps the forward reward (it replaced the whole set once: fine-tunes trained on the fall
+    # cost alone); a weight of 0 drops a term.
+    default = load_config()["env"]["rewards"]["feedback"]
+    raised = load_config(data="env: {rewards: {feedback: {termination: -150.0, "
+                              "yaw_rate: 0.0}}}")["env"]["rewards"]["feedback"]
+    assert raised == dict(default, termination=-150.0, yaw_rate=0.0)
+    assert raised["forward_velocity"] == default["forward_velocity"] == 1.0
+    with pytest.raises(ConfigError, match="env.rewards.feedback must map reward terms"):
+        load_config(data="env: {rewards: {feedback: 1.0}}")
     with pytest.raises(ConfigError, match="env.polcy_rate_hz is not a learning"):
         load_config(data="env: {polcy_rate_hz: 50}")
     std = "ppo: {actor: {distribution_cfg: {std_range: %s}}}"

@@ -199,7 +199,11 @@ def _merge(base: dict, update: dict, path: str) -> dict:
         if key not in base:
             raise ConfigError(f"{name} is not a learning configuration key "
                               f"(known here: {', '.join(map(str, base))})")
-        if isinstance(base[key], dict) and not _is_open(name):
+        if _is_reward_set(name):
+            if not isinstance(value, dict):
+                raise ConfigError(f"{name} must map reward terms to weights, got {value!r}")
+            out[key] = {**base[key], **copy.deepcopy(value)}  # term by term (check_config)
+        elif isinstance(base[key], dict) and not _is_open(name):
             if not isinstance(value, dict):
                 raise ConfigError(f"{name} must be a mapping, got {value!r}")
             out[key] = _merge(base[key], value, name)
@@ -209,8 +213,17 @@ def _merge(base: dict, update: dict, path: str) -> dict:
 
 
 def _is_open(name: str) -> bool:
-    """Mappings whose keys the user may replace whole (reward sets, network blocks)."""
-    return name.startswith("env.rewards.") or name in ("ppo.obs_groups", "env.flat_top")
+    """Mappings whose keys the user may replace whole (network blocks, flat tops)."""
+    return name in ("ppo.obs_groups", "env.flat_top")
+
+
+def _is_reward_set(name: str) -> bool:
+    """``env.rewards.KIND``: a task kind's reward weights, layered term by term over the
+    default's (a term is dropped with weight 0). Until 2026-12-24 a set given in a file replaced
+    the default's whole: a configuration raising the fall cost alone (``termination: -150``)
+    trained on the fall cost alone, without the forward reward (the three fine-tunes of
+    ``feedback_full``, policies/README.md)."""
+    return name.startswith("env.rewards.") and name.count(".") == 2
 
 
 def upgrade_config(config: dict) -> dict:
