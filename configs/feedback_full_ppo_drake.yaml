@@ -1,3 +1,10 @@
+# 2026-12-24: the run this file started (policies/tried/feedback_full_ppo_drake_finetune)
+# trained on the fall cost ALONE: until then a reward set given here replaced the default's
+# whole, so it had no forward reward (its config.yaml shows it). Loaded now, this file layers
+# the fall cost over the default reward, as it meant; to repeat the run as it was, give every
+# other feedback term weight 0. The Drake figures below were measured with the curriculum in the
+# evaluation, void where the run's own curriculum was on (docs/learning.md, "On the full
+# blocks"; feedback_full there: +0.198 m, 41 falls of 50, against the prior's +0.365 m, 6).
 # Issue 29: feedback_full (PPO on MuJoCo, 347,136 steps; configs/feedback_full_ppo.yaml)
 # fine-tuned in Drake at 1 ms, the evaluation's engine and step, on the moving tiles (Drake's
 # blocks move since the terrain fix of 2026-12-22). The policy walks +1.157 m in 20 s on

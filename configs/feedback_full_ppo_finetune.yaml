@@ -1,3 +1,10 @@
+# 2026-12-24: the run this file started (policies/tried/feedback_full_ppo_mujoco_finetune)
+# trained on the fall cost ALONE: until then a reward set given here replaced the default's
+# whole, so it had no forward reward (its config.yaml shows it). Loaded now, this file layers
+# the fall cost over the default reward, as it meant; to repeat the run as it was, give every
+# other feedback term weight 0. The Drake figures below were measured with the curriculum in the
+# evaluation, void where the run's own curriculum was on (docs/learning.md, "On the full
+# blocks"; feedback_full there: +0.198 m, 41 falls of 50, against the prior's +0.365 m, 6).
 # Issue 29: the feedback_full_ppo run (configs/feedback_full_ppo.yaml, 347,136 MuJoCo steps)
 # fine-tuned for fewer falls. After Drake's terrain fix it walks +1.157 m in 20 s on experiment
 # 3's 50 held-out ±5 cm episodes in Drake (its prior +0.365), but falls in 22 of them (the
