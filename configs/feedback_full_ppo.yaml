@@ -5,7 +5,7 @@
 # weight and foot contact; terrain curriculum and domain randomisation on. Evaluated in Drake.
 # tqbot train --task feedback-full --algorithm ppo --config configs/feedback_full_ppo.yaml \
 #     --engine mujoco --scenario configs/randomized.yaml --envs 32 --workers 2 \
-#     --iterations 100000 --max-wall 6000 --out policies/feedback_full
+#     --iterations 100000 --max-wall 6000 --out policies/tried/feedback_full_ppo
 env:
   prior: trot_rough_all
   observation_extras: [stance_weight, foot_contact]

@@ -20,7 +20,7 @@
 # randomised friction, payload, PD strength and latency is much harsher for this policy than
 # MuJoCo was (there its episodes averaged 12 s at the end). This run is without it, as evaluated:
 # tqbot train --task feedback-full --algorithm ppo --config configs/feedback_full_ppo_drake.yaml \
-#     --init-from policies/feedback_full --engine drake \
+#     --init-from policies/tried/feedback_full_ppo --engine drake \
 #     --scenario configs/plain_fast.yaml --envs 16 --workers 2 --iterations 100000 \
 #     --max-wall 1800 --out out/train/feedback_full_drake
 env:

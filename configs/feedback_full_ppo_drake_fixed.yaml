@@ -18,7 +18,7 @@
 # here the updates are smaller and less noisy: twice the rollout (48 steps, 768 samples),
 # a third of the learning rate, no entropy bonus, and the exploration's std at most 0.15.
 # tqbot train --task feedback-full --algorithm ppo --config configs/feedback_full_ppo_drake_fixed.yaml \
-#     --init-from policies/feedback_full --engine drake \
+#     --init-from policies/tried/feedback_full_ppo --engine drake \
 #     --scenario configs/plain_fast.yaml --envs 16 --workers 2 --iterations 100000 \
 #     --max-wall 3300 --out out/train/feedback_full_drake_fixed
 env:

@@ -1,3 +1,6 @@
+# The run of policies/feedback_full (2026-12-24: 1,089,792 steps in 84 min; docs/learning.md,
+# "PPO from the prior on the full blocks"): +0.324 m, 14 falls of 50 on the full blocks against
+# the prior's +0.365 m, 6 falls.
 # Issue 29, after the evaluation fix of 2026-12-24 (every evaluation on the full blocks; before
 # it, runs trained with the curriculum were measured on their own lowered blocks): PPO in Drake
 # at 1 ms on the evaluation's own ground, residual on the trot_rough_all prior from iteration 0
@@ -16,7 +19,7 @@
 # rate 1e-4, no entropy bonus), exploration std 0.1 (at most 0.15) around a prior that walks.
 # tqbot train --task feedback-full --algorithm ppo --config configs/feedback_full_ppo_drake_prior.yaml \
 #     --engine drake --scenario configs/plain_fast.yaml --envs 16 --workers 2 \
-#     --iterations 100000 --max-wall 4800 --out out/train/feedback_full_drake_prior
+#     --iterations 100000 --max-wall 5100 --out out/train/feedback_full_drake_prior
 env:
   prior: trot_rough_all
   observation_extras: [stance_weight, foot_contact]

@@ -11,7 +11,7 @@
 # prior 6). Same actions, observations and reward but a fall costs 3 (dt·150) instead of 1,
 # and the curriculum starts at ±4 cm (level 4 of 5: the evaluation's heights).
 # tqbot train --task feedback-full --algorithm ppo --config configs/feedback_full_ppo_finetune.yaml \
-#     --init-from policies/feedback_full --engine mujoco \
+#     --init-from policies/tried/feedback_full_ppo --engine mujoco \
 #     --scenario configs/randomized.yaml --envs 32 --workers 2 --iterations 100000 \
 #     --max-wall 4500 --out out/train/feedback_full_finetune
 env:

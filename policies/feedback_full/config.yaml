@@ -1,7 +1,7 @@
 task: feedback-full
 seed: 0
-envs: 32
-scenario: "randomization:\n  enabled: true\nphysics:\n  engine: mujoco\n"
+envs: 16
+scenario: "physics:\n  loop: fast\n  engine: drake\n"
 config:
   env:
     policy_rate_hz: 50.0
@@ -66,11 +66,12 @@ config:
     observation_extras:
     - stance_weight
     - foot_contact
+    flat_top: {}
     curriculum:
-      enabled: true
+      enabled: false
       levels: 5
-      start_level: 2
-      promote_forward_m: 0.3
+      start_level: 0
+      promote_forward_m: 0.2
     spine_action_scale:
       offset: 0.15
       amplitude: 0.15
@@ -90,18 +91,18 @@ config:
       - 0.29
     tracking_sigma_sq: 0.01
     feet_air_time_target: 0.3
-    only_positive_rewards: true
+    only_positive_rewards: false
     rewards:
       feedback:
         forward_velocity: 1.0
-        yaw_rate: -0.5
+        yaw_rate: -0.1
         roll_pitch_rate: -0.05
         vertical_velocity: -0.005
         joint_acceleration: -2.5e-07
         feet_air_time: 0.5
         action_rate: -0.005
         body_collision: -1.0
-        termination: -50.0
+        termination: -250.0
       spine:
         velocity_tracking: 1.0
         yaw_rate: -0.5
@@ -130,7 +131,7 @@ config:
       spine: tracking
     fall_penalty_m: 1.0
   ppo:
-    num_steps_per_env: 24
+    num_steps_per_env: 48
     save_interval: 10
     obs_groups:
       actor:
@@ -148,8 +149,11 @@ config:
       obs_normalization: true
       distribution_cfg:
         class_name: GaussianDistribution
-        init_std: 0.2
+        init_std: 0.1
         std_type: scalar
+        std_range:
+        - 0.05
+        - 0.15
     critic:
       class_name: MLPModel
       hidden_dims:
@@ -166,8 +170,8 @@ config:
       gamma: 0.99
       lam: 0.95
       value_loss_coef: 1.0
-      entropy_coef: 0.001
-      learning_rate: 0.0003
+      entropy_coef: 0.0
+      learning_rate: 0.0001
       max_grad_norm: 1.0
       use_clipped_value_loss: true
       schedule: fixed
