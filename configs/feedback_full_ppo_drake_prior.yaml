@@ -8,12 +8,14 @@
 # full ±5 cm walks +0.198 m and falls in 41 of 50 against the prior's +0.365 m and 6).
 # Every training episode on the full blocks (curriculum off). The reward is brought to what the
 # evaluation measures, net forward and falls:
-# - the default's per-episode terms for the prior on these blocks (50 held-out episodes) are
-#   forward +0.39, yaw rate -3.93, roll/pitch rate -0.19, air time -0.23, the rest -0.07: the
-#   yaw-rate penalty (ω_z², weight -0.5) outweighs the progress tenfold, so with legged_gym's
-#   only_positive clipping most steps score 0 and the clipped sum (+0.19) keeps half the
-#   forward signal. Here the yaw rate weighs -0.1 (-0.79 an episode) and nothing is clipped;
-# - a fall costs 5 (dt·250: ~14 of the prior's episodes' net forward, six episodes' worth of
+# - the default's per-episode terms for the prior on these blocks (experiment 3's 50 held-out
+#   episodes, full blocks) are forward +0.366, yaw rate -4.38, roll/pitch rate -0.21, air time
+#   -0.25, the rest -0.08: the yaw-rate penalty (ω_z², weight -0.5) outweighs the progress
+#   twelvefold, and with legged_gym's only_positive clipping an episode's clipped step sum is
+#   +0.25, two thirds of its forward term. Here the yaw rate weighs -0.1 (-0.88 an episode) and
+#   nothing is clipped. (Chosen from the stream-11 evaluation's figures, +0.39 against -3.93,
+#   before that was found to have run the curriculum; the full-block figures say the same.)
+# - a fall costs 5 (dt·250: ~14 of the prior's episodes' net forward, ~3.5 episodes' worth of
 #   every penalty), so ending an episode early never pays (what the clipping was for).
 # Updates small and steady as in feedback_full_ppo_drake_fixed (48 steps × 16 envs, learning
 # rate 1e-4, no entropy bonus), exploration std 0.1 (at most 0.15) around a prior that walks.

@@ -42,12 +42,13 @@ def ray_exclusive():
 @pytest.fixture
 def realtime_exclusive():
     """One test at a time, whichever shard runs it, that starts the bridge and controller as
-    processes asking for real-time scheduling (SCHED_FIFO, granted in CI as root): two such
-    tests in two shards at once put four FIFO loops on two cores, where each may hold off the
-    other's controller past the bridge's hold window, and a watchdog trip that the host made
-    reads as the demo's fault (a clean-clone CI run: one trip before the kill, beside the other
-    shard and two busy loops). The busy loops and the rest of the suite run at normal priority,
-    which is what those tests are about. A file lock held for the test's duration."""
+    processes asking for real-time scheduling (SCHED_FIFO, granted in CI as root). Assumed,
+    not shown: two such tests in two shards at once put four FIFO loops on two cores, where
+    each may hold off the other's controller past the bridge's hold window, and a watchdog trip
+    the host made reads as the demo's fault (what one clean-clone CI run saw: one trip before
+    the kill, beside the other shard and two busy loops; the test passes alone). The busy loops
+    and the rest of the suite run at normal priority, which is what those tests are about. A
+    file lock held for the test's duration."""
     with open(Path(tempfile.gettempdir()) / "tqbot-tests-realtime.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         yield

@@ -230,8 +230,8 @@ def test_evaluate_against_the_constant_prior_on_the_same_episodes(tmp_path, smal
     from tqbot_drake.rl.es import train_es
     from tqbot_drake.rl.evaluate import evaluate
     out = tmp_path / "es"
-    # Trained with the terrain curriculum on (from level 1 of 4): the
-    # evaluation must not carry it over (each arm's env would lower its own blocks).
+    # Trained with the terrain curriculum on (from level 1 of 4): the evaluation must not
+    # carry it over (each arm's env would lower its own blocks).
     with_curriculum = ("env: {start_range: 0.5, prior: constant_offsets, curriculum: "
                        "{enabled: true, levels: 4, start_level: 1, promote_forward_m: 0.0}}\n"
                        "es: {population: 3, episodes_per_candidate: 2, episode_s: 0.3}")

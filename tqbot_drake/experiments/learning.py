@@ -78,9 +78,10 @@ def _env(task, terrain_seed, policy, duration, terrain=None, scenario_yaml=None,
     if key not in _ENVS:
         if policy is not None:
             actor = TorchActor(policy)
-            config = evaluation_config(actor.metadata["config"])
+            config = actor.metadata["config"]
         else:
-            config, actor = evaluation_config(load_config()), None
+            config, actor = load_config(), None
+        config = evaluation_config(config)  # a copy, the curriculum off
         config["env"]["episode_s"] = float(duration)
         if flat_top is not None:  # the cell's gait waveforms over the policy's own
             config["env"]["flat_top"] = copy.deepcopy(flat_top)

@@ -48,10 +48,11 @@ def _env(cell):
         scenario = load_scenario(data=cell["scenario"])
         if cell.get("policy"):
             actor = TorchActor(cell["policy"])
-            config = evaluation_config(actor.metadata["config"])
+            config = actor.metadata["config"]
             task = actor.metadata["task"]
         else:
-            actor, config, task = None, evaluation_config(load_config()), "feedback-all"
+            actor, config, task = None, load_config(), "feedback-all"
+        config = evaluation_config(config)  # a copy, the curriculum off
         config["env"]["episode_s"] = float(cell["duration"])
         if cell.get("flat_top"):
             config["env"]["flat_top"] = dict(cell["flat_top"])
