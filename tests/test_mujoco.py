@@ -272,3 +272,102 @@ def test_only_the_robot_touches_the_world(pair):
     world = np.flatnonzero(m.geom_bodyid == 0)
     assert (m.geom_conaffinity[world] == 1).all() and not m.geom_contype[world].any()
     assert MODEL_NAME == "tqbot"
+
+
+# --- the rough tile: blocks moved after compiling, and the block window ---------------------
+
+ROUGH = "terrain: {kind: rough}\n"
+
+
+def _foot_block_contacts(stepper):
+    """(number of foot–block contacts, the deepest one's penetration [m]) in the data."""
+    r, d = stepper.robot, stepper.data
+    feet, blocks = set(r.foot_geoms.tolist()), set(r.block_geoms.tolist())
+    depths = [-d.contact[k].dist for k in range(d.ncon)
+              if {int(d.contact[k].geom1), int(d.contact[k].geom2)} & feet
+              and {int(d.contact[k].geom1), int(d.contact[k].geom2)} & blocks]
+    return len(depths), max(depths, default=0.0)
+
+
+@pytest.mark.parametrize("window", [0, 12])
+def test_a_block_raised_after_compiling_is_touched_where_it_is(window):
+    """MuJoCo's midphase culls by the bounding boxes compiled from the blocks' first poses: a
+    foot standing on a block raised later found no contact until it sank to the compiled top
+    (mujoco 3.14; every redrawn tile before 2026-12-24). The standing robot on a tile raised
+    4 cm above its compiled heights touches the blocks at their new tops, < 1 mm deep."""
+    scenario = load_scenario(data=ROUGH + f"physics: {{mujoco: {{block_window: {window}}}}}")
+    robot = make_mujoco_robot(scenario)
+    stepper = MujocoStepper(robot, copy.deepcopy(robot.model))
+    heights = stepper.block_heights + 0.04
+    stepper.set_block_heights(heights)
+    np.testing.assert_allclose(stepper.block_heights, heights)
+    # standing just above the highest block under its feet (`MujocoRobot.standing_state`)
+    robot.set_drake_state(stepper.data, robot.standing_state((0.3, -0.2), 0.4, heights))
+    stepper.refresh()
+    for _ in range(400):  # 0.4 s of settling onto the blocks under a zero motor command
+        stepper.step(np.zeros(80))
+    count, depth = _foot_block_contacts(stepper)
+    assert count >= 2, "no foot rests on the raised blocks"
+    assert depth < 1e-3, f"the feet sank {depth * 1e3:.1f} mm into the raised blocks"
+
+
+def test_the_block_window_is_the_tile_around_the_robot():
+    """Every block within W // 2 − 1 blocks of the robot's block is a window geom at that
+    block's centre and height; moving the window one block moves one row of geoms only."""
+    from tqbot_drake.mujoco_model import BlockWindow, window_origin
+    from tqbot_drake.terrain import BLOCK_DEPTH, block_centres
+
+    scenario = load_scenario(data=ROUGH)
+    robot = make_mujoco_robot(scenario)
+    terrain, W = scenario.terrain, robot.block_window
+    assert W == 12 and len(robot.block_geoms) == W * W
+    model = copy.deepcopy(robot.model)
+    window = BlockWindow(robot, model)
+    n, c, b = terrain.blocks_per_side, block_centres(terrain), terrain.tile_size / 48
+    rng = np.random.default_rng(3)
+    for x, y in rng.uniform(-terrain.tile_size / 2, terrain.tile_size / 2, size=(20, 2)):
+        window.follow(x, y)
+        placed = {(round(p[0], 9), round(p[1], 9)): p[2] for p in model.geom_pos[window.geoms]}
+        i0, j0 = window_origin(terrain, W, x, y)
+        i, j = i0 + W // 2, j0 + W // 2
+        reach = W // 2 - 1
+        for ii in range(max(i - reach, 0), min(i + reach, n - 1) + 1):
+            for jj in range(max(j - reach, 0), min(j + reach, n - 1) + 1):
+                z = placed[(round(c[ii], 9), round(c[jj], 9))]
+                assert z == pytest.approx(window.heights[ii, jj] - BLOCK_DEPTH / 2)
+    before = model.geom_pos[window.geoms].copy()
+    x, y = c[20], c[20]
+    window.follow(x, y)
+    before = model.geom_pos[window.geoms].copy()
+    assert window.follow(x + b, y)  # one block on in x
+    moved = np.flatnonzero(np.any(model.geom_pos[window.geoms] != before, axis=1))
+    assert len(moved) == W  # one row of W geoms went to the far side
+    assert not window.follow(x + b + 0.01, y)  # same block: nothing moves
+
+
+def test_the_block_window_walks_the_full_tiles_trajectory():
+    """A trot on a redrawn rough tile with the block window is the trot with every block a
+    geom (both without the midphase), to 1e-9, and the window is the faster model."""
+    from tqbot_drake.experiments.learning import prior_constant
+    from tqbot_drake.rl.evaluate import episode_reset, evaluation_config
+    from tqbot_drake.rl.fast_env import make_env
+    from tqbot_drake.rl.tasks import load_config
+
+    action = np.asarray(prior_constant("trot_rough_all"))
+    paths = {}
+    for window in (0, 12):
+        scenario = load_scenario(
+            data=f"physics: {{engine: mujoco, mujoco: {{block_window: {window}}}}}")
+        env = make_env(task="feedback-all", scenario=scenario,
+                       config=evaluation_config(load_config()), terrain="rough",
+                       terrain_seed=10 ** 9)
+        assert env.model.ngeom < 200 if window else env.model.ngeom > 2304
+        seed, options = episode_reset(0, 3)
+        env.reset(seed=seed, options=options)
+        path = []
+        for _ in range(100):  # 2 s
+            env.step(action)
+            path.append(env.data.qpos[:7].copy())
+        paths[window] = np.array(path)
+    np.testing.assert_allclose(paths[12], paths[0], atol=1e-9)
+    assert np.ptp(paths[0][:, 0]) + np.ptp(paths[0][:, 1]) > 0.02  # it did walk

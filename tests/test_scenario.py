@@ -55,3 +55,10 @@ def test_named_presets():
     fast = load_scenario("fast")
     assert fast.rates.plant_time_step == fast.plant.time_step == 0.002
     assert load_scenario().rates.plant_time_step == 0.001
+
+
+def test_a_block_window_smaller_than_the_robot_is_refused():
+    with pytest.raises(ScenarioError, match=r"physics.mujoco.block_window = 6 .*body_length"):
+        load_scenario(data="physics: {mujoco: {block_window: 6}}")
+    assert load_scenario(data="physics: {mujoco: {block_window: 0}}").physics.mujoco \
+        .block_window == 0

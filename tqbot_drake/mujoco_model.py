@@ -110,7 +110,10 @@ class MujocoRobot:
         cable_winch_q, cable_winch_dof: the wire end's winch joint addresses.
         cable_rest, cable_radius, cable_stiffness, cable_damping: L0, r_w, k, c per end.
         foot_geoms, trunk_geoms: collision geom ids (feet LF, LR, RF, RR; trunk segments).
-        block_geoms: the rough tile's block geom ids, row-major as `tqbot_drake.terrain`.
+        block_geoms: the rough tile's block geom ids: row-major as `tqbot_drake.terrain`
+            (``block_window`` 0), or the window's W × W geoms (`BlockWindow`).
+        block_window: W, the blocks per side of the window that follows the robot
+            (``physics.mujoco.block_window``), or 0 (every block a geom, or no blocks).
     """
 
     scenario: object
@@ -144,6 +147,7 @@ class MujocoRobot:
     foot_geoms: np.ndarray
     trunk_geoms: np.ndarray
     block_geoms: np.ndarray
+    block_window: int
     ground_geom: int
     middle_body: int
     foot_bodies: np.ndarray
@@ -191,19 +195,117 @@ class MujocoRobot:
 
     def set_block_heights(self, model, heights) -> None:
         """Moves the rough tile's blocks to ``heights`` ((n, n) [m]) in ``model`` (MuJoCo
-        keeps geometry in the model: each env's own copy)."""
-        terrain = self.scenario.terrain
-        n = terrain.blocks_per_side
-        heights = np.asarray(heights, dtype=float)
-        if heights.shape != (n, n) or not np.all(np.isfinite(heights)):
-            raise ValueError(f"terrain heights must be a finite ({n}, {n}) array, got shape "
-                             f"{heights.shape}")
+        keeps geometry in the model: each env's own copy). Every block a geom only: with a
+        block window the heights live in the `MujocoStepper`'s `BlockWindow`
+        (`MujocoStepper.set_block_heights`)."""
+        if self.block_window:
+            raise ValueError("this model's blocks are a window that follows the robot "
+                             "(physics.mujoco.block_window): set the heights through its "
+                             "MujocoStepper.set_block_heights")
+        heights = _checked_heights(self.scenario.terrain, heights)
         model.geom_pos[self.block_geoms, 2] = heights.reshape(-1) - BLOCK_DEPTH / 2
 
     def set_foot_friction(self, model, friction: float) -> None:
         """The feet's Coulomb friction (domain randomisation); MuJoCo uses the larger of the
         two geoms' coefficients, so the ground's must not exceed it: both are set."""
         model.geom_friction[self.foot_geoms, 0] = friction
+
+
+# --- the rough tile's blocks as a window that follows the robot ---------------------------
+
+#: Where a window geom with no block of the tile under it waits: its top this far below the
+#: ground plane (which the tile's lowest block top meets), out of any foot's reach.
+HIDDEN_BLOCK_DROP = 1.0  # [m]
+
+
+def block_window_size(scenario) -> int:
+    """W of ``physics.mujoco.block_window`` on the rough tile, 0 where every block is a geom
+    (the setting 0, or a window as large as the tile)."""
+    window = int(scenario.physics.mujoco.block_window)
+    if scenario.terrain.kind != "rough" or window >= scenario.terrain.blocks_per_side:
+        return 0
+    return window
+
+
+def _checked_heights(terrain, heights) -> np.ndarray:
+    n = terrain.blocks_per_side
+    heights = np.asarray(heights, dtype=float)
+    if heights.shape != (n, n) or not np.all(np.isfinite(heights)):
+        raise ValueError(f"terrain heights must be a finite ({n}, {n}) array, got shape "
+                         f"{heights.shape}")
+    return heights
+
+
+def window_origin(terrain, window: int, x: float, y: float) -> tuple[int, int]:
+    """The first block row and column (i0, j0) of the window around the point (x, y): the
+    block holding the point sits at the window's index W // 2 (so the window reaches
+    W // 2 − 1 whole blocks beyond the point's block on every side). The block index of a
+    point is `RoughTerrain.height_at`'s."""
+    n = terrain.blocks_per_side
+    i = int(np.floor(x * n / terrain.tile_size + n / 2))
+    j = int(np.floor(y * n / terrain.tile_size + n / 2))
+    return i - window // 2, j - window // 2
+
+
+def window_positions(terrain, window: int, heights, origin) -> np.ndarray:
+    """(W², 3) centres of the window's geoms, row-major over the geoms (a, b), for the window
+    whose first block is ``origin``: geom (a, b) holds the block (i, j) of the window with
+    i ≡ a and j ≡ b (mod W), so moving the window by a block moves one row or column of geoms
+    to the far side and leaves every other geom on its block (a foot's contact keeps its geom).
+    A geom whose block is off the tile is dropped under the ground (`HIDDEN_BLOCK_DROP`)."""
+    n, c = terrain.blocks_per_side, block_centres(terrain)
+    i0, j0 = origin
+    a = np.arange(window)
+    rows, cols = i0 + (a - i0) % window, j0 + (a - j0) % window
+    I, J = np.meshgrid(rows, cols, indexing="ij")
+    inside = (I >= 0) & (I < n) & (J >= 0) & (J < n)
+    block = terrain.tile_size / n
+    x, y = c[0] + I * block, c[0] + J * block  # `block_centres`' grid, continued off the tile
+    Ic, Jc = np.clip(I, 0, n - 1), np.clip(J, 0, n - 1)
+    hidden = -terrain.height_range - HIDDEN_BLOCK_DROP
+    z = np.where(inside, np.asarray(heights, dtype=float)[Ic, Jc], hidden) - BLOCK_DEPTH / 2
+    return np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1)
+
+
+class BlockWindow:
+    """The rough tile's blocks in a MuJoCo model as a W × W window of box geoms that follows
+    the robot (``physics.mujoco.block_window``): `follow` puts the window around a point (the
+    robot's base) whenever the point enters another block, so everything within
+    (W // 2 − 1) blocks of it — the whole robot, checked against ``robot.body_length`` by
+    the scenario — stands on the tile's own blocks, block for block, while MuJoCo computes
+    the poses and bounding boxes of W² geoms a step instead of n² (48² on the thesis's tile).
+
+    Args:
+        robot: the `MujocoRobot` (with ``block_window`` > 0).
+        model: the `MjModel` whose geoms move (an env's own copy).
+        heights: the tile's (n, n) block tops [m] (default: those of the terrain's seed).
+    """
+
+    def __init__(self, robot, model, heights=None):
+        self.terrain = robot.scenario.terrain
+        self.window = int(robot.block_window)
+        if not self.window:
+            raise ValueError("BlockWindow: the robot's model has every block as a geom")
+        self.model, self.geoms = model, np.asarray(robot.block_geoms, dtype=np.int64)
+        self.heights = _checked_heights(self.terrain, block_heights(
+            self.terrain, self.terrain.seed) if heights is None else heights)
+        self.origin = None
+
+    def set_heights(self, heights) -> None:
+        """The tile's block tops ((n, n) [m]); the window is re-placed at the next `follow`."""
+        self.heights = _checked_heights(self.terrain, heights)
+        self.origin = None
+
+    def follow(self, x: float, y: float) -> bool:
+        """Puts the window around (x, y) if that point left the window's centre block (or
+        the heights changed); True when geoms moved."""
+        origin = window_origin(self.terrain, self.window, x, y)
+        if origin == self.origin:
+            return False
+        self.model.geom_pos[self.geoms] = window_positions(self.terrain, self.window,
+                                                           self.heights, origin)
+        self.origin = origin
+        return True
 
 
 @numba.njit(cache=True)
@@ -283,6 +385,14 @@ def make_mjspec(scenario, with_terrain: bool = True):
     option.tolerance = m.tolerance
     option.impratio = m.impratio
     option.gravity = [0.0, 0.0, -9.81]  # Drake's MultibodyPlant default
+    if scenario.terrain.kind == "rough" and with_terrain:
+        # MuJoCo's midphase culls geom pairs by each body's bounding-volume tree, built once at
+        # compile time from the geoms' poses: a block moved afterwards (a redrawn or scaled
+        # tile, the block window) keeps its compiled box there, and a foot on a block raised
+        # above it finds no contact until it sinks to the compiled top (mujoco 3.14, tested in
+        # tests/test_mujoco.py). Without the midphase every world geom near a body is checked
+        # at its current pose.
+        option.disableflags |= mujoco.mjtDisableBit.mjDSBL_MIDPHASE
     spec.body("middle").add_freejoint(name="middle_free")
 
     robot, actuators = scenario.robot, scenario.actuators
@@ -322,13 +432,19 @@ def make_mjspec(scenario, with_terrain: bool = True):
         n, c = terrain.blocks_per_side, block_centres(terrain)
         half = terrain.tile_size / n / 2
         heights = block_heights(terrain, terrain.seed)
-        for i in range(n):
-            for j in range(n):
-                world_geoms.append(world.add_geom(
-                    name=f"block_{i}_{j}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                    size=[half, half, BLOCK_DEPTH / 2],
-                    pos=[c[i], c[j], heights[i, j] - BLOCK_DEPTH / 2],
-                    rgba=[0.6, 0.55, 0.5, 1.0]))
+        window = block_window_size(scenario)
+        if window:  # the window's geoms, placed around the tile's centre (`BlockWindow`)
+            pos = window_positions(terrain, window, heights, window_origin(terrain, window,
+                                                                           0.0, 0.0))
+            names = [f"block_window_{a}_{b}" for a in range(window) for b in range(window)]
+        else:
+            pos = [(c[i], c[j], heights[i, j] - BLOCK_DEPTH / 2)
+                   for i in range(n) for j in range(n)]
+            names = [f"block_{i}_{j}" for i in range(n) for j in range(n)]
+        for name, p in zip(names, pos):
+            world_geoms.append(world.add_geom(
+                name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[half, half, BLOCK_DEPTH / 2],
+                pos=[float(v) for v in p], rgba=[0.6, 0.55, 0.5, 1.0]))
     for geom in world_geoms:
         geom.contype, geom.conaffinity = 0, _WORLD_CONAFFINITY
         geom.condim = 3
@@ -415,8 +531,14 @@ def make_mujoco_robot(scenario, with_terrain: bool = True) -> MujocoRobot:
     trunk_geoms = [int(g) for name in TRUNK
                    for g in np.flatnonzero(collides & (model.geom_bodyid == ident(B, name)))]
     n = scenario.terrain.blocks_per_side
-    blocks = ([ident(G, f"block_{i}_{j}") for i in range(n) for j in range(n)]
-              if scenario.terrain.kind == "rough" and with_terrain else [])
+    window = block_window_size(scenario) if with_terrain else 0
+    if scenario.terrain.kind != "rough" or not with_terrain:
+        blocks = []
+    elif window:
+        blocks = [ident(G, f"block_window_{a}_{b}") for a in range(window)
+                  for b in range(window)]
+    else:
+        blocks = [ident(G, f"block_{i}_{j}") for i in range(n) for j in range(n)]
     ints = functools.partial(np.array, dtype=np.int64)
     return MujocoRobot(
         scenario=scenario, model=model, joint_names=tuple(names), nq_drake=nq, nv_drake=nv,
@@ -443,6 +565,7 @@ def make_mujoco_robot(scenario, with_terrain: bool = True) -> MujocoRobot:
         cable_stiffness=np.array([c.stiffness for c in cables], dtype=float),
         cable_damping=np.array([c.damping for c in cables], dtype=float),
         foot_geoms=ints(foot_geoms), trunk_geoms=ints(trunk_geoms), block_geoms=ints(blocks),
+        block_window=window,
         ground_geom=ident(G, "ground"), middle_body=ident(B, "middle"),
         foot_bodies=ints(feet), driver=scenario.actuators.driver)
 
@@ -584,6 +707,37 @@ class MujocoStepper:
             [self._effort, self._corner, self._speed], self._kp, robot.cable_rest,
             robot.cable_radius, robot.cable_stiffness, robot.cable_damping]).astype(float)
         self._diagnostics = np.zeros((3, n))
+        #: the rough tile's `BlockWindow` (``physics.mujoco.block_window``), or None (every
+        #: block a geom of the model, or flat ground)
+        self.blocks = BlockWindow(robot, self.model) if robot.block_window else None
+        self._base_xy = slice(robot.base_qpos, robot.base_qpos + 2)
+
+    @property
+    def block_heights(self) -> np.ndarray | None:
+        """The tile's (n, n) block tops [m] in this stepper's model (None on flat ground)."""
+        if self.blocks is not None:
+            return self.blocks.heights.copy()
+        if not len(self.robot.block_geoms):
+            return None
+        n = self.robot.scenario.terrain.blocks_per_side
+        z = self.model.geom_pos[self.robot.block_geoms, 2]
+        return (z + BLOCK_DEPTH / 2).reshape(n, n)
+
+    def set_block_heights(self, heights) -> None:
+        """Redraws the tile: ``heights`` ((n, n) [m]) in this stepper's model, whether its
+        blocks are a window or every block a geom."""
+        if self.blocks is not None:
+            self.blocks.set_heights(heights)
+            self.follow()
+        else:
+            self.robot.set_block_heights(self.model, heights)
+
+    def follow(self) -> None:
+        """Keeps the block window around the robot's base (no-op without a window); every
+        `step` and `refresh` calls it first."""
+        if self.blocks is not None:
+            x, y = self.data.qpos[self._base_xy]
+            self.blocks.follow(float(x), float(y))
 
     def step(self, command, steps: int = 1) -> None:
         """``steps`` plant steps holding ``command`` (80). Each is MuJoCo's split step:
@@ -592,6 +746,8 @@ class MujocoStepper:
         """
         d, m = self.data, self.model
         step1, step2 = self._mujoco.mj_step1, self._mujoco.mj_step2
+        if self.blocks is not None:  # the robot moves < 1 mm a step: once per call is enough
+            self.follow()
         if len(self.robot.servo_actuators):
             for _ in range(steps):
                 step1(m, d)
@@ -624,9 +780,11 @@ class MujocoStepper:
     def refresh(self) -> None:
         """Recomputes the derived quantities (positions, tendon lengths, the wires' tensions
         and the motors' torques at a zero command) of a state written into ``data`` from
-        outside (a reset, a Context's state)."""
+        outside (a reset, a Context's state), the block window moved to it first."""
+        self.follow()
         self._mujoco.mj_forward(self.model, self.data)
 
 
-__all__ = ["MujocoRobot", "MujocoStepper", "make_mjspec", "make_mujoco_robot", "mujoco_urdf",
+__all__ = ["MujocoRobot", "MujocoStepper", "BlockWindow", "block_window_size",
+           "window_origin", "window_positions", "make_mjspec", "make_mujoco_robot", "mujoco_urdf",
            "cable_step_forces", "pd_controls", "a1_controls", "pd_torques", "TRUNK"]

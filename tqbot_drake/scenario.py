@@ -336,6 +336,13 @@ class Mujoco:
     contact_solimp_dmax: float = _check("positive", 0.95)
     contact_solimp_width: float = _check("positive", 0.001)
     impratio: float = _check("positive", 1.0)  # frictional-to-normal impedance ratio
+    # The rough tile's blocks as MuJoCo geoms: a window of block_window × block_window blocks
+    # that follows the robot (`tqbot_drake.mujoco_model.BlockWindow`; the geometry the robot can
+    # reach is the tile's, block for block), or 0 for all n² blocks as geoms. MuJoCo computes
+    # every geom's pose and bounding box at every step: the full 48 × 48 tile made a plant
+    # step 2.3x a flat ground's (measured, 0.173 against 0.076 ms standing, docs/speed.md).
+    # Must leave the robot's length on every side ((block_window // 2 - 1) blocks, checked).
+    block_window: int = _check("nonnegative", 12)
 
 
 @dataclass
@@ -450,6 +457,13 @@ def validate_scenario(scenario: Scenario) -> Scenario:
         raise ScenarioError("physics.mujoco.contact_solimp_dmin <= contact_solimp_dmax, both in "
                             f"(0, 1), must hold (got {m.contact_solimp_dmin}, "
                             f"{m.contact_solimp_dmax})")
+    window, block = m.block_window, terrain.tile_size / terrain.blocks_per_side
+    if window and (window // 2 - 1) * block < robot.body_length:
+        raise ScenarioError(
+            f"physics.mujoco.block_window = {window} blocks of {block:.3g} m leaves "
+            f"{max(window // 2 - 1, 0) * block:.3g} m around the robot, less than its "
+            f"robot.body_length = {robot.body_length} m: give at least "
+            f"{2 * (math.ceil(robot.body_length / block) + 1)}, or 0 for every block")
     validate_hardware_config(scenario.hardware)
     return scenario
 

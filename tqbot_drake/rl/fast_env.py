@@ -26,7 +26,7 @@ from tqbot_drake.mujoco_model import make_mujoco_robot
 from tqbot_drake.rl.env import SimulationDiverged, TqbotEnv, _EnvBase
 from tqbot_drake.rl.policy import actor_observation, reference_positions
 from tqbot_drake.station import find_rough_terrain, set_standing_state
-from tqbot_drake.terrain import BLOCK_DEPTH, RoughTerrain
+from tqbot_drake.terrain import RoughTerrain
 
 
 class FastTqbotEnv(_EnvBase):
@@ -68,15 +68,13 @@ class FastTqbotEnv(_EnvBase):
         self._role[r.foot_geoms] = np.arange(4)
 
     def _initial_heights(self):
-        n = self.scenario.terrain.blocks_per_side
-        z = self.model.geom_pos[self.robot.block_geoms, 2]
-        return (z + BLOCK_DEPTH / 2).reshape(n, n)
+        return self.walker.stepper.block_heights
 
     def _restart(self) -> None:
         pass  # the walker's reset (in _prepare) restores every state
 
     def _set_heights(self, heights) -> None:
-        self.robot.set_block_heights(self.model, heights)
+        self.walker.stepper.set_block_heights(heights)
         self.terrain.heights = np.asarray(heights, dtype=float)
 
     def _prepare(self, start, heading) -> None:
