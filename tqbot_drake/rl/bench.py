@@ -3,6 +3,7 @@
 import copy
 import cProfile
 import importlib.util
+import multiprocessing
 import pstats
 import tempfile
 import time
@@ -315,11 +316,20 @@ def _env_rate(env, steps: int, repeats: int) -> float:
     return steps / float(np.median(walls))
 
 
+#: How long a two-worker job waits for the other at its start line [s] (a Drake env builds in
+#: ~15 s on a slow host).
+TWO_WORKER_BARRIER_S = 300.0
+
+
 def _two_worker_job(args):
-    """One worker's env steps (for ``two_worker_env_steps_per_s``): (steps, wall)."""
-    scenario_yaml, steps = args
+    """One worker's env steps (for ``two_worker_env_steps_per_s``): (steps, wall). Each
+    worker builds and warms its env, then waits at ``barrier`` for the other, so the two
+    timings overlap (unsynchronised, a worker that starts late steps partly alone and the pair
+    reads faster than two cores give)."""
+    scenario_yaml, steps, barrier = args
     env = make_env("feedback-offset", load_scenario(data=scenario_yaml))
     _env_steps(env, 10, 99)  # first calls, compilation
+    barrier.wait(timeout=TWO_WORKER_BARRIER_S)
     return steps, _env_steps(env, steps, 7)
 
 
@@ -337,7 +347,8 @@ def bench_engines(scenario, steps: int = 100, repeats: int = 3, duration: float 
     alone, standing), ``walking_replay_realtime_factor`` (the station replaying a trot's
     commands: the walking-physics floor, over ``duration`` × 5), ``policy_rate_hz``,
     ``floor_ratio`` (the fastest env's steps/s ÷ policy rate ÷ the floor) and, at 1/1000 s,
-    ``two_worker_env_steps_per_s`` (the fast loop on 2 worker processes at once); plus the
+    ``two_worker_env_steps_per_s`` (the fast loop on 2 worker processes stepping at once,
+    5 × ``steps`` each from a common start); plus the
     goals' ratios. The rough feedback-offset env without feedback (it falls and restarts, as in
     training), one core each, medians of interleaved repeats."""
     config = load_config()
@@ -372,11 +383,14 @@ def bench_engines(scenario, steps: int = 100, repeats: int = 3, duration: float 
                 policy_rate_hz=rate, floor_ratio=fastest / rate / floor,
                 two_worker_env_steps_per_s=None)
     # The fastest path (the fast loop) on 2 worker processes at 1 ms, each engine: both
-    # workers step at once; the rate is their steps over the slower one's wall.
-    with worker_pool(2) as pool:
+    # workers start stepping together (a barrier) and step 5 × ``steps`` each; the rate is
+    # their steps over the slower one's wall.
+    with worker_pool(2) as pool, multiprocessing.Manager() as manager:
         for engine in ("drake", "mujoco"):
             yaml_text = _scenario_yaml(_engine_scenario(scenario, engine, 1e-3, "fast"))
-            jobs = [pool.submit(_two_worker_job, (yaml_text, steps)) for _ in range(2)]
+            barrier = manager.Barrier(2)
+            jobs = [pool.submit(_two_worker_job, (yaml_text, 5 * steps, barrier))
+                    for _ in range(2)]
             done = [j.result() for j in jobs]
             results[engine]["1/1000 s"]["two_worker_env_steps_per_s"] = (
                 sum(n for n, _ in done) / max(w for _, w in done))
