@@ -323,7 +323,8 @@ def test_the_block_window_is_the_tile_around_the_robot():
     assert W == 12 and len(robot.block_geoms) == W * W
     model = copy.deepcopy(robot.model)
     window = BlockWindow(robot, model)
-    n, c, b = terrain.blocks_per_side, block_centres(terrain), terrain.tile_size / 48
+    n, c = terrain.blocks_per_side, block_centres(terrain)
+    b = terrain.tile_size / n
     rng = np.random.default_rng(3)
     for x, y in rng.uniform(-terrain.tile_size / 2, terrain.tile_size / 2, size=(20, 2)):
         window.follow(x, y)
@@ -335,7 +336,6 @@ def test_the_block_window_is_the_tile_around_the_robot():
             for jj in range(max(j - reach, 0), min(j + reach, n - 1) + 1):
                 z = placed[(round(c[ii], 9), round(c[jj], 9))]
                 assert z == pytest.approx(window.heights[ii, jj] - BLOCK_DEPTH / 2)
-    before = model.geom_pos[window.geoms].copy()
     x, y = c[20], c[20]
     window.follow(x, y)
     before = model.geom_pos[window.geoms].copy()
@@ -347,7 +347,8 @@ def test_the_block_window_is_the_tile_around_the_robot():
 
 def test_the_block_window_walks_the_full_tiles_trajectory():
     """A trot on a redrawn rough tile with the block window is the trot with every block a
-    geom (both without the midphase), to 1e-9, and the window is the faster model."""
+    geom (both without the midphase), to 1e-9, with a model of under 200 geoms against more
+    than 2,304."""
     from tqbot_drake.experiments.learning import prior_constant
     from tqbot_drake.rl.evaluate import episode_reset, evaluation_config
     from tqbot_drake.rl.fast_env import make_env

@@ -50,7 +50,13 @@ from tqbot_drake.model import (
     make_urdf,
 )
 from tqbot_drake.spine_statics import neutral_winch_command
-from tqbot_drake.terrain import BLOCK_DEPTH, block_centres, block_heights, start_lift
+from tqbot_drake.terrain import (
+    BLOCK_DEPTH,
+    block_centres,
+    block_heights,
+    block_index,
+    start_lift,
+)
 
 #: The trunk segments (a trunk segment touching the ground is a fall, `tqbot_drake.metrics`).
 TRUNK = ("front", "middle", "rear")
@@ -239,11 +245,9 @@ def _checked_heights(terrain, heights) -> np.ndarray:
 def window_origin(terrain, window: int, x: float, y: float) -> tuple[int, int]:
     """The first block row and column (i0, j0) of the window around the point (x, y): the
     block holding the point sits at the window's index W // 2 (so the window reaches
-    W // 2 − 1 whole blocks beyond the point's block on every side). The block index of a
-    point is `RoughTerrain.height_at`'s."""
-    n = terrain.blocks_per_side
-    i = int(np.floor(x * n / terrain.tile_size + n / 2))
-    j = int(np.floor(y * n / terrain.tile_size + n / 2))
+    W // 2 − 1 whole blocks beyond the point's block on every side), the block being
+    `terrain.block_index`'s (as `RoughTerrain.height_at`'s)."""
+    i, j = block_index(float(x), float(y), terrain.blocks_per_side, float(terrain.tile_size))
     return i - window // 2, j - window // 2
 
 

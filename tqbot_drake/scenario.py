@@ -340,7 +340,8 @@ class Mujoco:
     # that follows the robot (`tqbot_drake.mujoco_model.BlockWindow`; the geometry the robot can
     # reach is the tile's, block for block), or 0 for all n² blocks as geoms. MuJoCo computes
     # every geom's pose and bounding box at every step: the full 48 × 48 tile made a plant
-    # step 2.3x a flat ground's (measured, 0.173 against 0.076 ms standing, docs/speed.md).
+    # step 2.3x a flat ground's (measured once on a loaded host, 0.173 against 0.076 ms
+    # standing, docs/engines.md).
     # Must leave the robot's length on every side ((block_window // 2 - 1) blocks, checked).
     block_window: int = _check("nonnegative", 12)
 

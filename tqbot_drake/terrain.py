@@ -140,14 +140,21 @@ class RoughTerrain:
 
 
 @numba.njit(cache=True)
+def block_index(x, y, n, tile_size):
+    """(i, j) of the block whose square holds the point (x, y) on a tile of n × n blocks
+    centred on the origin (`block_centres`' grid; outside 0…n − 1 off the tile)."""
+    return (int(np.floor(x * n / tile_size + n / 2)),
+            int(np.floor(y * n / tile_size + n / 2)))
+
+
+@numba.njit(cache=True)
 def _height_kernel(xy, heights, tile_size, off_tile, out):
     n = heights.shape[0]
     for k in range(xy.shape[0]):
         if not (np.isfinite(xy[k, 0]) and np.isfinite(xy[k, 1])):
             out[k] = np.nan  # a diverged state: no ground under it
             continue
-        i = int(np.floor(xy[k, 0] * n / tile_size + n / 2))
-        j = int(np.floor(xy[k, 1] * n / tile_size + n / 2))
+        i, j = block_index(xy[k, 0], xy[k, 1], n, tile_size)
         out[k] = heights[i, j] if 0 <= i < n and 0 <= j < n else off_tile
 
 
@@ -238,8 +245,8 @@ def add_rough_terrain(plant, terrain, friction: CoulombFriction,
     return RoughTerrain(terrain, plant.get_source_id(), ids, heights)
 
 
-__all__ = ["RoughTerrain", "add_rough_terrain", "block_heights", "block_centres", "tile_mesh",
-           "max_height_near", "BLOCK_DEPTH", "block_centre_z"]
+__all__ = ["RoughTerrain", "add_rough_terrain", "block_heights", "block_centres", "block_index",
+           "tile_mesh", "max_height_near", "BLOCK_DEPTH", "block_centre_z"]
 
 
 def add_ground(plant, scenario, visual: bool = True):
