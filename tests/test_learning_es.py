@@ -186,6 +186,69 @@ def test_es_generation_zero_is_the_prior(tmp_path, small_scenario):
         [e["forward_m"] - (1.0 if e["fell"] else 0.0) for e in a["episodes"]]))
 
 
+REFLEX = ("env: {prior: trot_rough_all, prior_outside: hold, "
+          "observation_extras: [stance_weight, foot_contact]}\n"
+          "es: {inputs: {feedback: [foot_contact]}}")
+
+
+def _commanded(task, config, spec, theta, observation):
+    """The feedback (75, rad) a linear policy θ commands on an observation."""
+    from tqbot_drake.rl.es import LinearActor
+    action = np.clip(task.prior_action(config) + LinearActor(spec, theta)(observation), -1, 1)
+    return task.feedback_map(config) @ action + task.held_feedback(config)
+
+
+def test_a_warm_start_commands_the_donors_feedback_in_another_task(tmp_path):
+    """--init-from for ES: a feedback-swing reflex (24 swing actions, the prior's 45 held)
+    continued as feedback-full (the 45 acted on): generation 0's mean commands the same
+    feedback as the donor on the same contacts; what cannot carry over is refused."""
+    from tqbot_drake.rl.es import STATE_FILE, FeatureSpec, export_mean, train_es, warm_start
+    from tqbot_drake.rl.policy import actor_observation_size
+    donor_config = load_config(data=REFLEX)
+    donor = make_task("feedback-swing", donor_config)
+    donor_spec = FeatureSpec(donor, donor_config)
+    theta_d = np.random.default_rng(3).normal(scale=0.3, size=donor_spec.num_parameters)
+    export_mean(tmp_path, donor, donor_config, donor_spec, theta_d, 7, 1234)
+    config = load_config(data=REFLEX.replace("prior_outside: hold, ", "")
+                         .replace("[foot_contact]}}", "[attitude, foot_contact]}}"))
+    task = make_task("feedback-full", config)
+    spec = FeatureSpec(task, config)
+    theta = warm_start(task, spec, config, tmp_path)
+    assert theta.shape == (69 * (2 + 4 + 1),)
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        o = rng.normal(size=actor_observation_size(task))
+        o_d = rng.normal(size=actor_observation_size(donor))
+        o_d[donor_spec.index] = o[spec.index[2:]]  # the same contacts (attitude unread there)
+        np.testing.assert_allclose(_commanded(task, config, spec, theta, o),
+                                   _commanded(donor, donor_config, donor_spec, theta_d, o_d),
+                                   atol=1e-6)  # (the policy file holds float32)
+    # The run starts there and says so; it is a new run, not a resume.
+    out = tmp_path / "full"
+    train_es("feedback-full", out, iterations=0, config=config, init_from=tmp_path,
+             progress=False)
+    state = pickle.loads((out / STATE_FILE).read_bytes())
+    np.testing.assert_allclose(state["optimizer"].mean, theta)
+    record = __import__("yaml").safe_load((out / "config.yaml").read_text())["init_from"]
+    assert record == dict(checkpoint=str(tmp_path), task="feedback-swing", iteration=7,
+                          env_steps=1234)
+    with pytest.raises(ConfigError, match="--init-from starts a new run"):
+        train_es("feedback-full", out, iterations=0, resume=True, init_from=tmp_path,
+                 progress=False)
+    # Refused, naming what: an input this policy does not read, feedback it cannot command.
+    no_contact = load_config(data="env: {prior: trot_rough_all}")
+    with pytest.raises(ConfigError, match=r"reads foot_contact\[0\]"):
+        warm_start(make_task("feedback-full", no_contact), FeatureSpec(
+            make_task("feedback-full", no_contact), no_contact), no_contact, tmp_path)
+    swing_only = load_config(data=REFLEX.replace("prior: trot_rough_all, prior_outside: hold, ",
+                                                 ""))
+    target = make_task("feedback-swing", swing_only)
+    with pytest.raises(ConfigError, match=r"does not act on \(offset\["):
+        warm_start(target, FeatureSpec(target, swing_only), swing_only, tmp_path)
+    with pytest.raises(ConfigError, match="a ppo policy, not a linear"):
+        warm_start(task, spec, config, ROOT / "policies/feedback_full")
+
+
 def test_a_generation_split_into_candidate_episode_cells_scores_as_whole_candidates(
         small_scenario):
     """`generation_results` runs one cell per (candidate, episode) on the workers, so the

@@ -71,11 +71,9 @@ def cmd_train(args) -> dict:
                   address=args.address, seed=seed, scenario_yaml=scenario_yaml,
                   progress=not args.json, max_wall_s=args.max_wall)
     if args.algorithm == "es":
-        if args.init_from:
-            raise UserError("--init-from is for PPO runs (an ES run continues with --resume)")
         # Deferred: pydrake (not on the robot's computer).
         from tqbot_drake.rl.es import train_es
-        return train_es(args.task, out, **common)
+        return train_es(args.task, out, init_from=args.init_from, **common)
     # Deferred: rsl_rl (the optional [rl] extras); pydrake (not on the robot's computer).
     from tqbot_drake.rl.training import train
     return train(args.task, out, envs=args.envs, init_from=args.init_from, **common)
@@ -144,9 +142,11 @@ def register(add) -> None:
     p.add_argument("--out", help="run directory (default out/train/TASK)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     p.add_argument("--init-from", metavar="RUN",
-                   help="PPO: start a new run from RUN's actor and critic (a run folder or "
-                   "model_*.pt of the same task; fresh optimiser) under this --config and "
-                   "--scenario: fine-tuning")
+                   help="start a new run from RUN under this --config and --scenario. PPO: "
+                   "RUN's actor and critic (a run folder or model_*.pt of the same task; fresh "
+                   "optimiser): fine-tuning. ES: RUN's linear map (an ES run folder or "
+                   "policy.pt, of any feedback task whose feedback this task can command) "
+                   "as generation 0's mean")
     p.add_argument("--backend", choices=("local", "ray"), default="local")
     p.add_argument("--address", help="Ray cluster address (ray backend; default: a local Ray)")
     p.add_argument("--seed", type=int, default=None,

@@ -578,16 +578,17 @@ def train_policies(names, root: Path, max_wall_s: float, workers: int = 2) -> li
             raise UserError(f"{config} missing: a shipped policy's config is what it re-trains")
         saved = yaml.safe_load(config.read_text())
         folder = Path(root) / name
+        checkpoint = STATE_FILE if saved.get("algorithm") == "es" else CHECKPOINT
+        resume = (folder / checkpoint).exists()
+        # a fine-tuned or warm-started run starts again from the run it started from
+        init_from = None if resume else (saved.get("init_from") or {}).get("checkpoint")
         if saved.get("algorithm") == "es":  # the learner it was shipped with
-            resume = (folder / STATE_FILE).exists()
             done.append(train_es(saved["task"], folder, workers=workers, iterations=10 ** 6,
                                  config=None if resume else saved["config"],
                                  seed=saved["seed"], resume=resume, max_wall_s=max_wall_s,
-                                 scenario_yaml=None if resume else saved.get("scenario")))
+                                 scenario_yaml=None if resume else saved.get("scenario"),
+                                 init_from=init_from))
             continue
-        resume = (folder / CHECKPOINT).exists()
-        # a fine-tuned run starts again from the run it was fine-tuned from, on its scenario
-        init_from = None if resume else (saved.get("init_from") or {}).get("checkpoint")
         done.append(train(saved["task"], folder, envs=saved["envs"], workers=workers,
                           iterations=10 ** 6, config=None if resume else saved["config"],
                           seed=saved["seed"], resume=resume, max_wall_s=max_wall_s,

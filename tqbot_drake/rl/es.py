@@ -7,7 +7,9 @@ normalised measured features to the learned action,
 
 where ``o`` is the actor's observation (`tqbot_drake.rl.policy.actor_observation`) and the
 feature groups are the configuration's (``es.inputs``: IMU attitude and rates, the gait's phase
-as cos/sin, ...). θ = (W, b) starts at zero — generation 0 is the prior — and pycma's CMA-ES
+as cos/sin, ...). θ = (W, b) starts at zero — generation 0 is the prior — or, with
+``init_from`` (``tqbot train --init-from``), at another linear policy's map (`warm_start`: a
+run continued as another task, or under another configuration), and pycma's CMA-ES
 (separable by default: ``es.diagonal``) searches it (Mania et al. 2018 and Iscen et al. 2019
 train such policies in hundreds of rollouts; PPO's [512, 256, 128] actor has 10⁵ weights).
 
@@ -41,14 +43,16 @@ from tqdm import tqdm
 
 from tqbot_drake.atomic import write_text_atomic
 from tqbot_drake.cells import ray_session, run_cells, worker_pool
+from tqbot_drake.cpg import NUM_OUTPUTS
 from tqbot_drake.rl.fast_env import make_env
 from tqbot_drake.rl.policy import (
     POLICY_FILE,
     actor_observation_size,
+    load_policy_file,
     observation_layout,
     save_policy_file,
 )
-from tqbot_drake.rl.tasks import ConfigError, make_task, run_configuration
+from tqbot_drake.rl.tasks import ALL_FAMILIES, ConfigError, make_task, run_configuration
 from tqbot_drake.scenario import load_scenario
 
 STATE_FILE = "es_state.pkl"
@@ -286,10 +290,64 @@ def generation_episodes(task, config, seed: int, generation: int) -> list[dict]:
 
 # -- the run --------------------------------------------------------------------------------------
 
-def _make_optimizer(n: int, es_cfg: dict, seed: int):
+def warm_start(task, spec: FeatureSpec, config, folder) -> np.ndarray:
+    """θ₀ for `train_es`'s ``init_from``: the learned map of the linear policy in ``folder``
+    (an ES run folder or its ``policy.pt``), as this task's parameters, so that generation 0's mean
+    commands the same feedback as that policy on the same measurements.
+
+    A linear policy's feedback, in the feedback space (`Task.feedback_map` M, the prior p in
+    action units, the held part h), is M (p + W f + b) + h. Here θ₀ = (W₀, b₀) solves
+    M W₀ = M_d W_d on the donor's features (zero columns for features it did not read) and
+    M (p + b₀) + h = M_d (p_d + b_d) + h_d — e.g. a ``feedback-swing`` reflex (24 swing actions,
+    the prior's 45 held) continued as ``feedback-full`` (the 45 acted on from the prior, the 24
+    from the reflex). Refused, naming what: a donor that is not an ES policy, one that reads a
+    feature this policy does not (or normalises it otherwise), or one whose feedback lands
+    where this task has no action."""
+    module, info = load_policy_file(folder)
+    if info.get("learner") != "es":
+        raise ConfigError(f"--init-from {folder}: a {info.get('learner', 'ppo')} "
+                          "policy, not a linear (ES) one")
+    donor_config = info["config"]
+    donor = make_task(info["task"], donor_config)
+    W_d = module.weight.detach().double().numpy()
+    b_d = module.bias.detach().double().numpy()
+    center_d = module.center.detach().double().numpy()
+    scale_d = module.scale.detach().double().numpy()
+    names = {name: i for i, name in enumerate(spec.names)}
+    columns = []
+    for j, name in enumerate(info["features"]):
+        if name not in names:
+            raise ConfigError(f"--init-from {folder} reads {name}, which es.inputs."
+                              f"{task.kind} = {config['es']['inputs'][task.kind]} does not")
+        i = names[name]
+        if not (np.isclose(spec.center[i], center_d[j], atol=1e-6)
+                and np.isclose(spec.scale[i], scale_d[j], rtol=1e-6)):
+            raise ConfigError(f"--init-from {folder} normalises {name} otherwise "
+                              "(another command range?)")
+        columns.append(i)
+    M, M_d = task.feedback_map(config), donor.feedback_map(donor_config)
+    target_W = np.zeros((M.shape[0], spec.num_features))
+    target_W[:, columns] = M_d @ W_d
+    target_b = (M_d @ (donor.prior_action(donor_config) + b_d) + donor.held_feedback(donor_config)
+                - task.held_feedback(config))
+    pinv = np.linalg.pinv(M)
+    W0 = pinv @ target_W
+    b0 = pinv @ target_b - task.prior_action(config)
+    residual = np.abs(M @ W0 - target_W).max(axis=1) + np.abs(
+        M @ (task.prior_action(config) + b0) - target_b)
+    lost = np.flatnonzero(residual > 1e-9)
+    if lost.size:
+        where = [f"{ALL_FAMILIES[k // NUM_OUTPUTS]}[{k % NUM_OUTPUTS}]" for k in lost]
+        raise ConfigError(f"--init-from {folder} ({info['task']}) sets feedback the "
+                          f"{task.name} task does not act on ({', '.join(where)})")
+    return np.concatenate([W0.ravel(), b0])
+
+
+def _make_optimizer(n: int, es_cfg: dict, seed: int, x0=None):
     # Deferred: cma (the optional [rl] extras).
     import cma
-    return cma.CMAEvolutionStrategy(np.zeros(n), float(es_cfg["sigma0"]), {
+    x0 = np.zeros(n) if x0 is None else np.asarray(x0, dtype=float)
+    return cma.CMAEvolutionStrategy(x0, float(es_cfg["sigma0"]), {
         "popsize": int(es_cfg["population"]), "seed": int(seed) + 1,
         "CMA_diagonal": bool(es_cfg["diagonal"]), "verbose": -9})
 
@@ -312,12 +370,19 @@ def export_mean(out: Path, task, config, spec, theta, generation: int, env_steps
 def train_es(task: str, out, *, workers: int = 1, iterations: int = 10, config: dict | None = None,
              config_path: str | None = None, resume: bool = False, backend: str = "local",
              address: str | None = None, seed: int = 0, scenario_yaml: str | None = None,
-             progress: bool = True, max_wall_s: float | None = None) -> dict:
+             progress: bool = True, max_wall_s: float | None = None,
+             init_from: str | Path | None = None) -> dict:
     """Runs `iterations` more generations of CMA-ES on `task` (module docstring); returns the
-    summary dict (the keys of PPO's `train`)."""
+    summary dict (the keys of PPO's `train`). `init_from` (an ES run folder or policy file,
+    of this or another feedback task) starts a new run whose generation-0 mean is that
+    policy's map (`warm_start`), under this run's own configuration (its ``es.sigma0``, a
+    fresh covariance); recorded in ``config.yaml`` (``init_from``: the source, its task,
+    generation and env steps)."""
 
     out = Path(out)
     saved = out / "config.yaml"
+    if init_from is not None and resume:
+        raise ConfigError("--init-from starts a new run; --resume continues one: pass one")
     config, run = run_configuration(task, out, config, config_path, resume, STATE_FILE)
     state = None
     if run is not None:
@@ -330,12 +395,20 @@ def train_es(task: str, out, *, workers: int = 1, iterations: int = 10, config: 
     es_cfg = config["es"]
     curriculum = config["env"]["curriculum"]
     if state is None:
+        # the warm start is checked before the run folder is made
+        x0 = warm_start(task_spec, spec, config, init_from) if init_from is not None else None
         out.mkdir(parents=True, exist_ok=True)
-        write_text_atomic(saved, yaml.safe_dump(dict(
-            task=task, seed=seed, envs=int(es_cfg["population"]), scenario=scenario_yaml,
-            algorithm="es", config=config), sort_keys=False))
-        state = dict(optimizer=_make_optimizer(spec.num_parameters, es_cfg, seed),
+        record = dict(task=task, seed=seed, envs=int(es_cfg["population"]),
+                      scenario=scenario_yaml, algorithm="es", config=config)
+        if x0 is not None:
+            _, info = load_policy_file(init_from)
+            record["init_from"] = dict(checkpoint=str(init_from), task=info["task"],
+                                       iteration=info.get("iteration"),
+                                       env_steps=info.get("env_steps"))
+        write_text_atomic(saved, yaml.safe_dump(record, sort_keys=False))
+        state = dict(optimizer=_make_optimizer(spec.num_parameters, es_cfg, seed, x0),
                      generation=0, level=int(curriculum["start_level"]))
+        _write_state(out, state)  # a run killed in its first generation resumes from here
     history_path = out / "history.json"
     history = json.loads(history_path.read_text()) if history_path.exists() else []
     history = [h for h in history if h["iteration"] < state["generation"]]
@@ -413,4 +486,4 @@ def train_es(task: str, out, *, workers: int = 1, iterations: int = 10, config: 
 
 __all__ = ["train_es", "run_candidate", "generation_results", "LinearActor", "FeatureSpec",
            "generation_episodes", "episode_fitness", "export_mean", "STATE_FILE", "fitness_noise",
-           "ES_TERRAIN_SEED", "FEATURE_SCALE"]
+           "ES_TERRAIN_SEED", "FEATURE_SCALE", "warm_start"]
