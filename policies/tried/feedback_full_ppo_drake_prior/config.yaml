@@ -1,8 +1,7 @@
 task: feedback-full
 seed: 0
 envs: 16
-scenario: "physics:\n  engine: mujoco\n"
-algorithm: es
+scenario: "physics:\n  loop: fast\n  engine: drake\n"
 config:
   env:
     policy_rate_hz: 50.0
@@ -92,18 +91,18 @@ config:
       - 0.29
     tracking_sigma_sq: 0.01
     feet_air_time_target: 0.3
-    only_positive_rewards: true
+    only_positive_rewards: false
     rewards:
       feedback:
         forward_velocity: 1.0
-        yaw_rate: -0.5
+        yaw_rate: -0.1
         roll_pitch_rate: -0.05
         vertical_velocity: -0.005
         joint_acceleration: -2.5e-07
         feet_air_time: 0.5
         action_rate: -0.005
         body_collision: -1.0
-        termination: -50.0
+        termination: -250.0
       spine:
         velocity_tracking: 1.0
         yaw_rate: -0.5
@@ -116,21 +115,23 @@ config:
         termination: -50.0
   es:
     population: 16
-    sigma0: 0.08
+    sigma0: 0.15
     diagonal: true
-    episodes_per_candidate: 16
+    episodes_per_candidate: 4
     episode_s: 10.0
     inputs:
       feedback:
-      - foot_contact
+      - attitude
+      - angular_velocity
+      - gait_phase
       spine:
       - command
     fitness:
       feedback: forward
       spine: tracking
-    fall_penalty_m: 3.0
+    fall_penalty_m: 1.0
   ppo:
-    num_steps_per_env: 24
+    num_steps_per_env: 48
     save_interval: 10
     obs_groups:
       actor:
@@ -148,11 +149,11 @@ config:
       obs_normalization: true
       distribution_cfg:
         class_name: GaussianDistribution
-        init_std: 0.5
+        init_std: 0.1
         std_type: scalar
         std_range:
-        - 1.0e-06
-        - 1000000.0
+        - 0.05
+        - 0.15
     critic:
       class_name: MLPModel
       hidden_dims:
@@ -169,14 +170,9 @@ config:
       gamma: 0.99
       lam: 0.95
       value_loss_coef: 1.0
-      entropy_coef: 0.001
-      learning_rate: 0.0003
+      entropy_coef: 0.0
+      learning_rate: 0.0001
       max_grad_norm: 1.0
       use_clipped_value_loss: true
       schedule: fixed
       desired_kl: 0.01
-init_from:
-  checkpoint: policies/tried/feedback_swing_es_mujoco
-  task: feedback-swing
-  iteration: 92
-  env_steps: 11735168
