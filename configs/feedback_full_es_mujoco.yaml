@@ -9,7 +9,7 @@
 # tqbot train --task feedback-full --algorithm es --config configs/feedback_full_es_mujoco.yaml \
 #     --engine mujoco --workers 2 --iterations 1000 --max-wall 5700 \
 #     --init-from policies/tried/feedback_swing_es_mujoco \
-#     --out policies/tried/feedback_full_es_mujoco
+#     --out out/train/feedback_full_es_mujoco     # shipped as policies/feedback_full
 env:
   prior: trot_rough_all
   observation_extras: [stance_weight, foot_contact]

@@ -1,4 +1,5 @@
-# The run of policies/feedback_full (2026-12-24: 1,089,792 steps in 84 min; docs/learning.md,
+# The run of policies/tried/feedback_full_ppo_drake_prior (policies/feedback_full until the ES
+# run replaced it; 2026-12-24: 1,089,792 steps in 84 min; docs/learning.md,
 # "PPO from the prior on the full blocks"): +0.324 m, 14 falls of 50 on the full blocks against
 # the prior's +0.365 m, 6 falls.
 # Issue 29, after the evaluation fix of 2026-12-24 (every evaluation on the full blocks; before
