@@ -36,7 +36,7 @@ def test_hardware_station_has_the_simulated_stations_robot_ports(scenario):
     hw_out, sim_out = names(hardware, "out"), names(simulated, "out")
     assert names(hardware, "in") == {"tqbot.command": 80}
     for name in ("tqbot.measured_joint_state", "imu.attitude", "imu.angular_velocity",
-                 "imu.acceleration"):
+                 "imu.acceleration", "tqbot.foot_contact"):
         assert hw_out[name] == sim_out[name]
     assert not any(n.startswith("plant.") or n == "tqbot.state" for n in hw_out)
     assert set(hw_out) - set(sim_out) == {"hardware.status_time", "hardware.bridge_mode"}
@@ -117,13 +117,90 @@ def test_controller_clock_starts_at_a_status_sent_after_it_armed(scenario):
     assert driver.summary()["held_s"] == pytest.approx(31 / 300)
 
 
+def _shipped_feedback_policies(reads_feet: bool) -> list:
+    """The shipped feedback policies that do (or do not) observe the feet's contacts."""
+    from tqbot_drake.rl.policy import load_policy_file
+    found = []
+    for path in sorted((ROOT / "policies").glob("feedback_*/policy.pt")):
+        extras = load_policy_file(path.parent)[1]["config"]["env"].get("observation_extras") or []
+        if ("foot_contact" in extras) == reads_feet:
+            found.append(path.parent)
+    return found
+
+
 def test_a_shipped_policy_runs_against_the_bridge(scenario):
-    policies = sorted((ROOT / "policies").glob("feedback_*/policy.pt"))
+    """A shipped feedback policy that observes the feet's contacts drives the sim bridge: the
+    statuses carry the feet (the standing robot's four down), the hardware station passes
+    them to the policy."""
+    policies = _shipped_feedback_policies(reads_feet=True)
     if not policies:
-        pytest.skip("no shipped feedback policy")
-    bridge, control, _ = _lockstep(scenario, 0.5, policy=str(policies[0].parent))
+        pytest.skip("no shipped feedback policy reads the feet's contacts")
+    lcm, bridge, control, driver = _sim_bridge_and_controller(scenario, str(policies[0]))
+    assert control.reads_feet
+    bridge.start()
+    control.wait(1.0, "first status")
+    assert control.latest.msg.feet_valid and all(control.latest.msg.foot_contact)
+    control.arm()
+    bridge.step()
+    control.wait(1.0, "a status after arming")
+    seen = []
+    for _ in range(150):
+        control.answer()
+        lcm.HandleSubscriptions(0)
+        bridge.step()
+        control.wait(1.0, "next status")
+        seen.append(list(control.latest.msg.foot_contact))
     assert bridge.supervisor.counters["commands_applied"] == 150
     assert control.parts["feedback"] is not None
+    # A trot lifts feet: the statuses report some feet up, and never none valid.
+    assert not np.all(seen) and np.any(seen)
+    port = control.diagram.GetSubsystemByName("station").GetOutputPort("tqbot.foot_contact")
+    np.testing.assert_array_equal(port.Eval(control.parts["station"].GetMyContextFromRoot(
+        control.context)), np.asarray(control.latest.msg.foot_contact, float))
+
+
+def test_a_policy_that_reads_the_feet_refuses_a_bridge_without_foot_sensors(scenario):
+    """The A1 driver (emulated motors on ptys) has no foot sensors: its statuses say
+    feet_valid false, and a controller with a foot-contact policy refuses to arm on them,
+    naming why, instead of telling the policy every foot is in the air."""
+    from tqbot_drake.errors import UserError
+    from tqbot_drake.hardware.bridge import Bridge, DrakeLcmBus
+    from tqbot_drake.hardware.control import ControlLoop
+    from tqbot_drake.hardware.drivers import A1Driver
+    from tqbot_drake.wire.a1_emulator import MotorEmulator
+    from tqbot_drake.wire.config import HardwareConfig
+    policies = _shipped_feedback_policies(reads_feet=True)
+    if not policies:
+        pytest.skip("no shipped feedback policy reads the feet's contacts")
+    config = HardwareConfig()
+    config.reply_timeout_s = 1.0
+    emulators = []
+    for chain in config.chains:
+        emulators.append(MotorEmulator(chain.ids, config.gear_ratio))
+        chain.port = emulators[-1].port
+    try:
+        lcm = _lcm()
+        driver = A1Driver(config)
+        assert not driver.has_feet
+        bridge = Bridge(config, driver, DrakeLcmBus(lcm))
+        control = ControlLoop(scenario, policy=str(policies[0]), lcm=lcm)
+        bridge.start()
+        control.wait(1.0, "first status")
+        assert not control.latest.msg.feet_valid
+        with pytest.raises(UserError, match="reads the feet's contacts.*feet_valid false"):
+            control.arm()
+        plain = ControlLoop(scenario, lcm=lcm)  # the trot alone reads no feet: it arms
+        assert not plain.reads_feet
+        bridge.step()
+        plain.wait(1.0, "a status")
+        plain.arm()
+        bridge.step()
+        plain.wait(1.0, "a status after arming")
+        plain.answer()
+        driver.close()
+    finally:
+        for e in emulators:
+            e.close()
 
 
 def test_two_controllers_against_one_bridge_only_the_first_drives(scenario):

@@ -7,7 +7,10 @@ simulated station that a real robot can fill:
 
 * input ``tqbot.command`` (80: q, dq, kp, kd, τ_ff of the 16 motors, `tqbot_drake.actuators`);
 * outputs ``tqbot.measured_joint_state`` (48: q, dq, τ as the motors report them),
-  ``imu.attitude`` (4), ``imu.angular_velocity`` (3), ``imu.acceleration`` (3);
+  ``imu.attitude`` (4), ``imu.angular_velocity`` (3), ``imu.acceleration`` (3),
+  ``tqbot.foot_contact`` (4: each foot's force sensor says it touches the ground, 1, or not,
+  0; zeros while a status has ``feet_valid`` false — `tqbot_drake.hardware.control` then
+  refuses a policy that reads them);
 * and two of its own: ``hardware.status_time`` (1, [s] the status's utime) and
   ``hardware.bridge_mode`` (1, the bridge's mode, `tqbot_status_t.MODE_*`).
 
@@ -43,7 +46,8 @@ def _status_is_valid(msg) -> bool:
 
 class StatusDecoder(LeafSystem):
     """``tqbot_status_t`` → the station's measurement ports (zeros, identity attitude and
-    ``hardware.status_time`` NaN before the first status)."""
+    ``hardware.status_time`` NaN before the first status; the IMU's and the feet's zeros and
+    identity while the status says they are not valid)."""
 
     def __init__(self):
         super().__init__()
@@ -53,6 +57,7 @@ class StatusDecoder(LeafSystem):
         self.DeclareVectorOutputPort("attitude", 4, self._attitude)
         self.DeclareVectorOutputPort("angular_velocity", 3, self._rate)
         self.DeclareVectorOutputPort("acceleration", 3, self._acceleration)
+        self.DeclareVectorOutputPort("foot_contact", 4, self._feet)
         self.DeclareVectorOutputPort("status_time", 1, self._time)
         self.DeclareVectorOutputPort("bridge_mode", 1, self._mode)
 
@@ -76,6 +81,11 @@ class StatusDecoder(LeafSystem):
 
     def _acceleration(self, context, output):
         output.SetFromVector(self._imu(context, "imu_acceleration", np.zeros(3)))
+
+    def _feet(self, context, output):
+        msg = self._msg(context)
+        output.SetFromVector(np.asarray(msg.foot_contact, float) if msg.feet_valid
+                             else np.zeros(4))
 
     def _time(self, context, output):
         msg = self._msg(context)
@@ -139,6 +149,7 @@ def make_hardware_station(scenario, lcm: DrakeLcm | None = None,
                          "tqbot.measured_joint_state")
     for name in ("attitude", "angular_velocity", "acceleration"):
         builder.ExportOutput(decoder.GetOutputPort(name), f"imu.{name}")
+    builder.ExportOutput(decoder.GetOutputPort("foot_contact"), "tqbot.foot_contact")
     builder.ExportOutput(decoder.GetOutputPort("status_time"), "hardware.status_time")
     builder.ExportOutput(decoder.GetOutputPort("bridge_mode"), "hardware.bridge_mode")
     diagram = builder.Build()

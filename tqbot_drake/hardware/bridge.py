@@ -95,6 +95,9 @@ class Bridge:
             msg.imu_quaternion = list(map(float, state.quaternion))
             msg.imu_angular_velocity = list(map(float, state.angular_velocity))
             msg.imu_acceleration = list(map(float, state.acceleration))
+        msg.feet_valid = state.foot_contact is not None
+        if msg.feet_valid:
+            msg.foot_contact = [bool(c) for c in state.foot_contact]
         for key, value in s.status_fields().items():
             setattr(msg, key, value)
         data = msg.encode()
@@ -277,6 +280,9 @@ def run_bridge(driver_name: str, scenario_file=None, lcm_url=None, duration=None
     if not driver.has_imu:
         print("tqbot bridge: warning: no IMU on this driver: the tilt e-stop is unavailable",
               file=sys.stderr)
+    if not getattr(driver, "has_feet", False):
+        print("tqbot bridge: warning: no foot sensors on this driver: a policy that reads the "
+              "feet's contacts cannot run", file=sys.stderr)
     for line in getattr(driver, "warnings", lambda: [])():
         print(f"tqbot bridge: warning: {line}", file=sys.stderr)
     lc = lc if lc is not None else lcm.LCM(lcm_url or config.lcm_url)

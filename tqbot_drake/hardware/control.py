@@ -20,6 +20,10 @@ The loop is message-driven — the robot is the clock (Drake's iiwa_controller p
    what the bridge reports (its mode, watchdog trips, the controller's longest gap between
    answers) and that ``--rearm`` goes on; the bridge refuses every command until then.
 
+5. a policy that reads the feet's contacts (``tqbot.foot_contact``) answers only statuses that
+   carry them (``feet_valid``): one without — a driver with no foot sensors, sensors that
+   stopped — ends the run with an error saying so, before any command from it.
+
 A bridge found stopped at the start gets no command unless ``rearm`` is set, which first
 sends one MODE_REARM message (the explicit re-arm the bridge requires).
 """
@@ -144,6 +148,9 @@ class ControlLoop:
         self._pub_context = self.publisher.GetMyContextFromRoot(self.context)
         self.subscriber = station.GetSubsystemByName(STATUS_SUBSCRIBER)
         self._subscriber_context = self.subscriber.GetMyMutableContextFromRoot(self.context)
+        feedback = self.parts["feedback"]
+        # A policy that observes the feet's contacts needs a bridge whose driver reads them.
+        self.reads_feet = feedback is not None and feedback.HasInputPort("foot_contact")
         self._warm_up()
         self.simulator.Initialize()  # before any status: arming must not stall
         self.t0 = None
@@ -180,6 +187,7 @@ class ControlLoop:
         its stand; a two-process trot then went 26 % farther than the same trot in one
         process."""
         _drain(self.lcm)
+        self._check_feet(self.latest.msg)
         if self.latest.mode in STOPPED:
             if not rearm:
                 raise UserError(f"the bridge is in {MODE_NAMES[self.latest.mode]} mode: it "
@@ -198,6 +206,7 @@ class ControlLoop:
                 raise RuntimeError("answer() after arm() needs a status that arrived after "
                                    "it: call wait() first")
             self.t0 = self.latest.utime
+        self._check_feet(self.latest.msg)
         t = (self.latest.utime - self.t0) * 1e-6
         started = time.perf_counter()
         # The newest status into the Context now. The subscriber's forced update syncs its
@@ -218,6 +227,17 @@ class ControlLoop:
         self.answered += 1
         self._answered_count = self.latest.count
         return t
+
+    def _check_feet(self, msg) -> None:
+        """Refuses to drive a policy that reads the feet's contacts from a status without
+        them (a driver without foot sensors, or sensors that stopped): zeros there would
+        tell the policy that every foot is in the air."""
+        if self.reads_feet and msg is not None and not msg.feet_valid:
+            raise UserError(
+                f"the policy reads the feet's contacts (tqbot.foot_contact), but status "
+                f"{msg.sequence} from the bridge has none (feet_valid false: its driver has no "
+                f"foot sensors, or they stopped reporting); run a policy that does not read "
+                f"them, or a driver that does (--driver sim)")
 
     def check_bridge(self) -> str | None:
         """After answering: None while the bridge takes commands; once its latest status

@@ -2,7 +2,7 @@
 
 A driver has ``read()`` (the state without actuating: the first status), ``exchange(command)``
 (send one period's `MotorCommand`, return the `RobotState` it produced), ``time_us()`` (the
-robot's clock), ``has_imu`` and ``close()``. This module is Drake-free; the ``sim`` driver lives
+robot's clock), ``has_imu``, ``has_feet`` and ``close()``. This module is Drake-free; the ``sim`` driver lives
 in `tqbot_drake.hardware.sim_driver` (it runs the Drake station), and `tqbot_drake.hardware.bridge`
 picks one (`make_driver`).
 """
@@ -36,6 +36,7 @@ class RobotState:
     quaternion: np.ndarray | None = None  # IMU, None without one
     angular_velocity: np.ndarray | None = None
     acceleration: np.ndarray | None = None
+    foot_contact: np.ndarray | None = None  # (4) bool, legs LF, LR, RF, RR; None without sensors
 
 
 # termios2 (asm-generic/ioctls.h): TCGETS2 reads the line's actual speeds (c_ispeed, c_ospeed
@@ -100,7 +101,10 @@ class A1Driver:
     corrupt reply is retried once, then the driver raises `DriverError` (the bridge then
     stops). Calibration (``direction``, ``zero_offset``) maps joint angles to motor angles.
     The HFI-A9 IMU is not read here (its protocol is not in SPEC): ``has_imu`` is False and the
-    tilt e-stop is then unavailable, which the bridge says at start-up.
+    tilt e-stop is then unavailable, which the bridge says at start-up. Nor are the feet's
+    force sensors (how they are read is not in SPEC either): ``has_feet`` is False, every
+    status says ``feet_valid`` false, and a policy that reads the feet's contacts refuses to
+    run against it (`tqbot_drake.hardware.control`).
 
     Each port is opened at ``hardware.baud_rate`` and asked for low-latency mode
     (`configure_port`); what it granted is in ``ports`` and the bridge's summary (``driver``),
@@ -108,6 +112,7 @@ class A1Driver:
     """
 
     has_imu = False
+    has_feet = False
     realtime_by_default = True  # serial I/O: the loop sleeps in every period
 
     def __init__(self, config: HardwareConfig, serial_factory=None):

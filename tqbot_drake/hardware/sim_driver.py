@@ -31,6 +31,7 @@ LOG_EVERY = 6  # middle-segment position samples every 6 periods (50 Hz at 300 H
 
 class SimDriver:
     has_imu = True
+    has_feet = True  # the station's tqbot.foot_contact
     # The robot's physics runs inside the loop, so on a slow or busy host a period can cost
     # more than a period and the loop never sleeps: then a SCHED_FIFO bridge is stopped for
     # 50 ms a second by Linux's real-time throttling (kernel.sched_rt_runtime_us 950000 of
@@ -68,6 +69,7 @@ class SimDriver:
         self._imu = [self.station.GetOutputPort(f"imu.{n}")
                      for n in ("attitude", "angular_velocity", "acceleration")]
         self._state = self.station.GetOutputPort("tqbot.state")
+        self._feet = self.station.GetOutputPort("tqbot.foot_contact")
         self.simulator.Initialize()
         self.plant = get_plant(self.station)
         # First-step costs (compilation, caches) on a scratch copy, not in the first RUN period
@@ -90,7 +92,9 @@ class SimDriver:
         n = NUM_MOTORS
         q, dq, tau = x[:n].copy(), x[n:2 * n].copy(), x[2 * n:].copy()
         quat, rate, acc = (np.asarray(p.Eval(self.context)).copy() for p in self._imu)
-        return RobotState(q, dq, tau, np.full(n, 35.0), np.zeros(n, dtype=int), quat, rate, acc)
+        feet = np.asarray(self._feet.Eval(self.context)) > 0.5
+        return RobotState(q, dq, tau, np.full(n, 35.0), np.zeros(n, dtype=int), quat, rate, acc,
+                          feet)
 
     def exchange(self, command) -> RobotState:
         zeros = np.zeros(NUM_MOTORS)

@@ -6,7 +6,7 @@ DO NOT MODIFY BY HAND!!!!
 """
 TQbot's state as the bridge reports it, once per control period (300 Hz): what the 16
 motors reply (output side, actuator order as in tqbot_command_t), the IMU on the middle
-segment, and the bridge's own mode and counters.
+segment, the feet's contact sensors, and the bridge's own mode and counters.
 """
 
 from io import BytesIO
@@ -14,11 +14,11 @@ import struct
 
 class tqbot_status_t(object):
 
-    __slots__ = ["utime", "sequence", "num_motors", "q", "dq", "tau_est", "temperature", "error_code", "imu_valid", "imu_quaternion", "imu_angular_velocity", "imu_acceleration", "mode", "last_command_sequence", "commands_applied", "commands_clamped", "rejected_total", "rejected_decode", "rejected_size", "rejected_nonfinite", "rejected_order", "rejected_early", "rejected_future", "rejected_mode", "rejected_controller", "watchdog_trips", "late_commands", "controller_id"]
+    __slots__ = ["utime", "sequence", "num_motors", "q", "dq", "tau_est", "temperature", "error_code", "imu_valid", "imu_quaternion", "imu_angular_velocity", "imu_acceleration", "feet_valid", "foot_contact", "mode", "last_command_sequence", "commands_applied", "commands_clamped", "rejected_total", "rejected_decode", "rejected_size", "rejected_nonfinite", "rejected_order", "rejected_early", "rejected_future", "rejected_mode", "rejected_controller", "watchdog_trips", "late_commands", "controller_id"]
 
-    __typenames__ = ["int64_t", "int64_t", "int32_t", "double", "double", "double", "double", "int32_t", "boolean", "double", "double", "double", "int8_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t"]
+    __typenames__ = ["int64_t", "int64_t", "int32_t", "double", "double", "double", "double", "int32_t", "boolean", "double", "double", "double", "boolean", "boolean", "int8_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t"]
 
-    __dimensions__ = [None, None, None, ["num_motors"], ["num_motors"], ["num_motors"], ["num_motors"], ["num_motors"], None, [4], [3], [3], None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None]
+    __dimensions__ = [None, None, None, ["num_motors"], ["num_motors"], ["num_motors"], ["num_motors"], ["num_motors"], None, [4], [3], [3], None, [4], None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None]
 
     MODE_HOLD = 0
     MODE_RUN = 1
@@ -95,9 +95,22 @@ class tqbot_status_t(object):
         LCM Type: double[3]
         """
 
-        self.mode = 0
+        self.feet_valid = False
         """
         [m/s^2] specific force, body frame
+        The feet's force-sensitive resistors (one per foot, 0-30 kg: SPEC table 1), as the
+        stations' tqbot.foot_contact: legs LF, LR, RF, RR, each foot touching the ground or not.
+        LCM Type: boolean
+        """
+
+        self.foot_contact = [ False for dim0 in range(4) ]
+        """
+        false: no foot sensor reading this period (fields are zero)
+        LCM Type: boolean[4]
+        """
+
+        self.mode = 0
+        """
         The bridge: HOLD (measured pose, soft gains, until the first valid command), RUN,
         DAMPING (watchdog or a MODE_DAMP command), PASSIVE (the motors' brake mode after a longer
         silence), ESTOP (tilt: damping, sticky until MODE_REARM).
@@ -196,6 +209,8 @@ class tqbot_status_t(object):
         buf.write(struct.pack('>4d', *self.imu_quaternion[:4]))
         buf.write(struct.pack('>3d', *self.imu_angular_velocity[:3]))
         buf.write(struct.pack('>3d', *self.imu_acceleration[:3]))
+        buf.write(struct.pack(">b", self.feet_valid))
+        buf.write(struct.pack('>4b', *self.foot_contact[:4]))
         buf.write(struct.pack(">bqqqqqqqqqqqqqqq", self.mode, self.last_command_sequence, self.commands_applied, self.commands_clamped, self.rejected_total, self.rejected_decode, self.rejected_size, self.rejected_nonfinite, self.rejected_order, self.rejected_early, self.rejected_future, self.rejected_mode, self.rejected_controller, self.watchdog_trips, self.late_commands, self.controller_id))
 
     @staticmethod
@@ -221,13 +236,15 @@ class tqbot_status_t(object):
         self.imu_quaternion = struct.unpack('>4d', buf.read(32))
         self.imu_angular_velocity = struct.unpack('>3d', buf.read(24))
         self.imu_acceleration = struct.unpack('>3d', buf.read(24))
+        self.feet_valid = bool(struct.unpack('b', buf.read(1))[0])
+        self.foot_contact = [bool(x) for x in struct.unpack('>4b', buf.read(4))]
         self.mode, self.last_command_sequence, self.commands_applied, self.commands_clamped, self.rejected_total, self.rejected_decode, self.rejected_size, self.rejected_nonfinite, self.rejected_order, self.rejected_early, self.rejected_future, self.rejected_mode, self.rejected_controller, self.watchdog_trips, self.late_commands, self.controller_id = struct.unpack(">bqqqqqqqqqqqqqqq", buf.read(121))
         return self
 
     @staticmethod
     def _get_hash_recursive(parents):
         if tqbot_status_t in parents: return 0
-        tmphash = (0xce10564503542c60) & 0xffffffffffffffff
+        tmphash = (0x44c8a55a07411e3c) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None
