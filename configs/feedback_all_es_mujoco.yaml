@@ -7,7 +7,7 @@
 # full blocks), nothing randomised (the ES envs draw the per-env randomisation once per run).
 # tqbot train --task feedback-all --algorithm es --config configs/feedback_all_es_mujoco.yaml \
 #     --engine mujoco --workers 2 --iterations 1000 --max-wall 4800 \
-#     --out policies/tried/feedback_all_es_mujoco
+#     --out policies/tried/feedback_all_es_mujoco     # shipped as policies/feedback_all
 env:
   prior: trot_rough_all
   observation_extras: [foot_contact]
