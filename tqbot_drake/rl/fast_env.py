@@ -106,14 +106,16 @@ class FastTqbotEnv(_EnvBase):
     def _latched_action(self) -> np.ndarray:
         return self._latch.action.copy()
 
-    def _actor_observation(self) -> np.ndarray:
+    def _actor_observation(self, feet=None) -> np.ndarray:
+        """The actor's observation now; ``feet``: the feet's contacts of this state when the
+        caller has them already (one collision pass per step, not two)."""
         w = self.walker
         extras = []
         for extra in self.task.observation_extras:
             if extra == "stance_weight":
                 extras.append(w.controller.stance_weight(w.time).copy())
             else:
-                extras.append(self._feet_down().astype(float))
+                extras.append((self._feet_down() if feet is None else feet).astype(float))
         return actor_observation(w.measured_joint_state(), w.imu.attitude,
                                  w.imu.angular_velocity, w.controller.phases,
                                  self._latch.action, self._command, self._q_reference, extras)
@@ -192,7 +194,7 @@ class FastTqbotEnv(_EnvBase):
                     omega_W=x[v0:v0 + 3].copy(), feet=d.xpos[r.foot_bodies].copy(),
                     contact=contact, body_contact=body_contact,
                     leg_velocity=x[r.nq_drake + self._leg_v], measured=measured,
-                    policy=self._actor_observation())
+                    policy=self._actor_observation(contact))
 
 
 class DrakeFastTqbotEnv(FastTqbotEnv):
@@ -272,7 +274,7 @@ class DrakeFastTqbotEnv(FastTqbotEnv):
                     omega_W=V.rotational(), feet=feet, contact=contact,
                     body_contact=body_contact, leg_velocity=v[self._leg_v],
                     measured=self.walker.measured_joint_state(),
-                    policy=self._actor_observation())
+                    policy=self._actor_observation(contact))
 
 
 def make_env(task: str = "feedback-offset", scenario=None, config=None, **kwargs):
