@@ -419,6 +419,7 @@ def test_bridge_runs_without_pydrake_on_emulated_a1_motors(tmp_path):
     data = read_log(log)
     assert len(data["status"]["t"]) == summary["statuses"]
     np.testing.assert_allclose(data["status"]["q"][-1], 0.1, atol=0.01)  # held its pose
+    assert np.isnan(data["status"]["feet"]).all()  # the a1 driver reads no foot sensors
 
 
 @pytest.mark.skipif(NO_NETNS is not None, reason=f"no private network namespace: {NO_NETNS}")
@@ -465,6 +466,8 @@ def test_lcm_demo_two_processes_beside_cpu_hogs_on_both_cores(tmp_path, command_
     command_text("replay-log", summary, report["log"])
     assert {"run", "damping"} <= set(summary["modes_seen"])
     assert all(Path(p).is_file() for p in summary["plots"])
+    # The sim driver's feet: every status carries them.
+    assert summary["feet_valid_statuses"] == summary["statuses"]
 
 
 @pytest.mark.skipif(NO_NETNS is not None, reason=f"no private network namespace: {NO_NETNS}")

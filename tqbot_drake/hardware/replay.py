@@ -5,6 +5,8 @@ replayed with ``lcm-logplayer`` and re-logged. Plots (under ``--out``):
 
 * ``joints.png``: commanded q vs measured q for each of the 16 motors;
 * ``imu.png``: roll and pitch (from the IMU quaternion) and the body rates;
+* ``feet.png``: each foot's contact as its force sensor reports it (blank where the statuses
+  carry none: a driver without foot sensors);
 * ``bridge.png``: the bridge's mode, and its applied/rejected/clamped counters, over time.
 
 With ``--html`` the measured joint angles (and the IMU attitude of the middle segment, the
@@ -57,6 +59,9 @@ def read_log(path, status_channel="TQBOT_STATUS", command_channel="TQBOT_COMMAND
         quaternion=np.array([s.imu_quaternion if s.imu_valid else [1.0, 0, 0, 0]
                              for s in statuses]),
         rate=np.array([s.imu_angular_velocity for s in statuses]),
+        # (n, 4) 1 / 0 per foot (LF, LR, RF, RR), NaN in statuses without foot readings.
+        feet=np.array([np.asarray(s.foot_contact, float) if s.feet_valid else np.full(4, np.nan)
+                       for s in statuses]),
         mode=np.array([s.mode for s in statuses]),
         applied=np.array([s.commands_applied for s in statuses]),
         clamped=np.array([s.commands_clamped for s in statuses]),
@@ -77,7 +82,8 @@ def summarize(data) -> dict:
                 modes_seen=sorted({MODE_NAMES[int(m)] for m in s["mode"]}),
                 commands_applied=int(s["applied"][-1]), commands_clamped=int(s["clamped"][-1]),
                 rejected=int(s["rejected"][-1]), rejected_by_kind=s["rejected_by_kind"],
-                undecodable_events=data["undecodable"])
+                undecodable_events=data["undecodable"],
+                feet_valid_statuses=int(np.isfinite(s["feet"][:, 0]).sum()))
 
 
 def plot_log(data, out: Path) -> list[Path]:
@@ -122,6 +128,13 @@ def plot_log(data, out: Path) -> list[Path]:
     a.legend()
     b.legend()
     save(fig, (a, b), "imu.png")
+    fig, ax = plt.subplots(figsize=(8, 3))
+    for k, leg in enumerate(("LF", "LR", "RF", "RR")):  # stacked: leg k at k + contact
+        ax.step(s["t"], 1.5 * k + 0.8 * s["feet"][:, k], where="post", label=leg)
+    ax.set_yticks([1.5 * k + 0.4 for k in range(4)], ["LF", "LR", "RF", "RR"])
+    ax.set(xlabel="t [s]", title="foot contact (up: touching)" if np.isfinite(s["feet"]).any()
+           else "no foot sensor readings in this log")
+    save(fig, (ax,), "feet.png")
     fig, (a, b) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
     a.step(s["t"], s["mode"], where="post")
     a.set_yticks(list(MODE_NAMES), list(MODE_NAMES.values()))
