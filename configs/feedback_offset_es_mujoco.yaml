@@ -6,7 +6,7 @@
 # randomised (the ES envs draw the per-env randomisation once per run).
 # tqbot train --task feedback-offset --algorithm es --config configs/feedback_offset_es_mujoco.yaml \
 #     --engine mujoco --workers 2 --iterations 78 --max-wall 4800 \
-#     --out policies/tried/feedback_offset_es_mujoco
+#     --out policies/tried/feedback_offset_es_mujoco     # shipped as policies/feedback_offset
 env:
   prior: trot_rough_all
   prior_outside: hold

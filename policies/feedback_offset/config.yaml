@@ -1,20 +1,7 @@
 task: feedback-offset
 seed: 0
-envs: 12
-scenario: "# The `aligned` preset (`--scenario aligned`): a plant step of 1/600 s,\
-  \ which divides the\n# 1/300 s control period, so the simulator stops only at the\
-  \ plant's steps. For training on\n# rough ground; every shipped result is evaluated\
-  \ at the default 1 ms (a step-transfer check).\n# Chosen from `tqbot step-check`\
-  \ (docs/step_check.json: the same 20 held-out rough episodes of\n# 20 s at each\
-  \ step, without feedback and with the old constant offsets, against 1 ms; this\n\
-  # 2-core machine, busy): rough-ground episodes are chaotic \u2014 started 1 mm away,\
-  \ 1 ms flips the\n# fall outcome of 2 and 1 of 20 episodes and moves distances by\
-  \ 25 % (p90) \u2014 and no coarser\n# step keeps them episode by episode (1/600\
-  \ s flips 4 and 4, 2 ms 3 and 6, 1/300 s 6 and 4);\n# in aggregate 1/600 s keeps\
-  \ the falls (15 and 6 against 15 and 4) and the mean forward\n# displacement within\
-  \ the episodes' spread, at 1.3-1.55x the speed of 1 ms. 1/300 s is faster\n# still\
-  \ but changes the falls more (13 and 2 against 15 and 4).\nrates: {plant_time_step:\
-  \ 0.0016666666666666668}\n"
+envs: 16
+scenario: "physics:\n  engine: mujoco\n"
 algorithm: es
 config:
   env:
@@ -27,6 +14,8 @@ config:
       offset: 0.15
       amplitude: 0.15
       phase: 0.785
+      swing_offset: 0.3
+      swing_amplitude: 0.3
     prior: trot_rough_all
     prior_feedback:
     - 0.0
@@ -75,6 +64,9 @@ config:
     - 0.785
     - 0.785
     prior_outside: hold
+    observation_extras:
+    - foot_contact
+    flat_top: {}
     curriculum:
       enabled: false
       levels: 5
@@ -122,21 +114,20 @@ config:
         body_collision: -1.0
         termination: -50.0
   es:
-    population: 12
+    population: 16
     sigma0: 0.1
     diagonal: true
-    episodes_per_candidate: 6
+    episodes_per_candidate: 16
     episode_s: 10.0
     inputs:
       feedback:
-      - attitude
-      - gait_phase
+      - foot_contact
       spine:
       - command
     fitness:
       feedback: forward
       spine: tracking
-    fall_penalty_m: 1.0
+    fall_penalty_m: 3.0
   ppo:
     num_steps_per_env: 24
     save_interval: 10
@@ -158,6 +149,9 @@ config:
         class_name: GaussianDistribution
         init_std: 0.5
         std_type: scalar
+        std_range:
+        - 1.0e-06
+        - 1000000.0
     critic:
       class_name: MLPModel
       hidden_dims:
