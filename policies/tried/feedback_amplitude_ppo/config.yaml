@@ -1,77 +1,18 @@
 task: feedback-amplitude
 seed: 0
 envs: 16
-scenario: "physics:\n  engine: mujoco\n"
-algorithm: es
+scenario: null
 config:
   env:
     policy_rate_hz: 50.0
     episode_s: 20.0
     start_range: 3.0
     heading_range: 3.14159
-    terrain_redraw_episodes: 16
+    terrain_redraw_episodes: 4
     action_scale:
       offset: 0.15
       amplitude: 0.15
       phase: 0.785
-      swing_offset: 0.3
-      swing_amplitude: 0.3
-    prior: trot_rough_all
-    prior_feedback:
-    - 0.0
-    - 0.15
-    - 0.0
-    - 0.075
-    - 0.075
-    - 0.075
-    - 0.075
-    - -0.15
-    - 0.0
-    - -0.15
-    - 0.0
-    - 0.15
-    - 0.0
-    - 0.15
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - -0.15
-    - -0.15
-    - -0.15
-    - -0.15
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.0
-    - 0.785
-    - 0.785
-    - 0.785
-    - 0.785
-    prior_outside: hold
-    observation_extras:
-    - foot_contact
-    flat_top: {}
-    curriculum:
-      enabled: false
-      levels: 5
-      start_level: 0
-      promote_forward_m: 0.2
     spine_action_scale:
       offset: 0.15
       amplitude: 0.15
@@ -81,8 +22,8 @@ config:
       - 0.06
       - 0.18
       trot:
-      - 0.03
-      - 0.11
+      - 0.02
+      - 0.28
       pace:
       - 0.11
       - 0.33
@@ -113,21 +54,6 @@ config:
         action_rate: -0.005
         body_collision: -1.0
         termination: -50.0
-  es:
-    population: 16
-    sigma0: 0.1
-    diagonal: true
-    episodes_per_candidate: 16
-    episode_s: 10.0
-    inputs:
-      feedback:
-      - foot_contact
-      spine:
-      - command
-    fitness:
-      feedback: forward
-      spine: tracking
-    fall_penalty_m: 3.0
   ppo:
     num_steps_per_env: 24
     save_interval: 10
@@ -149,9 +75,6 @@ config:
         class_name: GaussianDistribution
         init_std: 0.5
         std_type: scalar
-        std_range:
-        - 1.0e-06
-        - 1000000.0
     critic:
       class_name: MLPModel
       hidden_dims:
