@@ -246,7 +246,7 @@ def test_a_warm_start_commands_the_donors_feedback_in_another_task(tmp_path):
     with pytest.raises(ConfigError, match=r"does not act on \(offset\["):
         warm_start(target, FeatureSpec(target, swing_only), swing_only, tmp_path)
     with pytest.raises(ConfigError, match="a ppo policy, not a linear"):
-        warm_start(task, spec, config, ROOT / "policies/feedback_amplitude")  # PPO
+        warm_start(task, spec, config, ROOT / "policies/tried/feedback_amplitude_ppo")  # PPO
 
 
 def test_a_generation_split_into_candidate_episode_cells_scores_as_whole_candidates(
