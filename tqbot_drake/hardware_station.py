@@ -69,9 +69,10 @@ class StatusDecoder(LeafSystem):
         output.SetFromVector(status_measured_joint_state(msg) if _status_is_valid(msg)
                              else np.zeros(MEASURED_JOINT_STATE_SIZE))
 
-    def _imu(self, context, field, default):
+    def _imu(self, context, field, default, valid="imu_valid"):
         msg = self._msg(context)
-        return np.asarray(getattr(msg, field), float) if msg.imu_valid else np.asarray(default)
+        return np.asarray(getattr(msg, field), float) if getattr(msg, valid) \
+            else np.asarray(default)
 
     def _attitude(self, context, output):
         output.SetFromVector(self._imu(context, "imu_quaternion", [1.0, 0, 0, 0]))
@@ -83,9 +84,7 @@ class StatusDecoder(LeafSystem):
         output.SetFromVector(self._imu(context, "imu_acceleration", np.zeros(3)))
 
     def _feet(self, context, output):
-        msg = self._msg(context)
-        output.SetFromVector(np.asarray(msg.foot_contact, float) if msg.feet_valid
-                             else np.zeros(4))
+        output.SetFromVector(self._imu(context, "foot_contact", np.zeros(4), "feet_valid"))
 
     def _time(self, context, output):
         msg = self._msg(context)

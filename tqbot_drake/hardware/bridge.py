@@ -280,7 +280,7 @@ def run_bridge(driver_name: str, scenario_file=None, lcm_url=None, duration=None
     if not driver.has_imu:
         print("tqbot bridge: warning: no IMU on this driver: the tilt e-stop is unavailable",
               file=sys.stderr)
-    if not getattr(driver, "has_feet", False):
+    if not driver.has_feet:
         print("tqbot bridge: warning: no foot sensors on this driver: a policy that reads the "
               "feet's contacts cannot run", file=sys.stderr)
     for line in getattr(driver, "warnings", lambda: [])():

@@ -2,9 +2,9 @@
 
 A driver has ``read()`` (the state without actuating: the first status), ``exchange(command)``
 (send one period's `MotorCommand`, return the `RobotState` it produced), ``time_us()`` (the
-robot's clock), ``has_imu``, ``has_feet`` and ``close()``. This module is Drake-free; the ``sim`` driver lives
-in `tqbot_drake.hardware.sim_driver` (it runs the Drake station), and `tqbot_drake.hardware.bridge`
-picks one (`make_driver`).
+robot's clock), ``has_imu``, ``has_feet`` and ``close()``. This module is Drake-free; the
+``sim`` driver lives in `tqbot_drake.hardware.sim_driver` (it runs the Drake station), and
+`tqbot_drake.hardware.bridge` picks one (`make_driver`).
 """
 
 import array

@@ -129,9 +129,10 @@ def plot_log(data, out: Path) -> list[Path]:
     b.legend()
     save(fig, (a, b), "imu.png")
     fig, ax = plt.subplots(figsize=(8, 3))
-    for k, leg in enumerate(("LF", "LR", "RF", "RR")):  # stacked: leg k at k + contact
-        ax.step(s["t"], 1.5 * k + 0.8 * s["feet"][:, k], where="post", label=leg)
-    ax.set_yticks([1.5 * k + 0.4 for k in range(4)], ["LF", "LR", "RF", "RR"])
+    legs = ("LF", "LR", "RF", "RR")  # the status's order
+    for k in range(4):  # stacked: leg k at 1.5 k, up 0.8 while touching
+        ax.step(s["t"], 1.5 * k + 0.8 * s["feet"][:, k], where="post")
+    ax.set_yticks([1.5 * k + 0.4 for k in range(4)], legs)
     ax.set(xlabel="t [s]", title="foot contact (up: touching)" if np.isfinite(s["feet"]).any()
            else "no foot sensor readings in this log")
     save(fig, (ax,), "feet.png")
