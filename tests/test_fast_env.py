@@ -137,3 +137,66 @@ def test_drakes_fast_loop_env_repeats_the_diagram_env_step_for_step():
     np.testing.assert_array_equal(runs["fast"][0], runs["diagram"][0])
     np.testing.assert_array_equal(runs["fast"][1], runs["diagram"][1])
     assert runs["fast"][2]["forward_m"] == runs["diagram"][2]["forward_m"]
+
+
+@pytest.mark.parametrize("case", ["latch", "a1 latency", "actor"])
+def test_the_compiled_advance_repeats_the_python_one_to_the_last_digit(scenario, case):
+    """`FastWalker.advance`'s compiled path (the groups of a 20 ms policy step in one call,
+    MuJoCo's C functions by address) against its one-Python-call-per-group path, on the rough
+    tile, episode ends and redraws included: random actions through the policy latch (the
+    built-in PD; the A1 model with 2 ticks of latency), or an actor inside the env (its policy
+    groups in Python between compiled stretches): the same observations, rewards and ends to
+    the last digit (what it gains: `tqbot bench`)."""
+    import copy
+    s = copy.deepcopy(scenario)
+    if case == "a1 latency":
+        s.actuators.driver, s.actuators.latency_ticks = "a1", 2
+    config = load_config(data=CONFIG)
+    task = make_task("feedback-full", config)
+    actor = None
+    if case == "actor":
+        from tqbot_drake.rl.policy import actor_observation_size
+        W = 0.05 * np.random.default_rng(3).standard_normal(
+            (task.num_actions, actor_observation_size(task)))
+
+        def actor(observation):
+            return np.tanh(W @ observation)
+    fused, python = (make_env("feedback-full", s, config, actor=actor) for _ in range(2))
+    python.walker.fused = False
+    rng = np.random.default_rng(11)
+    fused.reset(seed=5), python.reset(seed=5)
+    ends = 0
+    for _ in range(150):
+        action = None if actor else 0.3 * rng.standard_normal(fused.task.num_actions)
+        a, b = fused.step(action), python.step(action)
+        for key in a[0]:
+            np.testing.assert_array_equal(a[0][key], b[0][key])
+        assert a[1:4] == b[1:4]
+        if a[2] or a[3]:
+            ends += 1
+            fused.reset(), python.reset()
+    np.testing.assert_array_equal(fused.data.qpos, python.data.qpos)
+    np.testing.assert_array_equal(fused.walker.held, python.walker.held)
+    assert ends >= 2  # 1 s episodes: the resets ran on both paths
+
+
+def test_the_compiled_advance_names_a_bad_action_and_a_bad_posture(scenario):
+    """The compiled path checks what the Python path checks: a non-finite learned action is
+    refused before any step, naming its size; a non-finite feedback driving the spine statics
+    stops at the group where the desired posture went bad, naming its time."""
+    from tqbot_drake.controller import gait_schedule
+    from tqbot_drake.fast_loop import FastPolicyLatch, FastWalker
+    config = load_config(data=CONFIG)
+    env = make_env("feedback-full", scenario, config)
+    env.reset(seed=1)
+    env.walker.policy.learned = np.full(env.task.num_actions, np.nan)
+    with pytest.raises(ValueError, match=f"{env.task.num_actions} finite values"):
+        env.walker.advance(env.walker.time + 0.02)
+    walker = FastWalker(scenario, gait_schedule("trot"))
+    walker.reset(walker.robot.standing_state())
+    walker.feedback = np.zeros(75)
+    walker.advance(0.01)
+    walker.feedback[0] = np.nan  # the spine roll offset
+    with pytest.raises(ValueError, match="spine posture at t = 0.0100 s is not finite"):
+        walker.advance(0.05)
+    assert isinstance(env.walker.policy, FastPolicyLatch)

@@ -122,6 +122,7 @@ def test_bench_json_carries_every_key(capsys, tmp_path):
             assert row["fast_loop_env_steps_per_s"] > 0 and row["policy_rate_hz"] == 50.0
             assert row["walking_replay_realtime_factor"] > 0
             assert (row["env_steps_per_s"] is None) == (engine == "mujoco")
+            assert (row["fast_loop_per_group_env_steps_per_s"] is None) == (engine == "drake")
         assert results["engines"][engine]["1/1000 s"]["two_worker_env_steps_per_s"] > 0
     assert set(results["engine_goals"]) == {"drake_fastest_over_floor",
                                             "mujoco_fastest_over_drake_diagram_1ms",

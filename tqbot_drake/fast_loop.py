@@ -18,6 +18,10 @@ advance. `FastController` is the controller; `FastWalker` closes the loop around
 
 import bisect
 import copy
+import ctypes
+import functools
+import glob
+import os
 import time
 
 import numba
@@ -47,7 +51,14 @@ from tqbot_drake.cpg import (
 from tqbot_drake.foot_contact import GroundContacts
 from tqbot_drake.imu import ImuNoise, _sample_kernel, imu_initial_state, imu_parameters
 from tqbot_drake.metrics import LOG_RATE_HZ, WalkResult
-from tqbot_drake.mujoco_model import MujocoStepper, a1_controls, make_mujoco_robot, pd_torques
+from tqbot_drake.mujoco_model import (
+    MujocoStepper,
+    _quat_rotate,
+    _step_forces,
+    a1_controls,
+    make_mujoco_robot,
+    pd_torques,
+)
 from tqbot_drake.spine_drive import LEG_COMMAND_SIZE
 from tqbot_drake.spine_statics import _tick_kernel, statics_tick_setup
 from tqbot_drake.station import get_plant, make_station, set_held_command, set_standing_state
@@ -98,6 +109,7 @@ class FastController:
         self._lam = np.empty(4)
         self._set = np.empty(NUM_OUTPUTS)
         self._no_swing = np.zeros(SWING_FEEDBACK_SIZE)
+        self._fused = None  # the schedule stacked for `_fused_advance` (built on first use)
 
     def soft_start(self) -> None:
         """Amplitudes and offsets from zero (`CpgNetwork.SetSoftStart`)."""
@@ -189,6 +201,105 @@ def _control_tick(cpg, gait, mu, feedback, swing, A, b, winch, statics, points, 
     return True
 
 
+#: The longest stretch of simulated time [s] one compiled call of the fused advance runs (the
+#: block window follows the robot between calls).
+FUSED_CHUNK_S = 0.02
+
+
+@functools.cache
+def _mujoco_library_functions():
+    """MuJoCo's ``mj_step1`` and ``mj_step2`` as ctypes functions of the very library the
+    ``mujoco`` bindings loaded (its shared object in the package; the process has it loaded
+    already, so this opens the same copy)."""
+    # Deferred: mujoco (the optional [mujoco] extra).
+    import mujoco
+    folder = os.path.dirname(mujoco.__file__)
+    found = sorted(glob.glob(os.path.join(folder, f"libmujoco.so.{mujoco.__version__}")) +
+                   glob.glob(os.path.join(folder, "libmujoco.so")) +
+                   glob.glob(os.path.join(folder, "libmujoco*.dylib")))
+    if not found:
+        raise RuntimeError(f"the fused fast loop needs MuJoCo's shared library beside its "
+                           f"bindings; none in {folder} (FastWalker(fused=False) steps "
+                           f"through the bindings)")
+    library = ctypes.CDLL(found[0])
+    functions = []
+    for name in ("mj_step1", "mj_step2"):
+        function = getattr(library, name)
+        function.argtypes, function.restype = [ctypes.c_void_p, ctypes.c_void_p], None
+        functions.append(function)
+    return functions
+
+
+@numba.njit(cache=True)
+def _fused_advance(step1, step2, m, d, g, g_stop, times, masks, runs,
+                   qpos, qvel, length, rate, ctrl, qfrc, ints, floats, torques, diagnostics,
+                   held, delay, head, latency,
+                   cpg, entry_times, gaits, offsets, feedback, A, b, winch, statics, points,
+                   sparams, edges, cparams, roll_sign, lam, setpoints,
+                   has_policy, fmap, prior, learned, held_fb, action,
+                   imu_state, noise, imu_params, base_qpos, base_dof):
+    """The fast loop's groups [g, g_stop) in one compiled call: each group's reads first (the
+    feedback, the IMU's true motion), then the controller's command and tick (`_control_tick`),
+    the IMU sample (`_sample_kernel`, its normals given), the policy latch (action =
+    clip(prior + learned, −1, 1), feedback = M·action + held), the plant step (MuJoCo's
+    ``mj_step1``, `_step_forces`, ``mj_step2``, holding the command latched before the group)
+    and the command hold through the latency FIFO — `FastWalker._run_group`'s order.
+    ``step1``/``step2``: MuJoCo's C functions (`_mujoco_library_functions`, passed as
+    arguments so the compiled code is cached; their addresses differ between processes).
+    Returns g_stop, or −(g + 1) where group g's desired spine posture was not finite."""
+    out = np.empty(held.shape[0])
+    motion = np.empty(10)
+    sample = 0
+    while g < g_stop:
+        mask = masks[g]
+        if mask == 1:  # plant steps alone
+            run = min(runs[g], g_stop - g)
+            for _ in range(run):
+                step1(m, d)
+                _step_forces(held, qpos, qvel, length, rate, ctrl, qfrc, ints, floats,
+                             torques, diagnostics)
+                step2(m, d)
+            g += run
+            continue
+        t = times[g]
+        if mask & 4:  # the IMU's true motion before this group: q_WB, ω_W, v_W
+            quat = qpos[base_qpos + 3:base_qpos + 7]
+            omega = _quat_rotate(quat, qvel[base_dof + 3:base_dof + 6])
+            for i in range(4):
+                motion[i] = quat[i]
+            for i in range(3):
+                motion[4 + i] = omega[i]
+                motion[7 + i] = qvel[base_dof + i]
+        if mask & 2:
+            entry = np.searchsorted(entry_times, t, side="right") - 1
+            if not _control_tick(cpg, gaits[entry], offsets[entry], feedback[:45],
+                                 feedback[45:], A, b, winch, statics, points, sparams,
+                                 edges, cparams, True, roll_sign, out, lam, setpoints):
+                return -(g + 1)
+        if mask & 4:
+            _sample_kernel(imu_state, noise[sample], motion, t, imu_params)
+            sample += 1
+        if mask & 8 and has_policy:
+            for i in range(action.shape[0]):
+                action[i] = min(1.0, max(-1.0, prior[i] + learned[i]))
+            feedback[:] = fmap @ action + held_fb
+        if mask & 1:
+            step1(m, d)
+            _step_forces(held, qpos, qvel, length, rate, ctrl, qfrc, ints, floats,
+                         torques, diagnostics)
+            step2(m, d)
+        if mask & 2:
+            if latency:
+                k = head[0]
+                held[:] = delay[k]
+                delay[k] = out
+                head[0] = (k + 1) % latency
+            else:
+                held[:] = out
+        g += 1
+    return g
+
+
 class FastImu:
     """The IMU (`tqbot_drake.imu.ImuSensor`) as plain state: `sample` at its rate, from the
     true motion (q_WB, ω_W, v_W) of the state the sample sees."""
@@ -260,7 +371,10 @@ class FastWalker:
 
     def __init__(self, scenario, schedule, robot=None, model=None, topology="divergent_2",
                  initial_phases=None, policy: FastPolicyLatch | None = None,
-                 policy_rate_hz: float = 50.0):
+                 policy_rate_hz: float = 50.0, fused: bool = True):
+        #: whether `advance` may run its groups in one compiled call (`_fused_advance`);
+        #: False: one Python call per group (the reference the fused path is tested against)
+        self.fused = bool(fused)
         # Deferred: mujoco (the optional [mujoco] extra).
         self._pd_torques, self._a1_controls = pd_torques, a1_controls
         self.scenario = scenario
@@ -314,7 +428,9 @@ class FastWalker:
             self._extend_schedule(self._horizon)
         first = self.controller.command(0.0, self.current_feedback())
         self.held = first
-        self._delay = [first.copy() for _ in range(self.latency)]
+        # The commands in flight (``latency`` ticks), oldest at ``_head``: a FIFO as a ring.
+        self._delay = np.tile(first, (max(self.latency, 1), 1))
+        self._head = np.zeros(1, dtype=np.int64)
 
     def set_schedule(self, schedule, topology: str = "divergent_2", initial_phases=None):
         """The gait schedule (and CPG topology, start phases) of the next `reset`: a study's
@@ -375,7 +491,15 @@ class FastWalker:
     def advance(self, t_end: float, observe=None) -> None:
         """Runs every event group with time in [now, t_end) (Drake's AdvanceTo: the events at
         t_end are left for the next advance). ``observe()`` builds the actor's observation at a
-        policy event (a policy with an actor)."""
+        policy event (a policy with an actor).
+
+        With the cable spine (and ``fused``), the groups run in compiled calls of up to
+        `FUSED_CHUNK_S` (`_fused_advance`: the same kernels and MuJoCo's own
+        ``mj_step1``/``mj_step2``, in the same order), an actor's policy groups in Python
+        between them; otherwise (the joint spine's servos) one Python call per group."""
+        if self._fusable():
+            self._advance_fused(t_end, observe)
+            return
         while True:
             if self._group >= len(self._times):
                 self._extend_schedule(max(t_end, self._horizon) + 10.0)
@@ -396,6 +520,77 @@ class FastWalker:
             self._group += 1
         self.time = t_end
 
+    def _fusable(self) -> bool:
+        return self.fused and self.controller.cables
+
+    def _advance_fused(self, t_end: float, observe) -> None:
+        if self._times[-1] < t_end:
+            self._extend_schedule(max(t_end, self._horizon) + 10.0)
+        g_stop = int(np.searchsorted(self._times, t_end))
+        c, latch = self.controller, self.policy
+        if c._fused is None:  # the schedule's gaits, stacked for the kernel
+            c._fused = (np.ascontiguousarray(c._times, dtype=float), np.stack(c._gaits),
+                        np.stack(c._offsets))
+        # An actor runs in Python: its policy groups take `_run_group`, the rest the kernel.
+        calls_actor = latch is not None and latch.actor is not None
+        if latch is not None and not calls_actor:
+            learned = np.asarray(latch.learned, dtype=float)
+            if learned.shape != latch.prior.shape or not np.all(np.isfinite(learned)):
+                raise ValueError(f"policy action must be {latch.prior.size} finite values, "
+                                 f"got {learned!r}")
+        while self._group < g_stop:
+            g0 = self._group
+            if calls_actor and self._masks[g0] & _POLICY:
+                self._run_group(self._times[g0], self._masks[g0], observe)
+                self._group += 1
+                continue
+            g1 = min(g_stop, int(np.searchsorted(self._times, self._times[g0] + FUSED_CHUNK_S)))
+            if calls_actor:
+                g1 = min(g1, int(self._next_policy[g0]))
+            self._run_fused(g0, g1, latch is not None and not calls_actor)
+        self.time = t_end
+
+    def _run_fused(self, g0: int, g1: int, latches: bool) -> None:
+        """Groups [g0, g1) in one kernel call (``latches``: the policy latch's groups in it)."""
+        c, st, imu, latch = self.controller, self.stepper, self.imu, self.policy
+        entry_times, gaits, offsets = c._fused
+        feedback = np.zeros(FEEDBACK_SIZE + SWING_FEEDBACK_SIZE)
+        current = self.current_feedback()
+        feedback[:len(current)] = current
+        if latches:
+            fmap, prior, learned = latch.map, latch.prior, np.asarray(latch.learned, float)
+            held_fb, action = latch.held, latch.action.copy()
+        else:
+            fmap, prior = np.zeros((0, 0)), feedback[:0]
+            learned, held_fb, action = prior, feedback, prior
+        qpos, qvel, length, rate, ctrl, qfrc = st._views
+        held = self.held.copy()
+        # The block window follows the base once a call (the robot moves millimetres in one;
+        # the window's far rows are blocks away from every foot).
+        st.follow()
+        samples = np.flatnonzero(self._masks[g0:g1] & _IMU).size
+        tick = int(imu.state[16])
+        noise = (np.stack([imu._noise(tick + i) for i in range(samples)]) if samples
+                 else np.zeros((0, 15)))
+        step1, step2 = _mujoco_library_functions()
+        status = _fused_advance(
+            step1, step2, st.model._address, st.data._address, g0, g1, self._times, self._masks,
+            self._plant_runs, qpos, qvel, length, rate, ctrl, qfrc, st._ints, st._floats,
+            st.torques, st._diagnostics, held, self._delay, self._head, self.latency,
+            c.cpg, entry_times, gaits, offsets, feedback, c._A, c._b, c.winch, c.statics,
+            c._points, c._statics_params, c._edges, c._params, SPINE_ROLL_SIGN, c._lam,
+            c._set, latches, fmap, prior, learned, held_fb, action, imu.state, noise,
+            imu._params, self.robot.base_qpos, self.robot.base_dof)
+        st.tensions[:], st.lengths[:], st.slack[:] = st._diagnostics
+        self.held = held
+        if latches:
+            latch.action, latch.feedback = action, feedback
+        if status < 0:
+            self._group = -status - 1
+            raise ValueError(f"FastController: the desired spine posture at "
+                             f"t = {self._times[self._group]:.4f} s is not finite")
+        self._group = g1
+
     def _extend_schedule(self, horizon: float) -> None:
         """The merged event groups of every stream up to ``horizon``: their times (each
         stream's k·period, equal times one group) and which streams are due."""
@@ -413,6 +608,11 @@ class FastWalker:
             count = count + 1 if self._masks[g] == _PLANT else 0
             runs[g] = count
         self._plant_runs = runs
+        # For each group, the first policy group at or after it (len: none).
+        following = np.full(len(self._masks) + 1, len(self._masks), dtype=np.int64)
+        for g in range(len(self._masks) - 1, -1, -1):
+            following[g] = g if self._masks[g] & _POLICY else following[g + 1]
+        self._next_policy = following[:-1]
         self._horizon = horizon
 
     def _run_group(self, t, mask, observe) -> None:
@@ -438,8 +638,10 @@ class FastWalker:
             self.stepper.step(self.held)
         if new_held is not None:
             if self.latency:
-                self._delay.append(new_held)
-                self.held = self._delay.pop(0)
+                head = int(self._head[0])
+                self.held = self._delay[head].copy()
+                self._delay[head] = new_held
+                self._head[0] = (head + 1) % self.latency
             else:
                 self.held = new_held
 

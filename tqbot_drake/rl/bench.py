@@ -343,7 +343,9 @@ def bench_engines(scenario, steps: int = 100, repeats: int = 3, duration: float 
     """``engines``: for Drake and MuJoCo at plant steps 1/1000, 1/600 and 1/300 s —
     ``env_steps_per_s`` (the learning env through the walking Diagram: Drake's `TqbotEnv`;
     null for MuJoCo, whose env is the fast loop), ``fast_loop_env_steps_per_s`` (the fast loop:
-    `DrakeFastTqbotEnv`, `FastTqbotEnv`), ``bare_plant_realtime_factor`` (the robot's physics
+    `DrakeFastTqbotEnv`, `FastTqbotEnv`; MuJoCo's with its compiled advance, and
+    ``fast_loop_per_group_env_steps_per_s`` the same env with one Python call per event
+    group, null for Drake), ``bare_plant_realtime_factor`` (the robot's physics
     alone, standing), ``walking_replay_realtime_factor`` (the station replaying a trot's
     commands: the walking-physics floor, over ``duration`` × 5), ``policy_rate_hz``,
     ``floor_ratio`` (the fastest env's steps/s ÷ policy rate ÷ the floor) and, at 1/1000 s,
@@ -362,11 +364,19 @@ def bench_engines(scenario, steps: int = 100, repeats: int = 3, duration: float 
             fast_s = _engine_scenario(scenario, engine, step, "fast")
             diagram = TqbotEnv("feedback-offset", s) if engine == "drake" else None
             fast = make_env("feedback-offset", fast_s)
-            rates = {"diagram": [], "fast": []}
+            # MuJoCo's fast loop once more with one Python call per event group (the
+            # compiled advance's reference path): what compiling the loop gained.
+            per_group = None
+            if engine == "mujoco":
+                per_group = make_env("feedback-offset", fast_s)
+                per_group.walker.fused = False
+            rates = {"diagram": [], "fast": [], "per_group": []}
             for k in range(repeats):
                 if diagram is not None:
                     rates["diagram"].append(steps / _env_steps(diagram, steps, k))
                 rates["fast"].append(steps / _env_steps(fast, steps, k))
+                if per_group is not None:
+                    rates["per_group"].append(steps / _env_steps(per_group, steps, k))
             env_rate = float(np.median(rates["diagram"])) if diagram is not None else None
             fast_rate = float(np.median(rates["fast"]))
             if engine == "drake":
@@ -379,6 +389,8 @@ def bench_engines(scenario, steps: int = 100, repeats: int = 3, duration: float 
             fastest = max(r for r in (env_rate, fast_rate) if r is not None)
             results[engine][label] = dict(
                 env_steps_per_s=env_rate, fast_loop_env_steps_per_s=fast_rate,
+                fast_loop_per_group_env_steps_per_s=(float(np.median(rates["per_group"]))
+                                                     if per_group is not None else None),
                 bare_plant_realtime_factor=bare, walking_replay_realtime_factor=floor,
                 policy_rate_hz=rate, floor_ratio=fastest / rate / floor,
                 two_worker_env_steps_per_s=None)

@@ -166,20 +166,15 @@ class FastTqbotEnv(_EnvBase):
     def _contacts(self):
         """(feet touching the ground (4), a trunk segment touching it) after `_collide`."""
         d = self.data
-        contact, body_contact = np.zeros(4, dtype=bool), False
-        if d.ncon:
-            geoms = d.contact.geom[:d.ncon]
-            touching = d.contact.dist[:d.ncon] < 0.0
-            roles = self._role[geoms]
-            for a, b in roles[touching]:
-                role = max(a, b) if min(a, b) == -3 else None  # robot–world pairs only
-                if role is None:
-                    continue
-                if role >= 0:
-                    contact[role] = True
-                elif role == -1:
-                    body_contact = True
-        return contact, body_contact
+        contact = np.zeros(4, dtype=bool)
+        if not d.ncon:
+            return contact, False
+        touching = d.contact.dist[:d.ncon] < 0.0
+        roles = self._role[d.contact.geom[:d.ncon][touching]]
+        lo, hi = roles.min(axis=1), roles.max(axis=1)
+        world = lo == -3  # robot–world pairs only; then the robot side's role
+        contact[hi[world & (hi >= 0)]] = True
+        return contact, bool(np.any(world & (hi == -1)))
 
     def _measure(self) -> dict:
         w, d, r = self.walker, self.data, self.robot
