@@ -116,7 +116,7 @@ config:
         termination: -50.0
   es:
     population: 16
-    sigma0: 0.08
+    sigma0: 0.04
     diagonal: true
     episodes_per_candidate: 16
     episode_s: 10.0
@@ -128,7 +128,7 @@ config:
     fitness:
       feedback: forward
       spine: tracking
-    fall_penalty_m: 3.0
+    fall_penalty_m: 8.0
   ppo:
     num_steps_per_env: 24
     save_interval: 10
@@ -176,7 +176,7 @@ config:
       schedule: fixed
       desired_kl: 0.01
 init_from:
-  checkpoint: policies/tried/feedback_swing_es_mujoco
-  task: feedback-swing
-  iteration: 92
-  env_steps: 11735168
+  checkpoint: policies/feedback_full
+  task: feedback-full
+  iteration: 81
+  env_steps: 10610339
