@@ -163,6 +163,7 @@ def test_the_compiled_advance_repeats_the_python_one_to_the_last_digit(scenario,
             return np.tanh(W @ observation)
     fused, python = (make_env("feedback-full", s, config, actor=actor) for _ in range(2))
     python.walker.fused = False
+    assert fused.walker._fusable() and not python.walker._fusable()  # the two paths, not one
     rng = np.random.default_rng(11)
     fused.reset(seed=5), python.reset(seed=5)
     ends = 0

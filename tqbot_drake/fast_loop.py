@@ -231,6 +231,17 @@ def _mujoco_library_functions():
 
 
 @numba.njit(cache=True)
+def _plant_steps(step1, step2, m, d, steps, held, qpos, qvel, length, rate, ctrl, qfrc, ints,
+                 floats, torques, diagnostics):
+    """``steps`` plant steps holding ``held``: `MujocoStepper.step`'s split step, compiled."""
+    for _ in range(steps):
+        step1(m, d)
+        _step_forces(held, qpos, qvel, length, rate, ctrl, qfrc, ints, floats, torques,
+                     diagnostics)
+        step2(m, d)
+
+
+@numba.njit(cache=True)
 def _fused_advance(step1, step2, m, d, g, g_stop, times, masks, runs,
                    qpos, qvel, length, rate, ctrl, qfrc, ints, floats, torques, diagnostics,
                    held, delay, head, latency,
@@ -254,11 +265,8 @@ def _fused_advance(step1, step2, m, d, g, g_stop, times, masks, runs,
         mask = masks[g]
         if mask == 1:  # plant steps alone
             run = min(runs[g], g_stop - g)
-            for _ in range(run):
-                step1(m, d)
-                _step_forces(held, qpos, qvel, length, rate, ctrl, qfrc, ints, floats,
-                             torques, diagnostics)
-                step2(m, d)
+            _plant_steps(step1, step2, m, d, run, held, qpos, qvel, length, rate, ctrl, qfrc,
+                         ints, floats, torques, diagnostics)
             g += run
             continue
         t = times[g]
@@ -284,10 +292,8 @@ def _fused_advance(step1, step2, m, d, g, g_stop, times, masks, runs,
                 action[i] = min(1.0, max(-1.0, prior[i] + learned[i]))
             feedback[:] = fmap @ action + held_fb
         if mask & 1:
-            step1(m, d)
-            _step_forces(held, qpos, qvel, length, rate, ctrl, qfrc, ints, floats,
-                         torques, diagnostics)
-            step2(m, d)
+            _plant_steps(step1, step2, m, d, 1, held, qpos, qvel, length, rate, ctrl, qfrc,
+                         ints, floats, torques, diagnostics)
         if mask & 2:
             if latency:
                 k = head[0]
@@ -312,6 +318,12 @@ class FastImu:
     def sample(self, motion, time: float) -> None:
         _sample_kernel(self.state, self._noise(int(self.state[16])), motion, time,
                        self._params)
+
+    def normals(self, samples: int) -> np.ndarray:
+        """The standard normals (samples × 15) of the next ``samples`` samples."""
+        tick = int(self.state[16])
+        return (np.stack([self._noise(tick + i) for i in range(samples)]) if samples
+                else np.zeros((0, 15)))
 
     @property
     def attitude(self) -> np.ndarray:
@@ -346,11 +358,16 @@ class FastPolicyLatch:
         self.action = np.clip(self.prior, -1.0, 1.0)
         self.feedback = self.map @ self.action + self.held
 
-    def latch(self, learned) -> None:
+    def checked(self, learned) -> np.ndarray:
+        """``learned`` as a float array, or ValueError: not ``prior``'s size or not finite."""
         learned = np.asarray(learned, dtype=float)
         if learned.shape != self.prior.shape or not np.all(np.isfinite(learned)):
             raise ValueError(f"policy action must be {self.prior.size} finite values, got "
                              f"{learned!r}")
+        return learned
+
+    def latch(self, learned) -> None:
+        learned = self.checked(learned)
         self.action = np.clip(self.prior + learned, -1.0, 1.0)
         self.feedback = self.map @ self.action + self.held
 
@@ -534,10 +551,7 @@ class FastWalker:
         # An actor runs in Python: its policy groups take `_run_group`, the rest the kernel.
         calls_actor = latch is not None and latch.actor is not None
         if latch is not None and not calls_actor:
-            learned = np.asarray(latch.learned, dtype=float)
-            if learned.shape != latch.prior.shape or not np.all(np.isfinite(learned)):
-                raise ValueError(f"policy action must be {latch.prior.size} finite values, "
-                                 f"got {learned!r}")
+            latch.checked(latch.learned)  # refused before any step, as `latch` refuses it
         while self._group < g_stop:
             g0 = self._group
             if calls_actor and self._masks[g0] & _POLICY:
@@ -568,10 +582,7 @@ class FastWalker:
         # The block window follows the base once a call (the robot moves millimetres in one;
         # the window's far rows are blocks away from every foot).
         st.follow()
-        samples = np.flatnonzero(self._masks[g0:g1] & _IMU).size
-        tick = int(imu.state[16])
-        noise = (np.stack([imu._noise(tick + i) for i in range(samples)]) if samples
-                 else np.zeros((0, 15)))
+        noise = imu.normals(np.count_nonzero(self._masks[g0:g1] & _IMU))
         step1, step2 = _mujoco_library_functions()
         status = _fused_advance(
             step1, step2, st.model._address, st.data._address, g0, g1, self._times, self._masks,
