@@ -9,7 +9,8 @@
 # tqbot train --task feedback-full --algorithm es --config configs/feedback_full_es_mujoco.yaml \
 #     --engine mujoco --workers 2 --iterations 1000 --max-wall 5700 \
 #     --init-from policies/tried/feedback_swing_es_mujoco \
-#     --out out/train/feedback_full_es_mujoco     # shipped as policies/feedback_full
+#     --out out/train/feedback_full_es_mujoco     # policies/feedback_full until 2026-12-24's
+#     continuation (configs/feedback_full_robust_es_mujoco.yaml); now tried/feedback_full_es_mujoco
 env:
   prior: trot_rough_all
   observation_extras: [stance_weight, foot_contact]

@@ -1,7 +1,7 @@
 task: feedback-full
 seed: 0
 envs: 16
-scenario: "physics:\n  engine: mujoco\n"
+scenario: "randomization:\n  enabled: true\nphysics:\n  engine: mujoco\n"
 algorithm: es
 config:
   env:
@@ -116,19 +116,21 @@ config:
         termination: -50.0
   es:
     population: 16
-    sigma0: 0.08
+    sigma0: 0.04
     diagonal: true
     episodes_per_candidate: 16
     episode_s: 10.0
     inputs:
       feedback:
       - foot_contact
+      - attitude
+      - angular_velocity
       spine:
       - command
     fitness:
       feedback: forward
       spine: tracking
-    fall_penalty_m: 3.0
+    fall_penalty_m: 8.0
   ppo:
     num_steps_per_env: 24
     save_interval: 10
@@ -176,7 +178,7 @@ config:
       schedule: fixed
       desired_kl: 0.01
 init_from:
-  checkpoint: policies/tried/feedback_swing_es_mujoco
-  task: feedback-swing
-  iteration: 92
-  env_steps: 11735168
+  checkpoint: policies/tried/feedback_full_es_mujoco
+  task: feedback-full
+  iteration: 81
+  env_steps: 10610339

@@ -176,7 +176,7 @@ config:
       schedule: fixed
       desired_kl: 0.01
 init_from:
-  checkpoint: policies/feedback_full
+  checkpoint: policies/tried/feedback_full_es_mujoco
   task: feedback-full
   iteration: 81
   env_steps: 10610339
