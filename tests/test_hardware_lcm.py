@@ -159,7 +159,21 @@ def test_a_shipped_policy_runs_against_the_bridge(scenario):
         control.context)), np.asarray(control.latest.msg.foot_contact, float))
 
 
-def test_a_policy_that_reads_the_feet_refuses_a_bridge_without_foot_sensors(scenario):
+def _attitude_policy(folder) -> None:
+    """A linear (ES) feedback-offset policy reading the IMU's roll and pitch alone, exported to
+    ``folder`` (random weights: what it commands does not matter here)."""
+    from tqbot_drake.rl.es import FeatureSpec, export_mean
+    from tqbot_drake.rl.tasks import load_config, make_task
+    config = load_config(data="env: {prior: trot_rough_all, prior_outside: hold}\n"
+                         "es: {inputs: {feedback: [attitude]}}")
+    task = make_task("feedback-offset", config)
+    spec = FeatureSpec(task, config)
+    theta = np.random.default_rng(0).normal(scale=0.01, size=spec.num_parameters)
+    folder.mkdir(parents=True, exist_ok=True)
+    export_mean(folder, task, config, spec, theta, 0, 0)
+
+
+def test_a_policy_that_reads_the_feet_refuses_a_bridge_without_foot_sensors(scenario, tmp_path):
     """The A1 driver (emulated motors on ptys) has no foot sensors: its statuses say
     feet_valid false, and a controller with a foot-contact policy refuses to arm on them,
     naming why, instead of telling the policy every foot is in the air."""
@@ -189,8 +203,19 @@ def test_a_policy_that_reads_the_feet_refuses_a_bridge_without_foot_sensors(scen
         assert not control.latest.msg.feet_valid
         with pytest.raises(UserError, match="reads the feet's contacts.*feet_valid false"):
             control.arm()
+        # No IMU either (imu_valid false): a policy that reads the attitude (and no feet)
+        # is refused too, naming the IMU, instead of being told the body is level.
+        assert not control.latest.msg.imu_valid
+        tilt = tmp_path / "tilt"
+        _attitude_policy(tilt)
+        control = ControlLoop(scenario, policy=str(tilt), lcm=lcm)
+        assert control.reads_imu and not control.reads_feet
+        bridge.step()
+        control.wait(1.0, "a status")
+        with pytest.raises(UserError, match="reads the IMU's attitude.*imu_valid false"):
+            control.arm()
         plain = ControlLoop(scenario, lcm=lcm)  # the trot alone reads no feet: it arms
-        assert not plain.reads_feet
+        assert not plain.reads_feet and not plain.reads_imu
         bridge.step()
         plain.wait(1.0, "a status")
         plain.arm()

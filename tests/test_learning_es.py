@@ -447,3 +447,15 @@ def test_ppo_actor_with_a_prior_starts_at_exactly_zero():
     assert module(x).abs().max() > 0  # a fresh actor's mean is not zero
     zero_last_layer(model, task.num_actions)
     assert torch.equal(model.as_jit().eval()(x), torch.zeros(5, task.num_actions))
+
+
+def test_which_shipped_policies_read_the_imu():
+    """`policy_reads_imu` (what a controller on hardware checks against the bridge's
+    imu_valid): a linear policy reads the IMU only through attitude or body-rate features; a
+    network reads its whole observation."""
+    from tqbot_drake.rl.policy import load_policy_file, policy_reads_imu
+    reads = {name: policy_reads_imu(load_policy_file(ROOT / "policies" / name)[1])
+             for name in ("feedback_full", "feedback_all", "spine_walk",
+                          "tried/feedback_amplitude_ppo")}
+    assert reads == {"feedback_full": True, "feedback_all": False, "spine_walk": False,
+                     "tried/feedback_amplitude_ppo": True}

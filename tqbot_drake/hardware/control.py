@@ -22,7 +22,10 @@ The loop is message-driven — the robot is the clock (Drake's iiwa_controller p
 
 5. a policy that reads the feet's contacts (``tqbot.foot_contact``) answers only statuses that
    carry them (``feet_valid``): one without — a driver with no foot sensors, sensors that
-   stopped — ends the run with an error saying so, before any command from it.
+   stopped — ends the run with an error saying so, before any command from it; and so does
+   one that reads the IMU's attitude or body rate (`tqbot_drake.rl.policy.policy_reads_imu`:
+   a network, or a linear policy with those inputs) on statuses without them
+   (``imu_valid``), which the hardware station would give it as a level, still body.
 
 A bridge found stopped at the start gets no command unless ``rearm`` is set, which first
 sends one MODE_REARM message (the explicit re-arm the bridge requires).
@@ -151,6 +154,9 @@ class ControlLoop:
         feedback = self.parts["feedback"]
         # A policy that observes the feet's contacts needs a bridge whose driver reads them.
         self.reads_feet = feedback is not None and feedback.HasInputPort("foot_contact")
+        # And one that reads the IMU, a bridge whose driver has one (the hardware station
+        # gives a level, still body without it).
+        self.reads_imu = feedback is not None and getattr(feedback, "reads_imu", True)
         self._warm_up()
         self.simulator.Initialize()  # before any status: arming must not stall
         self.t0 = None
@@ -187,7 +193,7 @@ class ControlLoop:
         its stand; a two-process trot then went 26 % farther than the same trot in one
         process."""
         _drain(self.lcm)
-        self._check_feet(self.latest.msg)
+        self._check_sensors(self.latest.msg)
         if self.latest.mode in STOPPED:
             if not rearm:
                 raise UserError(f"the bridge is in {MODE_NAMES[self.latest.mode]} mode: it "
@@ -206,7 +212,7 @@ class ControlLoop:
                 raise RuntimeError("answer() after arm() needs a status that arrived after "
                                    "it: call wait() first")
             self.t0 = self.latest.utime
-        self._check_feet(self.latest.msg)
+        self._check_sensors(self.latest.msg)
         t = (self.latest.utime - self.t0) * 1e-6
         started = time.perf_counter()
         # The newest status into the Context now. The subscriber's forced update syncs its
@@ -228,15 +234,23 @@ class ControlLoop:
         self._answered_count = self.latest.count
         return t
 
-    def _check_feet(self, msg) -> None:
-        """Refuses to drive a policy that reads the feet's contacts from a status without
-        them (a driver without foot sensors, or sensors that stopped): zeros there would
-        tell the policy that every foot is in the air."""
+    def _check_sensors(self, msg) -> None:
+        """Refuses to drive a policy that reads the feet's contacts, or the IMU, from a status
+        without them (a driver without foot sensors or IMU, or ones that stopped): zeros there
+        would tell the policy that every foot is in the air, the identity attitude that the
+        body is level."""
         if self.reads_feet and msg is not None and not msg.feet_valid:
             raise UserError(
                 f"the policy reads the feet's contacts (tqbot.foot_contact), but status "
                 f"{msg.sequence} from the bridge has none (feet_valid false: its driver has no "
                 f"foot sensors, or they stopped reporting); run a policy that does not read "
+                f"them, or a driver that does (--driver sim)")
+        if self.reads_imu and msg is not None and not msg.imu_valid:
+            raise UserError(
+                f"the policy reads the IMU's attitude and body rate (imu.attitude, "
+                f"imu.angular_velocity), but status {msg.sequence} from the bridge has none "
+                f"(imu_valid false: its driver has no IMU, or it stopped reporting; the policy "
+                f"would be told the body is level and still); run a policy that does not read "
                 f"them, or a driver that does (--driver sim)")
 
     def check_bridge(self) -> str | None:

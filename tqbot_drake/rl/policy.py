@@ -179,6 +179,9 @@ class PolicySystem(LeafSystem):
         self.held_feedback = task.held_feedback(config)
         self._q_reference = np.asarray(q_reference, dtype=float).copy()
         self._actor = actor
+        # Whether the actor's output depends on the IMU's inputs (`policy_reads_imu`): a
+        # controller on hardware refuses a status without them (tqbot_drake.hardware.control).
+        self.reads_imu = True
         n_a = task.num_actions
         self._measured = self.DeclareVectorInputPort("measured_joint_state",
                                                      MEASURED_JOINT_STATE_SIZE)
@@ -326,7 +329,21 @@ def load_policy_system(path, scenario, expect: str | None = None) -> PolicySyste
     system = PolicySystem(task, info["config"], reference_positions(scenario), actor)
     system.set_name(f"policy_{task.name}")
     system.metadata = info
+    system.reads_imu = policy_reads_imu(info)
     return system
+
+
+#: The actor observation's groups that come from the IMU (`observation_layout`).
+IMU_FEATURES = ("attitude", "angular_velocity")
+
+
+def policy_reads_imu(info: dict) -> bool:
+    """Whether an exported policy's action depends on the IMU's attitude or body rate, from
+    its metadata (`load_policy_file`'s info): a linear (ES) policy reads only its ``features``
+    (``attitude[0]``, ...); a network (PPO) reads its whole observation, the IMU's included."""
+    if info.get("learner") == "es" and "features" in info:
+        return any(name.split("[")[0] in IMU_FEATURES for name in info["features"])
+    return True
 
 
 def FeedbackPolicy(path, scenario) -> PolicySystem:  # noqa: N802 — a system "class" by role
