@@ -43,7 +43,12 @@ from tqbot_drake.errors import UserError
 from tqbot_drake.hardware.realtime import realtime_scheduling
 from tqbot_drake.hardware.safety import STOPPED
 from tqbot_drake.hardware_station import COMMAND_PUBLISHER, STATUS_SUBSCRIBER, make_hardware_station
-from tqbot_drake.rl.policy import load_policy_system, policy_command
+from tqbot_drake.rl.policy import (
+    IMU_PORTS,
+    load_policy_system,
+    policy_command,
+    policy_reads_imu,
+)
 from tqbot_drake.wire.lcmtypes.tqbot_lcm import tqbot_command_t, tqbot_status_t
 from tqbot_drake.wire.messages import MODE_NAMES, make_command, no_gc_pauses
 
@@ -130,6 +135,17 @@ def _wait_for_status(lcm, latest: _LatestStatus, count: int, timeout: float, wha
     return latest.count
 
 
+
+def _reads_imu(feedback) -> bool:
+    """Whether the feedback system's output depends on the IMU: it has an IMU input port and,
+    for an exported policy (a `PolicySystem` with its ``metadata``, whose IMU ports always
+    exist), `policy_reads_imu` says its actor reads them."""
+    if feedback is None or not any(feedback.HasInputPort(name) for name in IMU_PORTS):
+        return False
+    metadata = getattr(feedback, "metadata", None)
+    return True if metadata is None else policy_reads_imu(metadata)
+
+
 class ControlLoop:
     """The controller process's pieces: the diagram, its Simulator, the latest status."""
 
@@ -156,7 +172,7 @@ class ControlLoop:
         self.reads_feet = feedback is not None and feedback.HasInputPort("foot_contact")
         # And one that reads the IMU, a bridge whose driver has one (the hardware station
         # gives a level, still body without it).
-        self.reads_imu = feedback is not None and getattr(feedback, "reads_imu", True)
+        self.reads_imu = _reads_imu(feedback)
         self._warm_up()
         self.simulator.Initialize()  # before any status: arming must not stall
         self.t0 = None

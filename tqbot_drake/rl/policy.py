@@ -179,9 +179,6 @@ class PolicySystem(LeafSystem):
         self.held_feedback = task.held_feedback(config)
         self._q_reference = np.asarray(q_reference, dtype=float).copy()
         self._actor = actor
-        # Whether the actor's output depends on the IMU's inputs (`policy_reads_imu`): a
-        # controller on hardware refuses a status without them (tqbot_drake.hardware.control).
-        self.reads_imu = True
         n_a = task.num_actions
         self._measured = self.DeclareVectorInputPort("measured_joint_state",
                                                      MEASURED_JOINT_STATE_SIZE)
@@ -329,12 +326,13 @@ def load_policy_system(path, scenario, expect: str | None = None) -> PolicySyste
     system = PolicySystem(task, info["config"], reference_positions(scenario), actor)
     system.set_name(f"policy_{task.name}")
     system.metadata = info
-    system.reads_imu = policy_reads_imu(info)
     return system
 
 
-#: The actor observation's groups that come from the IMU (`observation_layout`).
+#: The actor observation's groups that come from the IMU (`observation_layout`), and the
+#: `PolicySystem`'s input ports they are read from.
 IMU_FEATURES = ("attitude", "angular_velocity")
+IMU_PORTS = ("imu.attitude", "imu.angular_velocity")
 
 
 def policy_reads_imu(info: dict) -> bool:
