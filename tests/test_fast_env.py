@@ -139,6 +139,51 @@ def test_drakes_fast_loop_env_repeats_the_diagram_env_step_for_step():
     assert runs["fast"][2]["forward_m"] == runs["diagram"][2]["forward_m"]
 
 
+def test_drakes_fast_loop_env_with_an_actor_repeats_the_diagram_env():
+    """An actor inside the env (the deployed path: it observes the plant at each policy
+    event, so the fast loop advances Drake's station to that event before it runs, and puts
+    the ticks after it on the command source): `DrakeFastTqbotEnv` against `TqbotEnv` with
+    the same actor in its `PolicySystem`, 40 steps on the rough tile with the observation
+    extras, a reset included, give equal observations, rewards and latched actions."""
+    from tqbot_drake.rl.policy import actor_observation_size
+    config = load_config(data=CONFIG)
+    task = make_task("feedback-full", config)
+    W = 0.05 * np.random.default_rng(3).standard_normal(
+        (task.num_actions, actor_observation_size(task)))
+
+    def actor(observation):
+        return np.tanh(W @ observation)
+    runs = {}
+    for loop in ("fast", "diagram"):
+        scenario = load_scenario(data=SMALL_TILE + f"\nphysics: {{loop: {loop}}}")
+        env = make_env("feedback-full", scenario, config, terrain_seed=2, actor=actor)
+        assert (type(env).__name__ == "DrakeFastTqbotEnv") == (loop == "fast")
+        obs, _ = env.reset(seed=5)
+        trace, rewards, actions = [obs["policy"]], [], []
+        for k in range(40):
+            obs, reward, terminated, truncated, info = env.step(None)
+            trace.append(obs["policy"])
+            rewards.append(reward)
+            actions.append(info["action"])
+            if terminated or truncated or k == 24:
+                obs, _ = env.reset()
+                trace.append(obs["policy"])
+        runs[loop] = (np.array(trace), np.array(rewards), np.array(actions))
+    for fast, diagram in zip(runs["fast"], runs["diagram"]):
+        np.testing.assert_array_equal(fast, diagram)
+    assert np.abs(runs["fast"][2]).max() > 0.01  # the actor acted
+    # One advance over ten policy periods stops at each of their events for the actor.
+    scenario = load_scenario(data=SMALL_TILE + "\nphysics: {loop: fast}")
+    stepped, spanned = (make_env("feedback-full", scenario, config, terrain_seed=2,
+                                 actor=actor) for _ in range(2))
+    stepped.reset(seed=5), spanned.reset(seed=5)
+    for _ in range(10):
+        stepped.step(None)
+    spanned.walker.advance(10 * spanned.dt, spanned._actor_observation)
+    np.testing.assert_array_equal(spanned.walker.state(), stepped.walker.state())
+    np.testing.assert_array_equal(spanned.walker.held, stepped.walker.held)
+
+
 @pytest.mark.parametrize("case", ["latch", "a1 latency", "actor"])
 def test_the_compiled_advance_repeats_the_python_one_to_the_last_digit(scenario, case):
     """`FastWalker.advance`'s compiled path (the groups of a 20 ms policy step in one call,

@@ -27,6 +27,9 @@ import time
 import numba
 import numpy as np
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.trajectories import DiscreteTimeTrajectory
 
 from tqbot_drake import metrics
 from tqbot_drake.actuators import NUM_ACTUATORS, default_gains
@@ -199,6 +202,22 @@ def _control_tick(cpg, gait, mu, feedback, swing, A, b, winch, statics, points, 
     if cables:
         return _tick_kernel(statics, winch, desired, points, sparams)
     return True
+
+
+@numba.njit(cache=True)
+def _control_ticks(times, entry_times, gaits, offsets, cpg, feedback, swing, A, b, winch,
+                   statics, points, sparams, edges, cparams, roll_sign, out, lam,
+                   setpoints) -> int:
+    """`_control_tick` (the cable spine) at each of ``times`` with one ``feedback``, in
+    order, row k of ``out`` the command output at ``times[k]``. Returns -1, or the index of
+    the first tick whose desired spine posture is not finite (the state is then that tick's)."""
+    for k in range(len(times)):
+        entry = np.searchsorted(entry_times, times[k], side="right") - 1
+        if not _control_tick(cpg, gaits[entry], offsets[entry], feedback, swing, A, b, winch,
+                             statics, points, sparams, edges, cparams, True, roll_sign,
+                             out[k], lam, setpoints):
+            return k
+    return -1
 
 
 #: The longest stretch of simulated time [s] one compiled call of the fused advance runs (the
@@ -674,15 +693,28 @@ class _StationImu:
         return self._rate.Eval(self._context)
 
 
+#: How far [s] from a tick time the Drake fast loop's command source answers (ticks are
+#: 1/300 s apart; Drake's hold samples at the very times `event_times` gives).
+SOURCE_TIME_TOLERANCE_S = 1e-9
+
+
 class DrakeFastWalker(FastWalker):
     """The fast loop on Drake's physics: the controller and policy latch as plain state (as
     `FastWalker`), the station — plant, command hold, IMU, measured joint state — as Drake's
-    station Diagram alone, advanced from one controller or policy event to the next with the
-    command fixed on its input. The station's own events (plant steps, the hold's and the
-    IMU's samples) run inside it in Drake's order, and the controller's tick values reach it
-    exactly when the walking Diagram's would (its hold samples the input at the tick), so the
-    walk is the walking Diagram's to the last digit (tests/test_fast_loop.py). The joint
-    spine is not supported here (its servo targets follow the CPG between ticks)."""
+    station systems alone, its motor command fed by a `TrajectorySource` instead of the
+    controller. The controller's ticks read nothing of the plant (the CPG's feedback is the
+    policy latch's), so each stretch up to the next event that must see the plant (a policy
+    with an actor, or the advance's end) is computed first — its first group in Python, its
+    other ticks in one compiled call (`_control_ticks`) — and put on the source as a
+    value at each of their tick times; then one `AdvanceTo` runs the station's own
+    events (plant steps, the hold's and the IMU's samples) in Drake's order. The hold samples
+    the source at each tick, so it latches each tick's value exactly when the walking
+    Diagram's hold latches the controller's, and the walk is the walking Diagram's to the last
+    digit (tests/test_fast_loop.py). The joint spine is not supported here (its servo targets
+    follow the CPG between ticks).
+
+    ``recorded``: a list, or None; when a list, each (tick time, command) put on the source
+    is appended (the bench replays them)."""
 
     def __init__(self, scenario, schedule, topology="divergent_2", initial_phases=None,
                  policy: FastPolicyLatch | None = None, policy_rate_hz: float = 50.0,
@@ -692,14 +724,19 @@ class DrakeFastWalker(FastWalker):
         scenario = copy.deepcopy(scenario)
         scenario.physics.engine = "drake"
         self.scenario = scenario
-        self.station = make_station(scenario, visual=visual)
+        builder = DiagramBuilder()
+        self.source = builder.AddNamedSystem("command_source", TrajectorySource(
+            DiscreteTimeTrajectory([0.0], [np.zeros((5 * NUM_ACTUATORS, 1))])))
+        make_station(scenario, builder=builder, visual=visual,
+                     command_source=self.source.get_output_port())
+        self.station = builder.Build()
+        self.station.set_name("tqbot_station")
         self.simulator = Simulator(self.station)
         self.context = self.simulator.get_mutable_context()
         self.plant = get_plant(self.station)
         self.plant_context = self.plant.GetMyMutableContextFromRoot(self.context)
         self._instance = self.plant.GetModelInstanceByName("tqbot")
         self._default_discrete = self.context.get_discrete_state().Clone()
-        self._command_port = self.station.GetInputPort("tqbot.command")
         self._state_port = self.station.GetOutputPort("tqbot.state")
         self._measured_port = self.station.GetOutputPort("tqbot.measured_joint_state")
         self.controller = FastController(scenario, schedule, topology, initial_phases)
@@ -716,6 +753,8 @@ class DrakeFastWalker(FastWalker):
         self._times, self._horizon, self._group = None, 30.0, 0
         self.held = np.zeros(5 * NUM_ACTUATORS)
         self._contacts = None
+        self._pending_t, self._pending = [], []
+        self.recorded = None
 
     def reset(self, x_drake, soft: bool = True) -> None:
         schedule, topology, phases = self._schedule_args
@@ -729,14 +768,21 @@ class DrakeFastWalker(FastWalker):
         self.plant.SetPositionsAndVelocities(self.plant_context, self._instance, x_drake)
         first = self.controller.command(0.0, self.current_feedback())
         set_held_command(self.station, self.context, first)
-        # One fixed value, updated in place at each tick (a new FixValue would allocate).
-        self._fixed_command = self._command_port.FixValue(self.context, first)
         self.held = first
+        self._pending_t, self._pending = [], []
+        self.set_source([0.0], [first])
         self.simulator.Initialize()
         self.time = 0.0
         self._group = 0
         if self._times is None:
             self._extend_schedule(self._horizon)
+
+    def set_source(self, times, commands) -> None:
+        """The station's command at the tick times ``times``: ``commands[k]`` at ``times[k]``
+        (a `DiscreteTimeTrajectory` on the `TrajectorySource`: the hold samples it only at
+        its ticks, and a sample at any other time is an error, not a silently held value)."""
+        self.source.UpdateTrajectory(DiscreteTimeTrajectory(
+            list(times), [np.reshape(c, (-1, 1)) for c in commands], SOURCE_TIME_TOLERANCE_S))
 
     def state(self) -> np.ndarray:
         return self._state_port.Eval(self.context)
@@ -758,25 +804,59 @@ class DrakeFastWalker(FastWalker):
         return 0  # Drake's floating base leads the robot's q
 
     def advance(self, t_end: float, observe=None) -> None:
-        while True:
-            if self._group >= len(self._times):
-                self._extend_schedule(max(t_end, self._horizon) + 10.0)
-            t = self._times[self._group]
-            if t >= t_end:
-                break
-            self._station_to(t)
-            self._run_group(t, self._masks[self._group], observe)
-            self._group += 1
+        if self._times[-1] < t_end:
+            self._extend_schedule(max(t_end, self._horizon) + 10.0)
+        g_stop = int(np.searchsorted(self._times, t_end))
+        calls_actor = self.policy is not None and self.policy.actor is not None
+        while self._group < g_stop:
+            g0 = self._group
+            t0, mask = self._times[g0], self._masks[g0]
+            if calls_actor and mask & _POLICY:
+                self._station_to(t0)  # the actor observes the plant at its event
+            self._run_group(t0, mask, observe)
+            # Every control-only group up to the next policy group: one compiled call.
+            g1 = min(g_stop, int(self._next_policy[g0 + 1]) if g0 + 1 < len(self._masks)
+                     else g_stop)
+            if g1 > g0 + 1:
+                self._ticks(g0 + 1, g1)
+            self._group = g1
         self._station_to(t_end)
         self.time = t_end
 
+    def _ticks(self, g0: int, g1: int) -> None:
+        """The control ticks of groups [g0, g1) (control-only) in one compiled call."""
+        c = self.controller
+        if c._fused is None:
+            c._fused = (np.ascontiguousarray(c._times, dtype=float), np.stack(c._gaits),
+                        np.stack(c._offsets))
+        entry_times, gaits, offsets = c._fused
+        times = self._times[g0:g1]
+        feedback = self.current_feedback()
+        swing = feedback[FEEDBACK_SIZE:] if len(feedback) > FEEDBACK_SIZE else c._no_swing
+        out = np.empty((len(times), 5 * NUM_ACTUATORS))
+        bad = _control_ticks(times, entry_times, gaits, offsets, c.cpg,
+                             np.ascontiguousarray(feedback[:FEEDBACK_SIZE]), swing, c._A, c._b,
+                             c.winch, c.statics, c._points, c._statics_params, c._edges,
+                             c._params, SPINE_ROLL_SIGN, out, c._lam, c._set)
+        if bad >= 0:
+            raise ValueError(f"FastController: the desired spine posture at "
+                             f"t = {times[bad]:.4f} s is not finite")
+        self._pending_t.extend(times)
+        self._pending.extend(out)
+        self.held = out[-1]
+
     def _station_to(self, t: float) -> None:
+        if self._pending:  # the commands computed since the last advance, onto the source
+            self.set_source(self._pending_t, self._pending)
+            if self.recorded is not None:
+                self.recorded.extend(zip(self._pending_t, (c.copy() for c in self._pending)))
+            self._pending_t, self._pending = [], []
         if t > self.context.get_time():
             self.simulator.AdvanceTo(t)
 
     def _run_group(self, t, mask, observe) -> None:
         # Every read first (what the walking Diagram's events at t see), then every update;
-        # the new command goes onto the station's input, where its hold samples it at t.
+        # the new command goes onto the source at t, where the station's hold samples it.
         self.time = t
         controller = self.controller
         feedback = self.current_feedback()
@@ -784,9 +864,10 @@ class DrakeFastWalker(FastWalker):
         if mask & _POLICY:
             learned = (self.policy.actor(observe()) if self.policy.actor is not None
                        else self.policy.learned)
-        new_held = controller.command_and_tick(t, feedback) if mask & _CONTROL else None
-        if new_held is not None:
-            self._fixed_command.GetMutableData().get_mutable_value().SetFromVector(new_held)
+        if mask & _CONTROL:
+            new_held = controller.command_and_tick(t, feedback)
+            self._pending_t.append(t)
+            self._pending.append(new_held)
             self.held = new_held
         if learned is not None:
             self.policy.latch(learned)

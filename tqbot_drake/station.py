@@ -164,7 +164,7 @@ def standing_command(scenario, total_mass: float) -> np.ndarray:
 
 def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuilder | None = None,
                  gantry_height: float | None = None, visual: bool = True, *,
-                 hardware: bool = False, lcm=None):
+                 hardware: bool = False, lcm=None, command_source=None):
     """The simulated TQbot station (Drake's MultibodyPlant, or with ``physics.engine: mujoco``
     MuJoCo behind the same ports: `tqbot_drake.mujoco_station`), or with ``hardware=True`` the
     real robot behind the same ports over LCM
@@ -180,6 +180,9 @@ def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuild
             that add their own systems around the plant without a nested diagram).
         gantry_height: weld the middle segment to the world at this height [m] (spine bench).
         visual: false skips rough blocks' illustration geometry (nothing will draw them).
+        command_source: with ``builder``, an output port in it that drives the motor command
+            instead of an exported ``tqbot.command`` input (Drake only; the fast loop feeds
+            each policy period's commands from a `TrajectorySource` this way).
 
     Returns:
         The station Diagram named ``tqbot_station`` with the ports in the module docstring.
@@ -188,6 +191,9 @@ def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuild
         if meshcat is not None or builder is not None or gantry_height is not None:
             raise ValueError("make_station(hardware=True) takes only the scenario and lcm")
         return make_hardware_station(scenario, lcm)
+    if command_source is not None and (builder is None
+                                       or scenario.physics.engine == "mujoco"):
+        raise ValueError("make_station(command_source=...) needs a builder and Drake physics")
     if scenario.physics.engine == "mujoco":
         return make_mujoco_station(scenario, meshcat, builder, gantry_height, visual)
     own_builder = builder is None
@@ -262,7 +268,10 @@ def make_station(scenario, meshcat: Meshcat | None = None, builder: DiagramBuild
         if not joints_spine:
             add_cable_visualizer(builder, plant, cables, meshcat, scenario, instance)
         meshcat.SetCameraPose(CAMERA_POSITION, CAMERA_TARGET)
-    builder.ExportInput(validator.get_input_port(), "tqbot.command")
+    if command_source is None:
+        builder.ExportInput(validator.get_input_port(), "tqbot.command")
+    else:
+        builder.Connect(command_source, validator.get_input_port())
     builder.ExportOutput(plant.get_state_output_port(instance), "tqbot.state")
     builder.ExportOutput(add_measured_joint_state(
         builder, plant, instance, hold.get_output_port(),

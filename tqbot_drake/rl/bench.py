@@ -422,25 +422,17 @@ def bench_engines(scenario, steps: int = 100, repeats: int = 3, duration: float 
 
 def _replay_trajectory(env, steps: int, seed: int) -> dict:
     """One timed run of ``steps`` env steps of the fast-loop Drake ``env`` from
-    ``reset(seed)``, its commands recorded at every control tick, then the same station (the
-    env's own: plant, tile, hold, IMU, cables) replaying them from the same initial state with
-    the same stops (one AdvanceTo to each tick, the command set there): the physics and the
-    station's systems of exactly that trajectory, without the controller, policy path, or the
-    env's observation and reward. Returns both walls, the simulated time and how far the
-    replay's final state is from the env's (it must be 0: the same trajectory)."""
+    ``reset(seed)``, the commands it put on its station recorded (`DrakeFastWalker.recorded`),
+    then the same station (the env's own: plant, tile, hold, IMU, cables) replaying them from
+    the same initial state with the same stops (one AdvanceTo to each policy step's end, the
+    whole command trajectory on the source): the physics and the station's systems of exactly
+    that trajectory, without the controller, policy path, or the env's observation and reward.
+    Returns both walls, the simulated time and how far the replay's final state is from the
+    env's (it must be 0: the same trajectory)."""
     env.reset(seed=seed)
     walker = env.walker
-    recorded = []
-    controller = walker.controller
-    tick = controller.command_and_tick
-
-    def recording(t, feedback):
-        command = tick(t, feedback)
-        recorded.append((t, command.copy()))
-        return command
-    controller.command_and_tick = recording
+    walker.recorded = []
     initial = walker.context.get_discrete_state().Clone()
-    first = walker.held.copy()
     zero = np.zeros(env.task.num_actions)
     done = 0
     start = time.perf_counter()
@@ -451,17 +443,16 @@ def _replay_trajectory(env, steps: int, seed: int) -> dict:
     env_wall = time.perf_counter() - start
     end = walker.context.get_time()
     final = walker.state().copy()
-    context, fixed = walker.context, walker._fixed_command
+    recorded, walker.recorded = walker.recorded, None
+    context = walker.context
     context.SetTime(0.0)
     context.SetDiscreteState(initial)
-    fixed.GetMutableData().get_mutable_value().SetFromVector(first)
+    walker.set_source([t for t, _ in recorded], [c for _, c in recorded])
     walker.simulator.Initialize()
+    stops = [k * env.dt for k in range(1, done + 1)]
     start = time.perf_counter()
-    for t, command in recorded:
-        if t > context.get_time():
-            walker.simulator.AdvanceTo(t)
-        fixed.GetMutableData().get_mutable_value().SetFromVector(command)
-    walker.simulator.AdvanceTo(end)
+    for t in stops:
+        walker.simulator.AdvanceTo(t)
     replay_wall = time.perf_counter() - start
     return dict(env_wall=env_wall, replay_wall=replay_wall, simulated=end, steps=done,
                 state_error=float(np.abs(walker.state() - final).max()))
