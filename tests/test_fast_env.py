@@ -80,6 +80,43 @@ def test_a_fall_terminates(scenario):
     assert terminated and not truncated and info["episode"]["fall_reason"] == "tilt"
 
 
+def test_foot_and_trunk_contacts_are_the_robot_world_pairs(scenario):
+    """`FastTqbotEnv._contacts` (a compiled pass over MuJoCo's contacts) against the rule
+    written out over ``data.contact``: a foot touches where one of its geoms penetrates a
+    world geom, the trunk where a trunk geom does; robot–robot pairs never count. Checked
+    along a walk that falls on the rough tile (feet down and up, then the trunk)."""
+    config = load_config(data="env: {episode_s: 4.0}")
+    env = make_env("feedback-offset", scenario, config)
+    env.reset(seed=3)
+    d, r = env.data, env.robot
+    world = set(np.flatnonzero(env.model.geom_bodyid == 0).tolist())
+    feet = [set(np.asarray(g).ravel().tolist()) for g in np.split(
+        np.asarray(r.foot_geoms), 4)]
+    trunk = set(np.asarray(r.trunk_geoms).tolist())
+    seen = {"feet": 0, "trunk": 0}
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        _, _, terminated, truncated, _ = env.step(rng.uniform(-1, 1, env.task.num_actions))
+        env._collide()
+        got_feet, got_trunk = env._contacts()
+        want_feet, want_trunk = np.zeros(4, bool), False
+        for c in range(d.ncon):
+            a, b = (int(g) for g in d.contact.geom[c])
+            if d.contact.dist[c] >= 0.0 or (a in world) == (b in world):
+                continue
+            robot_geom = b if a in world else a
+            for k in range(4):
+                want_feet[k] |= robot_geom in feet[k]
+            want_trunk |= robot_geom in trunk
+        np.testing.assert_array_equal(got_feet, want_feet)
+        assert got_trunk == want_trunk
+        seen["feet"] += int(got_feet.any())
+        seen["trunk"] += int(got_trunk)
+        if terminated or truncated:
+            env.reset()
+    assert seen["feet"] > 50
+
+
 def test_swing_actions_move_the_legs_in_swing_only(scenario):
     """feedback-swing's actions reach the controller's swing feedback: a swing knee amplitude
     action changes the knees' set-points while their legs swing, and sets no spine entry

@@ -140,3 +140,15 @@ def test_station_imu_reads_a_pushed_tumbling_body_exactly():
         R_WB = RotationMatrix(Quaternion(attitude)).matrix()
         np.testing.assert_allclose(rate, R_WB.T @ omega_W, atol=1e-9)
         np.testing.assert_allclose(reading, R_WB.T @ (F_W / mass), atol=1e-9)
+
+
+def test_noise_rows_are_the_per_sample_draws_across_blocks():
+    """`ImuNoise.rows` (the fast loop's normals of a stretch of samples) is the per-sample
+    `noise(tick)` stacked, across the draw blocks' edges."""
+    from tqbot_drake.imu import _BLOCK, ImuNoise
+    one, rows = ImuNoise(7), ImuNoise(7)
+    for tick, count in [(0, 0), (0, 6), (_BLOCK - 4, 10), (2 * _BLOCK - 1, 1),
+                        (5000, 3 * _BLOCK)]:
+        expected = (np.stack([one(tick + i) for i in range(count)]) if count
+                    else np.zeros((0, 15)))
+        np.testing.assert_array_equal(rows.rows(tick, count), expected)

@@ -44,6 +44,12 @@ def test_distance_displacement_speed_radius_and_falls_hand_cases():
     assert metrics.detect_fall([0, 0.1], [0, 0.1]) is None
     assert metrics.detect_fall([0, 0.6], [0, 0.0]) == "tilt"
     assert metrics.detect_fall([0, 0], [0, 0], [False, True]) == "body_contact"
+    # One instant's check (the envs' per step) agrees with the series', NaN included.
+    for roll, pitch, body in [(0.1, 0.1, False), (0.6, 0.0, False), (0.0, 0.0, True),
+                              (0.4, -0.4, False), (math.nan, 0.0, False), (3.2, 0.0, True),
+                              (metrics.FALL_TILT, 0.0, False)]:
+        assert metrics.detect_fall_now(roll, pitch, body) == metrics.detect_fall(
+            [roll], [pitch], [body]), (roll, pitch, body)
 
 
 def test_roll_pitch_yaw_of_quaternions():

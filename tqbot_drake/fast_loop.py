@@ -340,9 +340,7 @@ class FastImu:
 
     def normals(self, samples: int) -> np.ndarray:
         """The standard normals (samples × 15) of the next ``samples`` samples."""
-        tick = int(self.state[16])
-        return (np.stack([self._noise(tick + i) for i in range(samples)]) if samples
-                else np.zeros((0, 15)))
+        return self._noise.rows(int(self.state[16]), samples)
 
     @property
     def attitude(self) -> np.ndarray:

@@ -74,6 +74,18 @@ class ImuNoise:
             self._block, self._block_index = rng.standard_normal((_BLOCK, 15)), block_index
         return self._block[row]
 
+    def rows(self, tick: int, count: int) -> np.ndarray:
+        """``noise(tick + i)`` for i < ``count``, stacked (count × 15): block slices."""
+        out = np.empty((count, 15))
+        done = 0
+        while done < count:
+            block_index, row = divmod(int(tick) + done, _BLOCK)
+            self(block_index * _BLOCK)  # that block drawn
+            take = min(count - done, _BLOCK - row)
+            out[done:done + take] = self._block[row:row + take]
+            done += take
+        return out
+
 
 class ImuSensor(LeafSystem):
     """The IMU's measurement stage: noise, bias, saturation and sample-and-hold.

@@ -59,6 +59,16 @@ def detect_fall(roll, pitch, body_contact=None) -> str | None:
     return None
 
 
+def detect_fall_now(roll: float, pitch: float, body_contact: bool) -> str | None:
+    """`detect_fall` of one instant (scalars: the envs' check at every policy step)."""
+    c = np.cos(roll) * np.cos(pitch)
+    if c == c:  # NaN stays NaN (no fall by tilt), as np.clip leaves it
+        c = min(1.0, max(-1.0, c))
+    if np.arccos(c) > FALL_TILT:
+        return "tilt"
+    return "body_contact" if body_contact else None
+
+
 def turning_radius(xy) -> float:
     """Radius [m] of the least-squares circle through a ground track (inf if straight)."""
     xy = np.asarray(xy, float)[:, :2]

@@ -306,9 +306,10 @@ class _EnvBase(gym.Env):
         velocity = np.array([c * v_W[0] + s * v_W[1], -s * v_W[0] + c * v_W[1], v_W[2]])
         omega_B = R.inverse().multiply(raw["omega_W"])
         rpy = RollPitchYaw(R).vector()[:2]  # R = R_z(yaw) R_y(pitch) R_x(roll), as the IMU's
-        ground = self._ground_height(np.array([p[:2]]))[0]
         feet = raw["feet"]
-        clearance = feet[:, 2] - self._foot_radius - self._ground_height(feet[:, :2])
+        under = self._ground_height(np.vstack([p[:2], feet[:, :2]]))  # the body, the feet
+        ground = under[0]
+        clearance = feet[:, 2] - self._foot_radius - under[1:]
         contact, body_contact = raw["contact"], raw["body_contact"]
         air = episode["air_time"]
         first_contact = contact & (air > 0)
@@ -319,7 +320,7 @@ class _EnvBase(gym.Env):
         episode["last_xy"] = p[:2].copy()
         episode["roll"].append(rpy[0])
         episode["pitch"].append(rpy[1])
-        fell = metrics.detect_fall(np.array([rpy[0]]), np.array([rpy[1]]), [body_contact])
+        fell = metrics.detect_fall_now(rpy[0], rpy[1], body_contact)
         policy = raw["policy"]
         privileged = np.concatenate([velocity, [p[2] - ground], contact.astype(float),
                                      clearance, rpy])

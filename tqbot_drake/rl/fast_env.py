@@ -15,6 +15,7 @@ Drake-combined value with the ground on both the feet and the ground, so the two
 the same effective coefficient.
 """
 
+import numba
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RotationMatrix
@@ -106,9 +107,10 @@ class FastTqbotEnv(_EnvBase):
     def _latched_action(self) -> np.ndarray:
         return self._latch.action.copy()
 
-    def _actor_observation(self, feet=None) -> np.ndarray:
-        """The actor's observation now; ``feet``: the feet's contacts of this state when the
-        caller has them already (one collision pass per step, not two)."""
+    def _actor_observation(self, feet=None, measured=None) -> np.ndarray:
+        """The actor's observation now; ``feet``, ``measured``: the feet's contacts and the
+        motors' measured state of this state when the caller has them already (one collision
+        pass per step, not two)."""
         w = self.walker
         extras = []
         for extra in self.task.observation_extras:
@@ -116,7 +118,9 @@ class FastTqbotEnv(_EnvBase):
                 extras.append(w.controller.stance_weight(w.time).copy())
             else:
                 extras.append((self._feet_down() if feet is None else feet).astype(float))
-        return actor_observation(w.measured_joint_state(), w.imu.attitude,
+        if measured is None:
+            measured = w.measured_joint_state()
+        return actor_observation(measured, w.imu.attitude,
                                  w.imu.angular_velocity, w.controller.phases,
                                  self._latch.action, self._command, self._q_reference, extras)
 
@@ -169,12 +173,8 @@ class FastTqbotEnv(_EnvBase):
         contact = np.zeros(4, dtype=bool)
         if not d.ncon:
             return contact, False
-        touching = d.contact.dist[:d.ncon] < 0.0
-        roles = self._role[d.contact.geom[:d.ncon][touching]]
-        lo, hi = roles.min(axis=1), roles.max(axis=1)
-        world = lo == -3  # robot–world pairs only; then the robot side's role
-        contact[hi[world & (hi >= 0)]] = True
-        return contact, bool(np.any(world & (hi == -1)))
+        trunk = _contact_kernel(d.ncon, d.contact.dist, d.contact.geom, self._role, contact)
+        return contact, bool(trunk)
 
     def _measure(self) -> dict:
         w, d, r = self.walker, self.data, self.robot
@@ -189,7 +189,7 @@ class FastTqbotEnv(_EnvBase):
                     omega_W=x[v0:v0 + 3].copy(), feet=d.xpos[r.foot_bodies].copy(),
                     contact=contact, body_contact=body_contact,
                     leg_velocity=x[r.nq_drake + self._leg_v], measured=measured,
-                    policy=self._actor_observation(contact))
+                    policy=self._actor_observation(contact, measured))
 
 
 class DrakeFastTqbotEnv(FastTqbotEnv):
@@ -265,11 +265,30 @@ class DrakeFastTqbotEnv(FastTqbotEnv):
         feet = np.array([plant.EvalBodyPoseInWorld(pc, b).translation() for b in self._feet])
         contact, body_contact = self._contacts_of.classify(self._query_port.Eval(self.context))
         v = plant.GetVelocities(pc, self._instance)
+        measured = self.walker.measured_joint_state()
         return dict(R=X.rotation(), p=X.translation(), v_W=V.translational(),
                     omega_W=V.rotational(), feet=feet, contact=contact,
                     body_contact=body_contact, leg_velocity=v[self._leg_v],
-                    measured=self.walker.measured_joint_state(),
-                    policy=self._actor_observation(contact))
+                    measured=measured, policy=self._actor_observation(contact, measured))
+
+
+@numba.njit(cache=True)
+def _contact_kernel(ncon, dist, geom, role, feet) -> bool:
+    """`FastTqbotEnv._contacts` over MuJoCo's contact arrays: the robot–world pairs that
+    penetrate (role −3 is the world side); sets ``feet`` and returns a trunk touching."""
+    trunk = False
+    for c in range(ncon):
+        if dist[c] >= 0.0:
+            continue
+        a, b = role[geom[c, 0]], role[geom[c, 1]]
+        if min(a, b) != -3:
+            continue
+        hi = max(a, b)
+        if hi >= 0:
+            feet[hi] = True
+        elif hi == -1:
+            trunk = True
+    return trunk
 
 
 def make_env(task: str = "feedback-offset", scenario=None, config=None, **kwargs):
