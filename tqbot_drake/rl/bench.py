@@ -266,27 +266,34 @@ def _engine_scenario(scenario, engine: str, step: float, loop: str = "diagram"):
     return s
 
 
-def _mujoco_bare_rtf(scenario, duration: float) -> float:
-    """MuJoCo's robot physics alone, standing (the joint spine's servos, the built-in PD
-    motors: Drake's bare plant's set-up), real-time factor."""
+def _mujoco_bare_arm(scenario, duration: float):
+    """A timed run of MuJoCo's robot physics alone, standing (the joint spine's servos, the
+    built-in PD motors: Drake's bare plant's set-up): a callable giving the real-time factor
+    of one run from the standing pose (built once, reset each run)."""
     s = copy.deepcopy(scenario)
     s.robot.spine.model, s.actuators.driver = "joints", "builtin_pd"
     robot = make_mujoco_robot(s)
     stepper = MujocoStepper(robot)
-    robot.set_drake_state(stepper.data, robot.standing_state())
-    stepper.refresh()
     command = standing_command(s, float(robot.model.body_mass.sum()))
     steps = int(round(duration / s.rates.plant_time_step))
-    stepper.step(command, 10)
-    start = time.perf_counter()
-    stepper.step(command, steps)
-    return duration / (time.perf_counter() - start)
+
+    def run() -> float:
+        d = stepper.data
+        d.qpos[:], d.qvel[:], d.qacc_warmstart[:] = stepper.model.qpos0, 0.0, 0.0
+        robot.set_drake_state(d, robot.standing_state())
+        stepper.refresh()
+        stepper.step(command, 10)
+        start = time.perf_counter()
+        stepper.step(command, steps)
+        return duration / (time.perf_counter() - start)
+    return run
 
 
-def _mujoco_replay_rtf(scenario, duration: float) -> float:
-    """MuJoCo's station physics replaying a trot's commands (the walking-physics floor): the
-    commands of one fast-loop walk at each control tick, held between ticks, the plant steps
-    in between in the fast loop's schedule."""
+def _mujoco_replay_arm(scenario, duration: float):
+    """A timed run of MuJoCo's station physics replaying a trot's commands (the
+    walking-physics floor): the commands of one fast-loop walk at each control tick, held
+    between ticks, the plant steps in between in the fast loop's schedule. A callable giving
+    the real-time factor of one replay (the walk recorded once)."""
     walker = FastWalker(scenario, gait_schedule("trot"))
     x0 = walker.robot.standing_state()
     walker.reset(x0)
@@ -296,19 +303,21 @@ def _mujoco_replay_rtf(scenario, duration: float) -> float:
     for t in ticks:
         walker.advance(t)
         commands.append(walker.held.copy())
-    h = scenario.rates.plant_time_step
-    plant = event_times(h, 0.0, duration)
+    plant = event_times(scenario.rates.plant_time_step, 0.0, duration)
     replay = FastWalker(scenario, gait_schedule("trot"), walker.robot)
-    replay.reset(x0)
     stepper = replay.stepper
-    start = time.perf_counter()
-    k, held = 0, commands[0]
-    for t in plant:  # the command held at t: the last tick at or before t (its hold latched)
-        while k + 1 < len(ticks) and ticks[k + 1] <= t:
-            k += 1
-            held = commands[k]
-        stepper.step(held)
-    return duration / (time.perf_counter() - start)
+
+    def run() -> float:
+        replay.reset(x0)
+        start = time.perf_counter()
+        k, held = 0, commands[0]
+        for t in plant:  # the command held at t: the last tick at or before t (its hold)
+            while k + 1 < len(ticks) and ticks[k + 1] <= t:
+                k += 1
+                held = commands[k]
+            stepper.step(held)
+        return duration / (time.perf_counter() - start)
+    return run
 
 
 def _env_rate(env, steps: int, repeats: int) -> float:
@@ -350,50 +359,60 @@ def bench_engines(scenario, steps: int = 100, repeats: int = 3, duration: float 
     commands: the walking-physics floor, over ``duration`` × 5), ``policy_rate_hz``,
     ``floor_ratio`` (the fastest env's steps/s ÷ policy rate ÷ the floor) and, at 1/1000 s,
     ``two_worker_env_steps_per_s`` (the fast loop on 2 worker processes stepping at once,
-    5 × ``steps`` each from a common start); plus the
-    goals' ratios. The rough feedback-offset env without feedback (it falls and restarts, as in
-    training), one core each, medians of interleaved repeats."""
+    5 × ``steps`` each from a common start); plus the goals' ratios. The rough feedback-offset
+    env without feedback (it falls and restarts, as in training), one core each: ``steps``
+    env steps a repeat on Drake, 5 × ``steps`` on MuJoCo. Every arm of one plant step —
+    both engines' envs, bare plants and floors — is built first and then timed in turn,
+    ``repeats`` rotations (each starting one arm later), the medians reported: a ratio of
+    two figures of one plant step (the floor ratio, MuJoCo over Drake's Diagram env) compares
+    timings interleaved within seconds, not stretches minutes apart (the host's speed drifts
+    by ±20 % over minutes, docs/speed.md)."""
     config = load_config()
     rate = float(config["env"]["policy_rate_hz"])
     walk = 5.0 * duration
-    results = {}
-    for engine in ("drake", "mujoco"):
-        results[engine] = {}
-        for label, step in ENGINE_STEPS:
-            s = _engine_scenario(scenario, engine, step)
-            fast_s = _engine_scenario(scenario, engine, step, "fast")
-            diagram = TqbotEnv("feedback-offset", s) if engine == "drake" else None
-            fast = make_env("feedback-offset", fast_s)
-            # MuJoCo's fast loop once more with one Python call per event group (the
-            # compiled advance's reference path): what compiling the loop gained.
-            per_group = None
-            if engine == "mujoco":
-                per_group = make_env("feedback-offset", fast_s)
-                per_group.walker.fused = False
-            rates = {"diagram": [], "fast": [], "per_group": []}
-            for k in range(repeats):
-                if diagram is not None:
-                    rates["diagram"].append(steps / _env_steps(diagram, steps, k))
-                rates["fast"].append(steps / _env_steps(fast, steps, k))
-                if per_group is not None:
-                    rates["per_group"].append(steps / _env_steps(per_group, steps, k))
-            env_rate = float(np.median(rates["diagram"])) if diagram is not None else None
-            fast_rate = float(np.median(rates["fast"]))
-            if engine == "drake":
-                bare = duration / time_simulation(*standing_bare(s), duration)
-                replay, prepare = walking_replay(s, walk)
-                floor = walk / time_simulation(replay, prepare, walk)
-            else:
-                bare = _mujoco_bare_rtf(s, duration)
-                floor = _mujoco_replay_rtf(s, walk)
+    results = {"drake": {}, "mujoco": {}}
+    for label, step in ENGINE_STEPS:
+        d, d_fast, m_fast = (_engine_scenario(scenario, "drake", step),
+                             _engine_scenario(scenario, "drake", step, "fast"),
+                             _engine_scenario(scenario, "mujoco", step, "fast"))
+        envs = {("drake", "diagram"): TqbotEnv("feedback-offset", d),
+                ("drake", "fast"): make_env("feedback-offset", d_fast),
+                ("mujoco", "fast"): make_env("feedback-offset", m_fast),
+                ("mujoco", "per_group"): make_env("feedback-offset", m_fast)}
+        # MuJoCo's fast loop once more with one Python call per event group (the compiled
+        # advance's reference path): what compiling the loop gained.
+        envs[("mujoco", "per_group")].walker.fused = False
+        arms = {}
+        for name, env in envs.items():
+            n = steps if name[0] == "drake" else 5 * steps
+            _env_steps(env, 10, 99)  # first calls, compilation
+            arms[name] = lambda k, env=env, n=n: n / _env_steps(env, n, k)
+        bare_d, replay_d = standing_bare(d), walking_replay(d, walk)
+        arms[("drake", "bare")] = lambda k: duration / time_simulation(*bare_d, duration)
+        arms[("drake", "floor")] = lambda k: walk / time_simulation(*replay_d, walk)
+        bare_m, replay_m = _mujoco_bare_arm(m_fast, duration), _mujoco_replay_arm(m_fast, walk)
+        arms[("mujoco", "bare")] = lambda k: bare_m()
+        arms[("mujoco", "floor")] = lambda k: replay_m()
+        names = list(arms)
+        timed = {name: [] for name in names}
+        for k in range(repeats):
+            for name in names[k % len(names):] + names[:k % len(names)]:
+                timed[name].append(arms[name](k))
+        median = {name: float(np.median(v)) for name, v in timed.items()}
+        for engine in ("drake", "mujoco"):
+            env_rate = median[("drake", "diagram")] if engine == "drake" else None
+            fast_rate = median[(engine, "fast")]
+            floor = median[(engine, "floor")]
             fastest = max(r for r in (env_rate, fast_rate) if r is not None)
             results[engine][label] = dict(
                 env_steps_per_s=env_rate, fast_loop_env_steps_per_s=fast_rate,
-                fast_loop_per_group_env_steps_per_s=(float(np.median(rates["per_group"]))
-                                                     if per_group is not None else None),
-                bare_plant_realtime_factor=bare, walking_replay_realtime_factor=floor,
+                fast_loop_per_group_env_steps_per_s=(median[("mujoco", "per_group")]
+                                                     if engine == "mujoco" else None),
+                bare_plant_realtime_factor=median[(engine, "bare")],
+                walking_replay_realtime_factor=floor,
                 policy_rate_hz=rate, floor_ratio=fastest / rate / floor,
                 two_worker_env_steps_per_s=None)
+        del envs, arms  # this step's envs go before the next step's are built
     # The fastest path (the fast loop) on 2 worker processes at 1 ms, each engine: both
     # workers start stepping together (a barrier) and step 5 × ``steps`` each; the rate is
     # their steps over the slower one's wall.
