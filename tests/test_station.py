@@ -23,6 +23,25 @@ def test_station_exports_namespaced_ports(scenario):
     assert station.num_input_ports() == 1
 
 
+def test_a_command_source_replaces_the_command_input(scenario):
+    """`make_station(builder=..., command_source=port)` drives the motors from that port
+    (the Drake fast loop's `TrajectorySource`): no ``tqbot.command`` input, the same outputs;
+    without a builder, or on MuJoCo, it is refused, naming the argument."""
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+    builder = DiagramBuilder()
+    source = builder.AddSystem(ConstantVectorSource(np.zeros(80)))
+    make_station(scenario, builder=builder, command_source=source.get_output_port())
+    diagram = builder.Build()
+    assert diagram.num_input_ports() == 0
+    assert diagram.GetOutputPort("tqbot.state").size() == 57
+    with pytest.raises(ValueError, match="command_source"):
+        make_station(scenario, command_source=source.get_output_port())
+    mujoco = load_scenario(data="physics: {engine: mujoco}")
+    with pytest.raises(ValueError, match="command_source"):
+        make_station(mujoco, builder=DiagramBuilder(), command_source=source.get_output_port())
+
+
 @pytest.mark.parametrize("driver", ["builtin_pd", "a1"])
 def test_stands_5_s_with_either_driver(driver):
     scenario = load_scenario(data=f"actuators: {{driver: {driver}}}")
