@@ -320,11 +320,6 @@ def _mujoco_replay_arm(scenario, duration: float):
     return run
 
 
-def _env_rate(env, steps: int, repeats: int) -> float:
-    walls = [_env_steps(env, steps, k) for k in range(repeats)]
-    return steps / float(np.median(walls))
-
-
 #: How long a two-worker job waits for the other at its start line [s] (a Drake env on the
 #: 48 × 48 tile built in 13.9 s here, docs/speed.md; far more than that is a broken pool).
 TWO_WORKER_BARRIER_S = 300.0
