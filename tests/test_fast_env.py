@@ -84,7 +84,7 @@ def test_foot_and_trunk_contacts_are_the_robot_world_pairs(scenario):
     """`FastTqbotEnv._contacts` (a compiled pass over MuJoCo's contacts) against the rule
     written out over ``data.contact``: a foot touches where one of its geoms penetrates a
     world geom, the trunk where a trunk geom does; robot–robot pairs never count. Checked
-    along a walk that falls on the rough tile (feet down and up, then the trunk)."""
+    at every step of random-action walks on the rough tile, resets included."""
     config = load_config(data="env: {episode_s: 4.0}")
     env = make_env("feedback-offset", scenario, config)
     env.reset(seed=3)
@@ -93,7 +93,7 @@ def test_foot_and_trunk_contacts_are_the_robot_world_pairs(scenario):
     feet = [set(np.asarray(g).ravel().tolist()) for g in np.split(
         np.asarray(r.foot_geoms), 4)]
     trunk = set(np.asarray(r.trunk_geoms).tolist())
-    seen = {"feet": 0, "trunk": 0}
+    steps_with_a_foot_down = 0
     rng = np.random.default_rng(0)
     for _ in range(200):
         _, _, terminated, truncated, _ = env.step(rng.uniform(-1, 1, env.task.num_actions))
@@ -110,11 +110,10 @@ def test_foot_and_trunk_contacts_are_the_robot_world_pairs(scenario):
             want_trunk |= robot_geom in trunk
         np.testing.assert_array_equal(got_feet, want_feet)
         assert got_trunk == want_trunk
-        seen["feet"] += int(got_feet.any())
-        seen["trunk"] += int(got_trunk)
+        steps_with_a_foot_down += int(got_feet.any())
         if terminated or truncated:
             env.reset()
-    assert seen["feet"] > 50
+    assert steps_with_a_foot_down > 50
 
 
 def test_swing_actions_move_the_legs_in_swing_only(scenario):

@@ -112,7 +112,7 @@ class FastController:
         self._lam = np.empty(4)
         self._set = np.empty(NUM_OUTPUTS)
         self._no_swing = np.zeros(SWING_FEEDBACK_SIZE)
-        self._fused = None  # the schedule stacked for `_fused_advance` (built on first use)
+        self._stacked = None  # `stacked_schedule`, built on first use
 
     def soft_start(self) -> None:
         """Amplitudes and offsets from zero (`CpgNetwork.SetSoftStart`)."""
@@ -182,6 +182,15 @@ class FastController:
     @property
     def phases(self) -> np.ndarray:
         return self.cpg[_PHASES]
+
+    @property
+    def stacked_schedule(self) -> tuple:
+        """(entry times, gaits, stance offsets) of the schedule as arrays, for the compiled
+        ticks (`_control_ticks`, `_fused_advance`)."""
+        if self._stacked is None:
+            self._stacked = (np.ascontiguousarray(self._times, dtype=float),
+                             np.stack(self._gaits), np.stack(self._offsets))
+        return self._stacked
 
 
 @numba.njit(cache=True)
@@ -561,10 +570,7 @@ class FastWalker:
         if self._times[-1] < t_end:
             self._extend_schedule(max(t_end, self._horizon) + 10.0)
         g_stop = int(np.searchsorted(self._times, t_end))
-        c, latch = self.controller, self.policy
-        if c._fused is None:  # the schedule's gaits, stacked for the kernel
-            c._fused = (np.ascontiguousarray(c._times, dtype=float), np.stack(c._gaits),
-                        np.stack(c._offsets))
+        latch = self.policy
         # An actor runs in Python: its policy groups take `_run_group`, the rest the kernel.
         calls_actor = latch is not None and latch.actor is not None
         if latch is not None and not calls_actor:
@@ -584,7 +590,7 @@ class FastWalker:
     def _run_fused(self, g0: int, g1: int, latches: bool) -> None:
         """Groups [g0, g1) in one kernel call (``latches``: the policy latch's groups in it)."""
         c, st, imu, latch = self.controller, self.stepper, self.imu, self.policy
-        entry_times, gaits, offsets = c._fused
+        entry_times, gaits, offsets = c.stacked_schedule
         feedback = np.zeros(FEEDBACK_SIZE + SWING_FEEDBACK_SIZE)
         current = self.current_feedback()
         feedback[:len(current)] = current
@@ -636,11 +642,12 @@ class FastWalker:
             count = count + 1 if self._masks[g] == _PLANT else 0
             runs[g] = count
         self._plant_runs = runs
-        # For each group, the first policy group at or after it (len: none).
+        # For each group (and one past the last), the first policy group at or after it
+        # (len: none).
         following = np.full(len(self._masks) + 1, len(self._masks), dtype=np.int64)
         for g in range(len(self._masks) - 1, -1, -1):
             following[g] = g if self._masks[g] & _POLICY else following[g + 1]
-        self._next_policy = following[:-1]
+        self._next_policy = following  # its last entry: past the schedule's end
         self._horizon = horizon
 
     def _run_group(self, t, mask, observe) -> None:
@@ -813,8 +820,7 @@ class DrakeFastWalker(FastWalker):
                 self._station_to(t0)  # the actor observes the plant at its event
             self._run_group(t0, mask, observe)
             # Every control-only group up to the next policy group: one compiled call.
-            g1 = min(g_stop, int(self._next_policy[g0 + 1]) if g0 + 1 < len(self._masks)
-                     else g_stop)
+            g1 = min(g_stop, int(self._next_policy[g0 + 1]))
             if g1 > g0 + 1:
                 self._ticks(g0 + 1, g1)
             self._group = g1
@@ -824,10 +830,7 @@ class DrakeFastWalker(FastWalker):
     def _ticks(self, g0: int, g1: int) -> None:
         """The control ticks of groups [g0, g1) (control-only) in one compiled call."""
         c = self.controller
-        if c._fused is None:
-            c._fused = (np.ascontiguousarray(c._times, dtype=float), np.stack(c._gaits),
-                        np.stack(c._offsets))
-        entry_times, gaits, offsets = c._fused
+        entry_times, gaits, offsets = c.stacked_schedule
         times = self._times[g0:g1]
         feedback = self.current_feedback()
         swing = feedback[FEEDBACK_SIZE:] if len(feedback) > FEEDBACK_SIZE else c._no_swing

@@ -135,7 +135,6 @@ def _wait_for_status(lcm, latest: _LatestStatus, count: int, timeout: float, wha
     return latest.count
 
 
-
 def _reads_imu(feedback) -> bool:
     """Whether the feedback system's output depends on the IMU: it has an IMU input port and,
     for an exported policy (a `PolicySystem` with its ``metadata``, whose IMU ports always
