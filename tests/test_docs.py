@@ -1,6 +1,7 @@
 """The documentation site builds with warnings as errors (a broken reference, a malformed
 docstring or a missing page fails here), and the README stays a front page."""
 
+import os
 import shutil
 import subprocess
 import sys
@@ -42,3 +43,15 @@ def test_readme_is_a_front_page_linking_every_docs_page():
     for page in (ROOT / "docs").glob("*.md"):
         if page.stem not in ("index", "api"):
             assert f"docs/{page.name}" in readme, page.name
+
+
+def test_the_instruction_count_script_refuses_to_run_outside_callgrind(tmp_path):
+    # docs/bench/callgrind_floor.py (docs/speed.md's instruction counts) counts nothing
+    # without valgrind: it says how to run it instead of printing figures of no meaning.
+    env = {k: v for k, v in os.environ.items() if k != "LD_PRELOAD"}
+    result = subprocess.run([sys.executable, str(ROOT / "docs" / "bench" / "callgrind_floor.py"),
+                             "--out", str(tmp_path)], capture_output=True, text=True,
+                            env=env, timeout=120)
+    assert result.returncode == 2
+    assert "valgrind --tool=callgrind --instr-atstart=no" in result.stderr
+    assert not list(tmp_path.iterdir())

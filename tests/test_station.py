@@ -140,6 +140,9 @@ def test_bench_json_carries_every_key(capsys, tmp_path):
             row = results["engines"][engine][step]
             assert row["fast_loop_env_steps_per_s"] > 0 and row["policy_rate_hz"] == 50.0
             assert row["walking_replay_realtime_factor"] > 0
+            # One ratio per rotation (--repeats 1: one), from that rotation's own arms.
+            assert len(row["floor_ratio_rotations"]) == 1
+            assert row["floor_ratio_rotations"][0] == pytest.approx(row["floor_ratio"])
             assert (row["env_steps_per_s"] is None) == (engine == "mujoco")
             assert (row["fast_loop_per_group_env_steps_per_s"] is None) == (engine == "drake")
         assert results["engines"][engine]["1/1000 s"]["two_worker_env_steps_per_s"] > 0

@@ -352,7 +352,8 @@ def bench_engines(scenario, steps: int = 100, repeats: int = 3, duration: float 
     group, null for Drake), ``bare_plant_realtime_factor`` (the robot's physics
     alone, standing), ``walking_replay_realtime_factor`` (the station replaying a trot's
     commands: the walking-physics floor, over ``duration`` × 5), ``policy_rate_hz``,
-    ``floor_ratio`` (the fastest env's steps/s ÷ policy rate ÷ the floor) and, at 1/1000 s,
+    ``floor_ratio`` (the fastest env's steps/s ÷ policy rate ÷ the floor; of the medians),
+    ``floor_ratio_rotations`` (the same ratio within each rotation) and, at 1/1000 s,
     ``two_worker_env_steps_per_s`` (the fast loop on 2 worker processes stepping at once,
     5 × ``steps`` each from a common start); plus the goals' ratios. The rough feedback-offset
     env without feedback (it falls and restarts, as in training), one core each: ``steps``
@@ -399,6 +400,11 @@ def bench_engines(scenario, steps: int = 100, repeats: int = 3, duration: float 
             fast_rate = median[(engine, "fast")]
             floor = median[(engine, "floor")]
             fastest = max(r for r in (env_rate, fast_rate) if r is not None)
+            # The same ratio within each rotation (its arms timed seconds apart): how far
+            # the host's drift moves it, beside the ratio of the medians.
+            env_arms = [(engine, "fast")] + ([("drake", "diagram")] if engine == "drake" else [])
+            rotations = [max(timed[a][k] for a in env_arms) / rate / timed[(engine, "floor")][k]
+                         for k in range(repeats)]
             results[engine][label] = dict(
                 env_steps_per_s=env_rate, fast_loop_env_steps_per_s=fast_rate,
                 fast_loop_per_group_env_steps_per_s=(median[("mujoco", "per_group")]
@@ -406,7 +412,7 @@ def bench_engines(scenario, steps: int = 100, repeats: int = 3, duration: float 
                 bare_plant_realtime_factor=median[(engine, "bare")],
                 walking_replay_realtime_factor=floor,
                 policy_rate_hz=rate, floor_ratio=fastest / rate / floor,
-                two_worker_env_steps_per_s=None)
+                floor_ratio_rotations=rotations, two_worker_env_steps_per_s=None)
         del envs, arms  # this step's envs go before the next step's are built
     # The fastest path (the fast loop) on 2 worker processes at 1 ms, each engine: both
     # workers start stepping together (a barrier) and step 5 × ``steps`` each; the rate is
