@@ -20,8 +20,9 @@ imports and numba compilation run uninstrumented)::
         .venv/bin/python docs/bench/callgrind_floor.py --step 1/300 --steps 40 --out OUT
 
 It writes ``OUT/callgrind_floor_<step>_s<seed>.json``: the three counts (instructions
-executed, ``Ir``), ``floor / env`` (the floor ratio if every instruction cost the same) and
-``env / replay`` (what the env adds to its own physics). Add ``--cache-sim=yes`` (and
+executed, ``Ir``), ``floor / env`` (the floor ratio if every instruction cost the same),
+``env / replay`` (what the env adds to its own physics), the env's instructions a step beyond
+its replay, and every event callgrind counted (``events``). Add ``--cache-sim=yes`` (and
 ``--LL=1048576,16,64`` for a 1 MB last level, this host's L2) to valgrind's options to get
 cache misses in the dumps. Minutes per plant step at 40 steps (valgrind runs ~50× slower).
 """
@@ -47,8 +48,9 @@ def _control(*args) -> None:
                    capture_output=True)
 
 
-def _dump(prefix: str, name: str) -> int:
-    """Dumps the counts since the last zeroing as part ``name``; returns its Ir."""
+def _dump(prefix: str, name: str) -> dict:
+    """Dumps the counts since the last zeroing as part ``name``; returns its totals by event
+    (``Ir``, and the cache misses with ``--cache-sim=yes``)."""
     before = set(glob.glob(f"{prefix}.{os.getpid()}.*"))
     _control("-d", name)
     for _ in range(600):  # callgrind writes the dump asynchronously
@@ -56,10 +58,13 @@ def _dump(prefix: str, name: str) -> int:
         if new:
             path = new.pop()
             for _ in range(100):
+                events = None
                 with open(path) as f:
                     for line in f:
-                        if line.startswith("summary:"):
-                            return int(line.split()[1])
+                        if line.startswith("events:"):
+                            events = line.split()[1:]
+                        elif line.startswith("summary:") and events:
+                            return dict(zip(events, map(int, line.split()[1:])))
                 time.sleep(0.1)
         time.sleep(0.1)
     raise RuntimeError(f"callgrind wrote no dump for {name!r} beside {prefix}")
@@ -131,10 +136,13 @@ def main(argv=None) -> int:
         floor_sim.AdvanceTo(t0 + k * env.dt)
     counts["floor"] = _dump(prefix, "floor")
 
-    result = dict(step=args.step, steps=steps, seed=args.seed, instructions=counts,
-                  floor_over_env=counts["floor"] / counts["env"],
-                  env_over_replay=counts["env"] / counts["replay"],
-                  floor_over_replay=counts["floor"] / counts["replay"])
+    ir = {part: c["Ir"] for part, c in counts.items()}
+    result = dict(step=args.step, steps=steps, seed=args.seed, instructions=ir,
+                  floor_over_env=ir["floor"] / ir["env"],
+                  env_over_replay=ir["env"] / ir["replay"],
+                  floor_over_replay=ir["floor"] / ir["replay"],
+                  env_instructions_per_step_beyond_replay=(ir["env"] - ir["replay"]) / steps,
+                  events=counts)
     name = f"callgrind_floor_{args.step.replace('/', '_')}_s{args.seed}.json"
     with open(os.path.join(args.out, name), "w") as f:
         json.dump(result, f, indent=1)
