@@ -294,7 +294,8 @@ def test_a_block_raised_after_compiling_is_touched_where_it_is(window):
     """MuJoCo's midphase culls by the bounding boxes compiled from the blocks' first poses: a
     foot standing on a block raised later found no contact until it sank to the compiled top
     (mujoco 3.14; every redrawn tile before 2026-12-24). The standing robot on a tile raised
-    4 cm above its compiled heights touches the blocks at their new tops, < 1 mm deep."""
+    4 cm above its compiled heights touches the blocks at their new tops, < 1 mm deep (the
+    midphase on over the refitted world tree, `refit_world_tree`)."""
     scenario = load_scenario(data=ROUGH + f"physics: {{mujoco: {{block_window: {window}}}}}")
     robot = make_mujoco_robot(scenario)
     stepper = MujocoStepper(robot, copy.deepcopy(robot.model))
@@ -309,6 +310,45 @@ def test_a_block_raised_after_compiling_is_touched_where_it_is(window):
     count, depth = _foot_block_contacts(stepper)
     assert count >= 2, "no foot rests on the raised blocks"
     assert depth < 1e-3, f"the feet sank {depth * 1e3:.1f} mm into the raised blocks"
+
+
+def _contact_list(model, data):
+    return [(int(c.geom1), int(c.geom2), float(c.dist), tuple(c.pos), tuple(c.frame))
+            for c in data.contact[:data.ncon]]
+
+
+@pytest.mark.parametrize("window", [0, 12])
+def test_the_refitted_midphase_finds_the_brute_force_contacts_in_their_order(window):
+    """With the blocks moved after compiling (a redrawn tile, the window around another
+    spot), MuJoCo's midphase over the refitted world tree (`refit_world_tree`) finds exactly
+    the contacts of the brute-force pass (the midphase off), in the same order — what the
+    solver is given — at robot poses sunk into the blocks all over the tile. Without the
+    refit it misses some (checked: the tile raised 4 cm, as below)."""
+    scenario = load_scenario(data=ROUGH + f"physics: {{mujoco: {{block_window: {window}}}}}")
+    robot = make_mujoco_robot(scenario)
+    stepper = MujocoStepper(robot, copy.deepcopy(robot.model))
+    model, data = stepper.model, stepper.data
+    assert not model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_MIDPHASE
+    brute = copy.deepcopy(model)
+    rng = np.random.default_rng(7)
+    heights = stepper.block_heights + 0.04
+    stepper.set_block_heights(heights)
+    half = scenario.terrain.tile_size / 2 - 1.0
+    touching = 0
+    for x, y in rng.uniform(-half, half, size=(12, 2)):
+        state = robot.standing_state((x, y), float(rng.uniform(-np.pi, np.pi)), heights)
+        state[robot.base_q_drake + 6] -= 0.06  # sunk 6 cm: the feet and some boxes in the blocks
+        robot.set_drake_state(data, state)
+        stepper.refresh()  # the window follows (and refits); positions, then collision
+        brute.geom_pos[:] = model.geom_pos
+        brute.opt.disableflags = model.opt.disableflags | mujoco.mjtDisableBit.mjDSBL_MIDPHASE
+        other = mujoco.MjData(brute)
+        other.qpos[:] = data.qpos
+        mujoco.mj_forward(brute, other)
+        found = _contact_list(model, data)
+        assert found == _contact_list(brute, other)
+        touching += len(found) > 0
+    assert touching == 12
 
 
 def test_the_block_window_is_the_tile_around_the_robot():
@@ -347,8 +387,8 @@ def test_the_block_window_is_the_tile_around_the_robot():
 
 def test_the_block_window_walks_the_full_tiles_trajectory():
     """A trot on a redrawn rough tile with the block window is the trot with every block a
-    geom (both without the midphase), to 1e-9, with a model of under 200 geoms against more
-    than 2,304."""
+    geom (the midphase over each one's refitted world tree), to 1e-9, with a model of under
+    200 geoms against more than 2,304."""
     from tqbot_drake.experiments.learning import prior_constant
     from tqbot_drake.rl.evaluate import episode_reset, evaluation_config
     from tqbot_drake.rl.fast_env import make_env

@@ -210,11 +210,69 @@ class MujocoRobot:
                              "MujocoStepper.set_block_heights")
         heights = _checked_heights(self.scenario.terrain, heights)
         model.geom_pos[self.block_geoms, 2] = heights.reshape(-1) - BLOCK_DEPTH / 2
+        refit_world_tree(model)
 
     def set_foot_friction(self, model, friction: float) -> None:
         """The feet's Coulomb friction (domain randomisation); MuJoCo uses the larger of the
         two geoms' coefficients, so the ground's must not exceed it: both are set."""
         model.geom_friction[self.foot_geoms, 0] = friction
+
+
+# --- the world body's bounding-volume tree ------------------------------------------------
+
+
+@numba.njit(cache=True)
+def _refit_tree(adr, num, child, nodeid, aabb, geom_pos, geom_quat, geom_aabb, pad):
+    """Nodes [adr, adr + num) of ``aabb`` (centre, half sizes; the body's frame): a leaf the
+    box around its geom's local box (`geom_aabb`) at the geom's pose, an internal node the
+    union of its children's, each child after its parent (MuJoCo's layout), so in one
+    backward pass; every half size grown by ``pad``."""
+    R = np.empty((3, 3))
+    for k in range(num - 1, -1, -1):
+        i = adr + k
+        g = nodeid[i]
+        if g >= 0:
+            w, x, y, z = geom_quat[g, 0], geom_quat[g, 1], geom_quat[g, 2], geom_quat[g, 3]
+            R[0, 0], R[0, 1], R[0, 2] = (1 - 2 * (y * y + z * z), 2 * (x * y - w * z),
+                                         2 * (x * z + w * y))
+            R[1, 0], R[1, 1], R[1, 2] = (2 * (x * y + w * z), 1 - 2 * (x * x + z * z),
+                                         2 * (y * z - w * x))
+            R[2, 0], R[2, 1], R[2, 2] = (2 * (x * z - w * y), 2 * (y * z + w * x),
+                                         1 - 2 * (x * x + y * y))
+            for r in range(3):
+                c, h = geom_pos[g, r], pad
+                for s in range(3):
+                    c += R[r, s] * geom_aabb[g, s]
+                    h += abs(R[r, s]) * geom_aabb[g, 3 + s]
+                aabb[i, r], aabb[i, 3 + r] = c, h
+        else:
+            a, b = adr + child[i, 0], adr + child[i, 1]
+            for r in range(3):
+                lo = min(aabb[a, r] - aabb[a, 3 + r], aabb[b, r] - aabb[b, 3 + r])
+                hi = max(aabb[a, r] + aabb[a, 3 + r], aabb[b, r] + aabb[b, 3 + r])
+                aabb[i, r], aabb[i, 3 + r] = 0.5 * (lo + hi), 0.5 * (hi - lo)
+
+
+#: [m] How much larger than its geoms' boxes `refit_world_tree` makes each box (rounding).
+TREE_PAD_M = 1e-9
+
+
+def refit_world_tree(model) -> None:
+    """Refits the world body's bounding-volume tree in ``model`` to its geoms' current poses.
+
+    MuJoCo's collision midphase culls geom pairs by each body's tree of boxes, built once
+    when the model is compiled; the rough tile's blocks are world geoms that move after it
+    (a redrawn or scaled tile, the block window), and with a stale tree a foot over a raised
+    block finds no contact until it sinks to the compiled top (mujoco 3.14,
+    docs/engines.md). Every move of the blocks (`MujocoRobot.set_block_heights`,
+    `BlockWindow.follow`) refits the tree — the same topology, each box recomputed — so the
+    midphase stays on and culls what it culls with the blocks where they are: the contacts
+    are those of the brute-force pass, in its order (tests/test_mujoco.py)."""
+    adr, num = int(model.body_bvhadr[0]), int(model.body_bvhnum[0])
+    if num <= 0:
+        return
+    _refit_tree(adr, num, model.bvh_child, model.bvh_nodeid, model.bvh_aabb, model.geom_pos,
+                model.geom_quat, model.geom_aabb, TREE_PAD_M)
 
 
 # --- the rough tile's blocks as a window that follows the robot ---------------------------
@@ -308,6 +366,7 @@ class BlockWindow:
             return False
         self.model.geom_pos[self.geoms] = window_positions(self.terrain, self.window,
                                                            self.heights, origin)
+        refit_world_tree(self.model)
         self.origin = origin
         return True
 
@@ -389,14 +448,8 @@ def make_mjspec(scenario, with_terrain: bool = True):
     option.tolerance = m.tolerance
     option.impratio = m.impratio
     option.gravity = [0.0, 0.0, -9.81]  # Drake's MultibodyPlant default
-    if scenario.terrain.kind == "rough" and with_terrain:
-        # MuJoCo's midphase culls geom pairs by each body's bounding-volume tree, built once at
-        # compile time from the geoms' poses: a block moved afterwards (a redrawn or scaled
-        # tile, the block window) keeps its compiled box there, and a foot on a block raised
-        # above it finds no contact until it sinks to the compiled top (mujoco 3.14, tested in
-        # tests/test_mujoco.py). Without the midphase every world geom near a body is checked
-        # at its current pose.
-        option.disableflags |= mujoco.mjtDisableBit.mjDSBL_MIDPHASE
+    # The collision midphase stays on, rough ground included: every move of the blocks
+    # refits the world body's tree (`refit_world_tree`).
     spec.body("middle").add_freejoint(name="middle_free")
 
     robot, actuators = scenario.robot, scenario.actuators
@@ -789,6 +842,6 @@ class MujocoStepper:
         self._mujoco.mj_forward(self.model, self.data)
 
 
-__all__ = ["MujocoRobot", "MujocoStepper", "BlockWindow", "block_window_size",
+__all__ = ["MujocoRobot", "MujocoStepper", "BlockWindow", "block_window_size", "refit_world_tree",
            "window_origin", "window_positions", "make_mjspec", "make_mujoco_robot", "mujoco_urdf",
            "cable_step_forces", "pd_controls", "a1_controls", "pd_torques", "TRUNK"]
