@@ -153,6 +153,15 @@ class ImuSensor(LeafSystem):
 
 
 @numba.njit(cache=True)
+def rotation_of_unit_quaternion(w, x, y, z, R) -> None:
+    """The rotation matrix of the unit quaternion (w, x, y, z) into the 3 × 3 array ``R``
+    (compiled: the IMU's sample and MuJoCo's world-tree refit call it)."""
+    R[0, 0], R[0, 1], R[0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+    R[1, 0], R[1, 1], R[1, 2] = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+    R[2, 0], R[2, 1], R[2, 2] = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+
+
+@numba.njit(cache=True)
 def _sample_kernel(x, n, motion, time, params):
     """One sample, in place on the state x: body-frame rate and proper acceleration from the
     world-frame motion (the acceleration from the velocity change since the last sample), bias
@@ -180,12 +189,7 @@ def _sample_kernel(x, n, motion, time, params):
     aw, ax, ay, az = aw / norm, ax / norm, ay / norm, az / norm
     # R_WB of the unit quaternion; body-frame vectors are R_WBᵀ times world-frame ones.
     R = np.empty((3, 3))
-    R[0, 0], R[0, 1], R[0, 2] = (1 - 2 * (ay * ay + az * az), 2 * (ax * ay - aw * az),
-                                 2 * (ax * az + aw * ay))
-    R[1, 0], R[1, 1], R[1, 2] = (2 * (ax * ay + aw * az), 1 - 2 * (ax * ax + az * az),
-                                 2 * (ay * az - aw * ax))
-    R[2, 0], R[2, 1], R[2, 2] = (2 * (ax * az - aw * ay), 2 * (ay * az + aw * ax),
-                                 1 - 2 * (ax * ax + ay * ay))
+    rotation_of_unit_quaternion(aw, ax, ay, az, R)
     g = GRAVITY_W
     for i in range(3):
         true_rate = R[0, i] * motion[4] + R[1, i] * motion[5] + R[2, i] * motion[6]

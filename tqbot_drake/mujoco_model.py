@@ -41,6 +41,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from tqbot_drake.actuators import NUM_ACTUATORS, default_gains
 from tqbot_drake.cables import spine_cables
 from tqbot_drake.errors import ScenarioError
+from tqbot_drake.imu import rotation_of_unit_quaternion
 from tqbot_drake.leg_kinematics import standing_leg_angles
 from tqbot_drake.model import (
     ACTUATED_JOINTS,
@@ -232,13 +233,8 @@ def _refit_tree(adr, num, child, nodeid, aabb, geom_pos, geom_quat, geom_aabb, p
         i = adr + k
         g = nodeid[i]
         if g >= 0:
-            w, x, y, z = geom_quat[g, 0], geom_quat[g, 1], geom_quat[g, 2], geom_quat[g, 3]
-            R[0, 0], R[0, 1], R[0, 2] = (1 - 2 * (y * y + z * z), 2 * (x * y - w * z),
-                                         2 * (x * z + w * y))
-            R[1, 0], R[1, 1], R[1, 2] = (2 * (x * y + w * z), 1 - 2 * (x * x + z * z),
-                                         2 * (y * z - w * x))
-            R[2, 0], R[2, 1], R[2, 2] = (2 * (x * z - w * y), 2 * (y * z + w * x),
-                                         1 - 2 * (x * x + y * y))
+            rotation_of_unit_quaternion(geom_quat[g, 0], geom_quat[g, 1], geom_quat[g, 2],
+                                        geom_quat[g, 3], R)
             for r in range(3):
                 c, h = geom_pos[g, r], pad
                 for s in range(3):
